@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.25)
+project(sculpt VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Determinism: no fused multiply-add contraction, so a sum rounds the same
+# whatever the compiler schedules (docs/architecture.md).
+add_compile_options(-Wall -Wextra -Wpedantic -ffp-contract=off)
+
+find_package(Eigen3 3.4 CONFIG REQUIRED)
+find_package(Threads REQUIRED)
+find_package(tomlplusplus 3 CONFIG REQUIRED)
+
+# The embedded default scene: assets/scenes/default.toml compiled into the binary.
+set(SCULPT_DEFAULT_SCENE ${CMAKE_CURRENT_SOURCE_DIR}/assets/scenes/default.toml)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SCULPT_DEFAULT_SCENE})
+file(READ ${SCULPT_DEFAULT_SCENE} SCULPT_DEFAULT_SCENE_TEXT)
+configure_file(src/io/default_scene.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_scene.cpp @ONLY)
+
+add_library(sculpt_core STATIC
+  src/core/world.cpp
+  src/core/lattice.cpp
+  src/core/stepper.cpp
+  src/vicinity/sphere_tree.cpp
+  src/vicinity/brute_force.cpp
+  src/parallel/worker_pool.cpp
+  src/io/scene_loader.cpp
+  src/io/sphere_file.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/default_scene.cpp
+)
+target_include_directories(sculpt_core PUBLIC include)
+target_link_libraries(sculpt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE tomlplusplus::tomlplusplus)
+target_compile_definitions(sculpt_core PUBLIC SCULPT_VERSION="${PROJECT_VERSION}")
+
+add_executable(sculpt src/app/main.cpp src/app/cli.cpp)
+target_link_libraries(sculpt PRIVATE sculpt_core)
+
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,36 @@
+// Scene files: TOML descriptions of a world (docs/scene-format.md).
+//
+// Loading is the edge where bad input is caught: every error names the file,
+// the line and column, the key, and what was expected. The core may then
+// assume valid data.
+#pragma once
+
+#include <sculpt/world.h>
+
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+namespace sculpt {
+
+/// A scene, a sphere list or a state file that could not be read; what() is
+/// a complete message such as "bar.toml:12:3: block[0].counts: expected ...".
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Reads the scene file at `path`. Throws InputError.
+World load_scene_file(const std::string& path);
+
+/// Reads a scene from `text`; `source` names it in messages. Throws InputError.
+World load_scene_text(std::string_view text, const std::string& source);
+
+/// The embedded default scene (also assets/scenes/default.toml): a bar fixed
+/// at one end to a wall.
+std::string_view default_scene_text();
+
+/// Loads the embedded default scene.
+World load_default_scene();
+
+}  // namespace sculpt

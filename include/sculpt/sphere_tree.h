@@ -1,0 +1,107 @@
+// The BSP sphere tree of the vicinity phase: all pairs of intersecting spheres.
+//
+// The tree is rebuilt from scratch every step (the spheres all move). Each
+// node splits its spheres by an axis-aligned plane, cycling x, y, z with
+// depth; a sphere that crosses the plane stays at that node ("spanning"), the
+// others go to the child on their side. Because no sphere of the left subtree
+// can touch one of the right subtree, the pairs of a node are: spanning with
+// spanning, spanning with each subtree, and the pairs inside each subtree.
+// Every pair is therefore found exactly once, at the highest node that holds
+// one of its spheres.
+//
+// Memory: the tree copies the spheres into its own array, permuted so that
+// every subtree is one contiguous range (a node's spanning spheres first, then
+// its left subtree, then its right). Its buffers grow to the largest tree
+// built so far and are reused: after the first build of a given size, build()
+// and find_pairs() allocate nothing (the paper's node pool).
+//
+// Threading: build() and find_pairs() are not thread-safe on one tree; const
+// member functions are safe from any thread once build() has returned.
+#pragma once
+
+#include <sculpt/types.h>
+
+#include <span>
+#include <utility>
+#include <vector>
+
+namespace sculpt {
+
+/// One intersecting pair, first < second (object indices).
+using SpherePair = std::pair<Index, Index>;
+
+/// How a node chooses its split plane.
+enum class SplitRule : std::uint8_t {
+  kHalf,    ///< the midpoint of the node's box of sphere centres
+  kMedian,  ///< the median sphere centre (linear-time selection)
+};
+
+/// Tree parameters.
+struct SphereTreeParams {
+  SplitRule split = SplitRule::kHalf;  ///< split plane rule
+  int leaf_size = 4;                   ///< at most this many spheres in a leaf, >= 1
+  int max_depth = 64;                  ///< deeper nodes become leaves (degenerate input), >= 1
+};
+
+/// Two spheres intersect when the distance of their centres is strictly less
+/// than the sum of their radii.
+inline bool spheres_intersect(const Vec3& pa, double ra, const Vec3& pb, double rb) {
+  const double s = ra + rb;
+  return (pa - pb).squaredNorm() < s * s;
+}
+
+/// The BSP sphere tree.
+class SphereTree {
+ public:
+  explicit SphereTree(SphereTreeParams params = {}) : m_params(params) {}
+
+  /// Parameters in use.
+  const SphereTreeParams& params() const { return m_params; }
+  /// Replaces the parameters (takes effect at the next build).
+  void set_params(const SphereTreeParams& params) { m_params = params; }
+
+  /// Rebuilds the tree over spheres i = 0..n-1 (centres in metres, radii >= 0).
+  void build(std::span<const Vec3> centers, std::span<const double> radii);
+
+  /// Appends every intersecting pair (i < j) to `pairs`, each exactly once, in
+  /// an order fixed by the input (not sorted).
+  void find_pairs(std::vector<SpherePair>& pairs) const;
+
+  /// Number of nodes of the last build.
+  std::size_t node_count() const { return m_nodes.size(); }
+  /// Depth of the last build (a lone leaf has depth 1).
+  int depth() const { return m_depth; }
+
+ private:
+  struct Sphere {  // packed copy, in tree order
+    double x, y, z, r;
+  };
+  struct Node {
+    double lo[3], hi[3];   // box of the spheres (centre +- radius) of the subtree
+    double split;          // plane position along `axis`
+    Index begin;           // first sphere of the subtree
+    Index span_end;        // end of this node's own spheres (spanning or leaf)
+    Index end;             // end of the subtree
+    Index left;            // child indices; kNoIndex for a leaf
+    Index right;
+    std::uint8_t axis;
+  };
+
+  Index build_node(Index begin, Index end, int depth);
+  void query_subtree(Index node, const Sphere& s, Index id, std::vector<SpherePair>& out) const;
+  void emit(Index i, Index j, std::vector<SpherePair>& out) const;
+
+  SphereTreeParams m_params;
+  std::vector<Sphere> m_spheres;   // (n) packed spheres in tree order
+  std::vector<Index> m_ids;        // (n) original index of each packed sphere
+  std::vector<Node> m_nodes;       // node pool
+  std::vector<double> m_select;    // (n) scratch for the median selection
+  int m_depth = 0;
+};
+
+/// All intersecting pairs by comparing every sphere with every other: O(n^2).
+/// The reference the tree is tested against. Appends to `pairs` in (i, j) order.
+void brute_force_pairs(std::span<const Vec3> centers, std::span<const double> radii,
+                       std::vector<SpherePair>& pairs);
+
+}  // namespace sculpt

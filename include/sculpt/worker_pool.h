@@ -1,0 +1,70 @@
+// A persistent pool of worker threads for the step's parallel phases.
+//
+// Threads are started once and sleep between jobs; a job is a function called
+// with task indices 0..task_count-1, spread over the workers and the calling
+// thread, which also works. run() returns when every task has finished.
+// Results never depend on which thread ran a task: each task writes only its
+// own range or its own buffer (docs/architecture.md, "Determinism").
+//
+// Threading: run() must be called from one thread at a time.
+#pragma once
+
+#include <condition_variable>
+#include <cstddef>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace sculpt {
+
+class WorkerPool {
+ public:
+  /// Starts thread_count - 1 workers (the caller is the last); thread_count >= 1.
+  explicit WorkerPool(int thread_count = 1);
+  ~WorkerPool();
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  /// Threads that run tasks, the caller included.
+  int thread_count() const { return static_cast<int>(m_threads.size()) + 1; }
+
+  /// Calls task(t) for t = 0..task_count-1 and waits for all of them.
+  /// `task` must not call run() itself.
+  void run(int task_count, const std::function<void(int)>& task);
+
+  /// Calls body(begin, end) over [0, n) cut into thread_count() equal chunks.
+  template <class Body>
+  void parallel_for(std::size_t n, const Body& body) {
+    const int parts = thread_count();
+    if (parts == 1 || n < 2) {
+      body(std::size_t{0}, n);
+      return;
+    }
+    run(parts, [&](int t) {
+      const std::size_t b = n * static_cast<std::size_t>(t) / static_cast<std::size_t>(parts);
+      const std::size_t e = n * static_cast<std::size_t>(t + 1) / static_cast<std::size_t>(parts);
+      body(b, e);
+    });
+  }
+
+  /// The machine's hardware threads (at least 1).
+  static int hardware_threads();
+
+ private:
+  void worker_main();
+  void work_on_current_job();
+
+  std::vector<std::thread> m_threads;
+  std::mutex m_mutex;
+  std::condition_variable m_wake;
+  std::condition_variable m_done;
+  const std::function<void(int)>* m_task = nullptr;  // the current job
+  int m_task_count = 0;
+  int m_next_task = 0;
+  int m_unfinished = 0;
+  unsigned m_generation = 0;  // bumped once per job
+  bool m_stop = false;
+};
+
+}  // namespace sculpt

@@ -1,0 +1,166 @@
+// The simulated world: objects (spheres with mass), connections (damped
+// springs with friction and a breaking tolerance) and the settings of the run.
+//
+// Layout follows the hot loops: each per-object and per-connection field is
+// one dense array (structure of arrays), indexed by Index. The stepper reads
+// and writes these arrays; everything else (names, colours, groups) is cold.
+// Settings (WorldSettings, Material) describe the run and do not change while
+// it steps; the stores are the changing state.
+#pragma once
+
+#include <sculpt/types.h>
+
+#include <string>
+#include <vector>
+
+namespace sculpt {
+
+/// Time integration scheme.
+enum class Integrator : std::uint8_t {
+  kSymplecticEuler,  ///< v += dt a; p += dt v (default; energy stays bounded)
+  kForwardEuler,     ///< p += dt v; v += dt a (the paper's; energy grows)
+};
+
+/// Split rule of the sphere tree used by the vicinity phase.
+enum class VicinityMethod : std::uint8_t {
+  kHalf,    ///< split each node's box at its midpoint
+  kMedian,  ///< split at the median sphere centre
+  kBrute,   ///< O(n^2) reference, for tests and small scenes
+};
+
+/// How a connection came to be; kept for statistics and rendering only.
+enum class ConnectionKind : std::uint8_t {
+  kLattice,   ///< built with a block or an imported mesh
+  kExplicit,  ///< listed in the scene file
+  kContact,   ///< created by the vicinity phase when two spheres touched
+};
+
+/// Parameters of a material; every object records the material it came from.
+struct Material {
+  std::string name;               ///< unique name used by scene files
+  double density = 1000.0;        ///< kg/m^3; lattice object mass = density * spacing^3
+  double stiffness = 1000.0;      ///< spring constant k of its bonds, N/m, > 0
+  double bond_damping = 0.05;     ///< damping b along a bond, N s/m, >= 0
+  double drag = 0.0;              ///< drag d on each object, N s/m, >= 0
+  double friction = 0.0;          ///< friction coefficient u of its bonds, >= 0
+  double tolerance = 1.0;         ///< tension t at which a bond breaks, N, >= 0 (inf: never)
+  Eigen::Vector3f color{0.8f, 0.5f, 0.3f};  ///< display colour, linear RGB in [0, 1]
+};
+
+/// Run-wide settings; constant while stepping.
+struct WorldSettings {
+  double dt = 0.0;               ///< time step, s; 0 means "auto" (see auto_time_step)
+  double dt_safety = 0.5;        ///< fraction of the stability limit used by auto dt, (0, 1]
+  Integrator integrator = Integrator::kSymplecticEuler;
+  Vec3 gravity = Vec3::Zero();   ///< m/s^2
+  double duration = 1.0;         ///< default simulated time of `sculpt run`, s
+  double slip_velocity = 1e-4;   ///< friction direction is smoothed below this slip, m/s, > 0
+  VicinityMethod vicinity = VicinityMethod::kHalf;
+  int leaf_size = 4;             ///< spheres per tree leaf, >= 1
+};
+
+/// Marks an object as not belonging to any rigid group.
+inline constexpr Index kNoGroup = kNoIndex;
+
+/// Per-object state and parameters, one array per field (length object_count).
+struct ObjectStore {
+  std::vector<Vec3> position;        ///< m; written by integrate
+  std::vector<Vec3> velocity;        ///< m/s; written by integrate (prescribed for fixed objects)
+  std::vector<double> mass;          ///< kg, > 0
+  std::vector<double> inv_mass;      ///< 1/kg; 0 for fixed objects
+  std::vector<double> radius;        ///< m, > 0
+  std::vector<double> stiffness;     ///< k for contacts, N/m
+  std::vector<double> bond_damping;  ///< b for contacts, N s/m
+  std::vector<double> drag;          ///< d, N s/m
+  std::vector<double> friction;      ///< u for contacts
+  std::vector<double> tolerance;     ///< t for contacts, N
+  std::vector<std::uint8_t> fixed;   ///< 1: never moves (walls, clamps, held ends)
+  std::vector<Index> material;       ///< index into World::materials
+  std::vector<Index> group;          ///< rigid group; objects of one group never touch, kNoGroup
+
+  /// Number of objects.
+  Index size() const { return static_cast<Index>(position.size()); }
+  /// Appends one object of material `m`; returns its index.
+  Index add(const Vec3& p, const Vec3& v, double mass_kg, double radius_m, const Material& m,
+            Index material_index, bool is_fixed, Index group_index);
+  /// Sets or clears the fixed flag of object i (a fixed object keeps zero velocity).
+  void set_fixed(Index i, bool is_fixed);
+  /// Reserves room for n objects.
+  void reserve(std::size_t n);
+};
+
+/// Per-connection parameters, one array per field (length connection_count).
+/// Invariant: a[c] < b[c]; at most one connection joins any pair.
+struct ConnectionStore {
+  std::vector<Index> a;                 ///< first object (the smaller index)
+  std::vector<Index> b;                 ///< second object
+  std::vector<double> rest_length;      ///< nominal length l, m, >= 0
+  std::vector<double> stiffness;        ///< k, N/m, >= 0
+  std::vector<double> damping;          ///< b, N s/m, >= 0
+  std::vector<double> friction;         ///< u, >= 0
+  std::vector<double> tolerance;        ///< t, N, >= 0 (tension above it breaks)
+  std::vector<ConnectionKind> kind;     ///< origin, for statistics
+
+  /// Number of connections.
+  Index size() const { return static_cast<Index>(a.size()); }
+  /// Appends a connection between objects i != j (stored with a < b).
+  Index add(Index i, Index j, double rest, double k, double damping_b, double friction_u,
+            double tolerance_t, ConnectionKind origin);
+  /// Keeps only the connections whose keep[c] is non-zero, in their order.
+  void compact(const std::vector<std::uint8_t>& keep);
+  /// Reserves room for n connections.
+  void reserve(std::size_t n);
+  /// Removes every connection.
+  void clear();
+};
+
+/// Everything that is simulated.
+struct World {
+  WorldSettings settings;
+  std::vector<Material> materials;
+  ObjectStore objects;
+  ConnectionStore connections;
+  std::vector<std::string> group_names;  ///< name of each rigid group, by group index
+  double time = 0.0;                     ///< simulated time, s
+  std::uint64_t step_count = 0;          ///< steps taken
+
+  /// Index of the material named `name`, or kNoIndex.
+  Index find_material(const std::string& name) const;
+  /// Index of the rigid group named `name`, created when missing.
+  Index group_index(const std::string& name);
+};
+
+/// Contact parameters for two objects: how a connection created by the
+/// vicinity phase combines the two objects' values (docs/model.md).
+struct ContactParameters {
+  double rest_length, stiffness, damping, friction, tolerance;
+};
+/// Combines objects i and j of `objects` into the parameters of their contact.
+ContactParameters combine_contact(const ObjectStore& objects, Index i, Index j);
+
+/// The largest stable time step for the current world times settings.dt_safety (s).
+/// Bounds the highest natural frequency of every object by the sum of the
+/// stiffnesses and dampings of its connections (a Gershgorin bound).
+double auto_time_step(const World& world);
+
+/// The time step the stepper uses: settings.dt, or auto_time_step when it is 0.
+double effective_time_step(const World& world);
+
+/// Sets the nominal length of every connection whose two objects both lie in
+/// `region` (all connections when region is null) to its current length: the
+/// "recasting" of the current shape. Returns the number of connections changed.
+Index renormalize(World& world, const Box* region = nullptr);
+
+/// Kinetic energy of the non-fixed objects, J.
+double kinetic_energy(const World& world);
+/// Elastic energy stored in the connections, J.
+double elastic_energy(const World& world);
+/// Total momentum of the non-fixed objects, kg m/s.
+Vec3 total_momentum(const World& world);
+/// Number of connected components of the connection graph over non-fixed
+/// objects (fixed objects do not join components).
+Index count_components(const World& world);
+/// A 64-bit hash of every position, velocity and connection (for determinism checks).
+std::uint64_t state_hash(const World& world);
+
+}  // namespace sculpt

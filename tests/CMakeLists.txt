@@ -1,0 +1,11 @@
+# Each test is a plain executable registered with CTest (no framework).
+# sculpt_add_test(name) builds tests/<name>.cpp against the core library.
+function(sculpt_add_test name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE sculpt_core)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77)
+endfunction()
+
+sculpt_add_test(sphere_tree_test)
