@@ -15,6 +15,7 @@ add_compile_options(-Wall -Wextra -Wpedantic -ffp-contract=off)
 find_package(Eigen3 3.4 CONFIG REQUIRED)
 find_package(Threads REQUIRED)
 find_package(tomlplusplus 3 CONFIG REQUIRED)
+find_package(CLI11 2 CONFIG REQUIRED)
 
 # The embedded default scene: assets/scenes/default.toml compiled into the binary.
 set(SCULPT_DEFAULT_SCENE ${CMAKE_CURRENT_SOURCE_DIR}/assets/scenes/default.toml)
@@ -27,7 +28,6 @@ add_library(sculpt_core STATIC
   src/core/lattice.cpp
   src/core/stepper.cpp
   src/vicinity/sphere_tree.cpp
-  src/vicinity/brute_force.cpp
   src/parallel/worker_pool.cpp
   src/io/scene_loader.cpp
   src/io/sphere_file.cpp
@@ -38,7 +38,7 @@ target_link_libraries(sculpt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE 
 target_compile_definitions(sculpt_core PUBLIC SCULPT_VERSION="${PROJECT_VERSION}")
 
 add_executable(sculpt src/app/main.cpp src/app/cli.cpp)
-target_link_libraries(sculpt PRIVATE sculpt_core)
+target_link_libraries(sculpt PRIVATE sculpt_core CLI11::CLI11)
 
 include(CTest)
 if(BUILD_TESTING)

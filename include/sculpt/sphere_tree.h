@@ -40,7 +40,7 @@ enum class SplitRule : std::uint8_t {
 struct SphereTreeParams {
   SplitRule split = SplitRule::kHalf;  ///< split plane rule
   int leaf_size = 4;                   ///< at most this many spheres in a leaf, >= 1
-  int max_depth = 64;                  ///< deeper nodes become leaves (degenerate input), >= 1
+  int max_depth = 64;                  ///< deeper nodes become leaves (degenerate input), 1..128
 };
 
 /// Two spheres intersect when the distance of their centres is strictly less
@@ -74,7 +74,9 @@ class SphereTree {
 
  private:
   struct Sphere {  // packed copy, in tree order
-    double x, y, z, r;
+    double c[3];    // centre
+    double r;       // radius
+    Index id;       // index in the caller's arrays
   };
   struct Node {
     double lo[3], hi[3];   // box of the spheres (centre +- radius) of the subtree
@@ -88,12 +90,10 @@ class SphereTree {
   };
 
   Index build_node(Index begin, Index end, int depth);
-  void query_subtree(Index node, const Sphere& s, Index id, std::vector<SpherePair>& out) const;
-  void emit(Index i, Index j, std::vector<SpherePair>& out) const;
+  void query_subtree(Index node, const Sphere& s, std::vector<SpherePair>& out) const;
 
   SphereTreeParams m_params;
   std::vector<Sphere> m_spheres;   // (n) packed spheres in tree order
-  std::vector<Index> m_ids;        // (n) original index of each packed sphere
   std::vector<Node> m_nodes;       // node pool
   std::vector<double> m_select;    // (n) scratch for the median selection
   int m_depth = 0;

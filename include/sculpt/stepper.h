@@ -36,7 +36,7 @@ struct StepCounters {
 /// Outcome of a step.
 enum class StepStatus : std::uint8_t {
   kOk,
-  kDiverged,  ///< a position or velocity became non-finite; the world is left as it was
+  kDiverged,  ///< a new position or velocity was not finite; those objects kept their old state
 };
 
 /// Steps a World.
@@ -46,8 +46,14 @@ class Stepper {
   explicit Stepper(int thread_count = 1);
   ~Stepper();
 
-  /// Advances `world` by one step of effective_time_step(world) seconds.
+  /// Advances `world` by one step of time_step() seconds.
   StepStatus step(World& world);
+  /// The step length in use, s: settings.dt, or the auto step computed at the
+  /// first step after construction or reset().
+  double time_step(const World& world);
+  /// Forgets what was derived from the world (auto dt, adjacency); call after
+  /// replacing the world or changing its objects or settings outside step().
+  void reset();
   /// Index of the object that diverged in the last failed step.
   Index diverged_object() const { return m_diverged_object; }
 
@@ -63,8 +69,9 @@ class Stepper {
  private:
   void prepare(World& world);
   void vicinity_phase(World& world);
-  void force_phase(World& world, double dt);
+  void force_phase(const World& world);
   bool integrate_phase(World& world, double dt);
+  void remove_broken(World& world);
   void rebuild_adjacency(const World& world);
   bool connected(Index i, Index j) const;
 
@@ -75,13 +82,17 @@ class Stepper {
   std::vector<Vec3> m_conn_force;          // (connections) force on a[c]; written by forces
   std::vector<std::uint8_t> m_keep;        // (connections) 0: broken this step
   std::vector<Index> m_adj_offset;         // (objects + 1) CSR offsets into m_adj
+  std::vector<Index> m_adj_cursor;         // (objects) fill cursor while rebuilding
   std::vector<Index> m_adj;                // (2 connections) incident connection ids, ascending
+  std::vector<Index> m_adj_other;          // (2 connections) the other object of m_adj
   std::vector<Vec3> m_force;               // (objects) total force; written by forces
   std::vector<Vec3> m_contact_force;       // (objects) contact part of m_force
-  std::vector<Vec3> m_saved_position;      // (objects) for rollback on divergence
-  std::vector<Vec3> m_saved_velocity;
+  std::vector<Index> m_part_diverged;      // (threads) first diverged object per part
+  std::vector<std::uint32_t> m_part_broken;  // (threads) connections broken per part
   bool m_adjacency_valid = false;
-  Index m_adjacency_objects = 0;
+  Index m_objects_seen = kNoIndex;         // object count the buffers were sized for
+  Index m_connections_seen = kNoIndex;     // connection count left by the last step
+  double m_dt = 0.0;                       // step length; 0 until computed
   Index m_diverged_object = kNoIndex;
   StepProfile m_profile;
   StepCounters m_counters;

@@ -11,7 +11,6 @@
 
 #include <condition_variable>
 #include <cstddef>
-#include <functional>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -30,8 +29,11 @@ class WorkerPool {
   int thread_count() const { return static_cast<int>(m_threads.size()) + 1; }
 
   /// Calls task(t) for t = 0..task_count-1 and waits for all of them.
-  /// `task` must not call run() itself.
-  void run(int task_count, const std::function<void(int)>& task);
+  /// `task` must not call run() itself. Allocates nothing.
+  template <class Task>
+  void run(int task_count, const Task& task) {
+    run_erased(task_count, &call_task<Task>, &task);
+  }
 
   /// Calls body(begin, end) over [0, n) cut into thread_count() equal chunks.
   template <class Body>
@@ -52,6 +54,12 @@ class WorkerPool {
   static int hardware_threads();
 
  private:
+  using TaskFn = void (*)(const void* context, int task);
+  template <class Task>
+  static void call_task(const void* context, int t) {
+    (*static_cast<const Task*>(context))(t);
+  }
+  void run_erased(int task_count, TaskFn fn, const void* context);
   void worker_main();
   void work_on_current_job();
 
@@ -59,7 +67,8 @@ class WorkerPool {
   std::mutex m_mutex;
   std::condition_variable m_wake;
   std::condition_variable m_done;
-  const std::function<void(int)>* m_task = nullptr;  // the current job
+  TaskFn m_task = nullptr;  // the current job, or null
+  const void* m_context = nullptr;
   int m_task_count = 0;
   int m_next_task = 0;
   int m_unfinished = 0;

@@ -1,0 +1,246 @@
+// Commands: `run` (headless simulation with a summary), `pairs` (the vicinity
+// search on a sphere file, timed). Argument parsing is CLI11's.
+#include "cli.h"
+
+#include <sculpt/scene.h>
+#include <sculpt/sphere_file.h>
+#include <sculpt/sphere_tree.h>
+#include <sculpt/stepper.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <optional>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+namespace sculpt {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+const char* integrator_name(Integrator i) {
+  return i == Integrator::kForwardEuler ? "euler" : "symplectic";
+}
+
+const char* vicinity_name(VicinityMethod v) {
+  switch (v) {
+    case VicinityMethod::kHalf: return "half";
+    case VicinityMethod::kMedian: return "median";
+    case VicinityMethod::kBrute: return "brute";
+  }
+  return "?";
+}
+
+const std::map<std::string, VicinityMethod> kVicinityNames{
+    {"half", VicinityMethod::kHalf}, {"median", VicinityMethod::kMedian},
+    {"brute", VicinityMethod::kBrute}};
+const std::map<std::string, Integrator> kIntegratorNames{
+    {"symplectic", Integrator::kSymplecticEuler}, {"euler", Integrator::kForwardEuler}};
+
+// A CLI11 validator for "a positive finite number of seconds, or auto".
+struct TimeStepValidator : CLI::Validator {
+  TimeStepValidator() {
+    name_ = "SECONDS|auto";
+    func_ = [](const std::string& s) -> std::string {
+      if (s == "auto") return {};
+      try {
+        std::size_t used = 0;
+        const double v = std::stod(s, &used);
+        if (used == s.size() && std::isfinite(v) && v > 0.0) return {};
+      } catch (const std::exception&) {
+      }
+      return "expected a positive number of seconds or 'auto', got '" + s + "'";
+    };
+  }
+};
+
+struct RunOptions {
+  std::string scene;
+  std::optional<long long> steps;
+  std::optional<double> duration;
+  int threads = WorkerPool::hardware_threads();
+  std::optional<std::string> vicinity;
+  std::optional<std::string> integrator;
+  std::optional<std::string> dt;
+  std::string state_out;
+};
+
+struct PairsOptions {
+  std::string file;
+  std::string vicinity = "half";
+  int leaf_size = 4;
+  int repeat = 5;
+  bool list = false;
+};
+
+bool stderr_is_terminal() { return isatty(STDERR_FILENO) != 0; }
+
+int command_run(const RunOptions& opt) {
+  World world = opt.scene.empty() ? load_default_scene() : load_scene_file(opt.scene);
+  const std::string scene_name = opt.scene.empty() ? "<default scene>" : opt.scene;
+  if (opt.vicinity) world.settings.vicinity = kVicinityNames.at(*opt.vicinity);
+  if (opt.integrator) world.settings.integrator = kIntegratorNames.at(*opt.integrator);
+  if (opt.dt) world.settings.dt = *opt.dt == "auto" ? 0.0 : std::stod(*opt.dt);
+
+  Stepper stepper(opt.threads);
+  const double dt = stepper.time_step(world);
+  long long steps = 0;
+  if (opt.steps) {
+    steps = *opt.steps;
+  } else {
+    const double duration = opt.duration ? *opt.duration : world.settings.duration;
+    steps = std::max<long long>(1, std::llround(duration / dt));
+  }
+
+  Index fixed = 0;
+  for (std::uint8_t f : world.objects.fixed) fixed += f;
+  std::printf("scene: %s\n", scene_name.c_str());
+  std::printf("objects: %u (%u free, %u fixed)\n", world.objects.size(),
+              world.objects.size() - fixed, fixed);
+  std::printf("connections: %u\n", world.connections.size());
+  std::printf("dt: %.6g s (%s)  integrator: %s  vicinity: %s  threads: %d\n", dt,
+              world.settings.dt > 0.0 ? "fixed" : "auto", integrator_name(world.settings.integrator),
+              vicinity_name(world.settings.vicinity), stepper.thread_count());
+  std::fflush(stdout);
+
+  const bool progress = stderr_is_terminal();
+  const Clock::time_point start = Clock::now();
+  Clock::time_point last_report = start;
+  for (long long s = 0; s < steps; ++s) {
+    if (stepper.step(world) != StepStatus::kOk) {
+      const Index bad = stepper.diverged_object();
+      std::fprintf(stderr,
+                   "error: the simulation diverged at step %lld (t = %.6g s): object %u would get a "
+                   "non-finite position or velocity.\n"
+                   "  The time step %.6g s is too long for the scene's stiffness and masses; use "
+                   "--dt auto or a smaller --dt.\n",
+                   s + 1, world.time, bad, dt);
+      return 1;
+    }
+    if (progress && (s & 255) == 0) {
+      const Clock::time_point now = Clock::now();
+      if (std::chrono::duration<double>(now - last_report).count() > 0.5) {
+        std::fprintf(stderr, "\rstep %lld / %lld (%.0f%%)", s + 1, steps, 100.0 * (s + 1) / steps);
+        last_report = now;
+      }
+    }
+  }
+  const double wall = std::chrono::duration<double>(Clock::now() - start).count();
+  if (progress && last_report != start) std::fprintf(stderr, "\r%40s\r", "");
+
+  const StepCounters& c = stepper.counters();
+  const StepProfile& p = stepper.profile();
+  std::printf("steps: %lld\n", steps);
+  std::printf("simulated time: %.6g s\n", world.time);
+  std::printf("wall time: %.6g s\n", wall);
+  std::printf("steps per second: %.6g\n", wall > 0 ? steps / wall : 0.0);
+  std::printf("ratio simulated/real: %.6g\n", wall > 0 ? world.time / wall : 0.0);
+  std::printf("connections created: %llu  broken: %llu  final: %u\n",
+              static_cast<unsigned long long>(c.created), static_cast<unsigned long long>(c.broken),
+              world.connections.size());
+  std::printf("components: %u\n", count_components(world));
+  std::printf("phase ms/step: vicinity %.4f  forces %.4f  integrate %.4f  total %.4f\n",
+              1e3 * p.vicinity / steps, 1e3 * p.forces / steps, 1e3 * p.integrate / steps,
+              1e3 * p.total / steps);
+  if (!opt.state_out.empty()) {
+    write_state_csv(world, opt.state_out);
+    std::printf("state written to %s\n", opt.state_out.c_str());
+  }
+  return 0;
+}
+
+int command_pairs(const PairsOptions& opt) {
+  const SphereSet set = read_sphere_file(opt.file);
+  const VicinityMethod method = kVicinityNames.at(opt.vicinity);
+  SphereTree tree(SphereTreeParams{method == VicinityMethod::kMedian ? SplitRule::kMedian
+                                                                      : SplitRule::kHalf,
+                                   opt.leaf_size, 64});
+  std::vector<SpherePair> pairs;
+  std::vector<double> times;
+  for (int r = 0; r < opt.repeat; ++r) {
+    pairs.clear();
+    const Clock::time_point t = Clock::now();
+    if (method == VicinityMethod::kBrute) {
+      brute_force_pairs(set.centers, set.radii, pairs);
+    } else {
+      tree.build(set.centers, set.radii);
+      tree.find_pairs(pairs);
+    }
+    times.push_back(std::chrono::duration<double>(Clock::now() - t).count());
+  }
+  std::sort(times.begin(), times.end());
+  const double median = times.size() % 2 ? times[times.size() / 2]
+                                         : 0.5 * (times[times.size() / 2 - 1] + times[times.size() / 2]);
+  std::printf("n: %zu\n", set.centers.size());
+  std::printf("pairs: %zu\n", pairs.size());
+  std::printf("vicinity: %s  leaf size: %d  repeats: %d\n", opt.vicinity.c_str(), opt.leaf_size,
+              opt.repeat);
+  std::printf("median: %.6g s\n", median);
+  if (opt.list) {
+    std::sort(pairs.begin(), pairs.end());
+    for (const SpherePair& p : pairs) std::printf("%u %u\n", p.first, p.second);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int run_cli(int argc, char** argv) {
+  CLI::App app{"sculpt: sculpting with physics (a mass-spring material of spheres)", "sculpt"};
+  app.set_version_flag("--version", std::string("sculpt ") + SCULPT_VERSION);
+  app.require_subcommand(0, 1);
+
+  RunOptions run;
+  CLI::App* run_cmd = app.add_subcommand("run", "Simulate a scene without a window and print a summary");
+  run_cmd->add_option("scene", run.scene, "Scene file (TOML); the embedded default scene when omitted")
+      ->check(CLI::ExistingFile);
+  CLI::Option* steps_opt = run_cmd->add_option("--steps", run.steps, "Number of steps")
+                               ->check(CLI::Range(1LL, 1000000000000LL));
+  CLI::Option* duration_opt =
+      run_cmd->add_option("--duration", run.duration, "Simulated time in seconds (default: the scene's)")
+          ->check(CLI::PositiveNumber);
+  steps_opt->excludes(duration_opt);
+  run_cmd->add_option("--threads", run.threads, "Worker threads (default: hardware threads)")
+      ->check(CLI::Range(1, 256));
+  run_cmd->add_option("--vicinity", run.vicinity, "Contact search: half, median or brute")
+      ->check(CLI::IsMember({"half", "median", "brute"}));
+  run_cmd->add_option("--integrator", run.integrator, "symplectic (default) or euler")
+      ->check(CLI::IsMember({"symplectic", "euler"}));
+  run_cmd->add_option("--dt", run.dt, "Time step in seconds, or auto")->check(TimeStepValidator());
+  run_cmd->add_option("--state-out", run.state_out, "Write the final state as CSV (id,x,y,z,vx,vy,vz)");
+
+  PairsOptions pairs;
+  CLI::App* pairs_cmd =
+      app.add_subcommand("pairs", "Find all intersecting spheres of a sphere file (x y z r per line)");
+  pairs_cmd->add_option("spheres", pairs.file, "Sphere file")->required()->check(CLI::ExistingFile);
+  pairs_cmd->add_option("--vicinity", pairs.vicinity, "half (default), median or brute")
+      ->check(CLI::IsMember({"half", "median", "brute"}));
+  pairs_cmd->add_option("--leaf-size", pairs.leaf_size, "Spheres per tree leaf")->check(CLI::Range(1, 1 << 20));
+  pairs_cmd->add_option("--repeat", pairs.repeat, "Rounds of rebuild + search to time")
+      ->check(CLI::Range(1, 1000000));
+  pairs_cmd->add_flag("--list", pairs.list, "Print every pair 'i j' (0-based, i < j), sorted");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+
+  try {
+    if (*pairs_cmd) return command_pairs(pairs);
+    return command_run(run);  // `sculpt run`, or no command at all
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "error: out of memory (the scene or file is too large for this machine)\n");
+    return 1;
+  }
+}
+
+}  // namespace sculpt

@@ -1,0 +1,265 @@
+// World stores, contact parameter combination, energies and diagnostics.
+#include <sculpt/world.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+
+namespace sculpt {
+
+Index ObjectStore::add(const Vec3& p, const Vec3& v, double mass_kg, double radius_m,
+                       const Material& m, Index material_index, bool is_fixed,
+                       Index group_index) {
+  const Index i = size();
+  position.push_back(p);
+  velocity.push_back(is_fixed ? Vec3::Zero() : v);
+  mass.push_back(mass_kg);
+  inv_mass.push_back(is_fixed ? 0.0 : 1.0 / mass_kg);
+  radius.push_back(radius_m);
+  stiffness.push_back(m.stiffness);
+  bond_damping.push_back(m.bond_damping);
+  drag.push_back(m.drag);
+  friction.push_back(m.friction);
+  tolerance.push_back(m.tolerance);
+  fixed.push_back(is_fixed ? 1 : 0);
+  material.push_back(material_index);
+  group.push_back(group_index);
+  return i;
+}
+
+void ObjectStore::set_fixed(Index i, bool is_fixed) {
+  fixed[i] = is_fixed ? 1 : 0;
+  inv_mass[i] = is_fixed ? 0.0 : 1.0 / mass[i];
+  if (is_fixed) velocity[i].setZero();
+}
+
+void ObjectStore::reserve(std::size_t n) {
+  position.reserve(n);
+  velocity.reserve(n);
+  mass.reserve(n);
+  inv_mass.reserve(n);
+  radius.reserve(n);
+  stiffness.reserve(n);
+  bond_damping.reserve(n);
+  drag.reserve(n);
+  friction.reserve(n);
+  tolerance.reserve(n);
+  fixed.reserve(n);
+  material.reserve(n);
+  group.reserve(n);
+}
+
+Index ConnectionStore::add(Index i, Index j, double rest, double k, double damping_b,
+                           double friction_u, double tolerance_t, ConnectionKind origin) {
+  const Index c = size();
+  a.push_back(std::min(i, j));
+  b.push_back(std::max(i, j));
+  rest_length.push_back(rest);
+  stiffness.push_back(k);
+  damping.push_back(damping_b);
+  friction.push_back(friction_u);
+  tolerance.push_back(tolerance_t);
+  kind.push_back(origin);
+  return c;
+}
+
+namespace {
+template <class T>
+void compact_field(std::vector<T>& field, const std::vector<std::uint8_t>& keep) {
+  std::size_t out = 0;
+  for (std::size_t c = 0; c < field.size(); ++c) {
+    if (keep[c]) field[out++] = field[c];
+  }
+  field.resize(out);
+}
+}  // namespace
+
+void ConnectionStore::compact(const std::vector<std::uint8_t>& keep) {
+  compact_field(a, keep);
+  compact_field(b, keep);
+  compact_field(rest_length, keep);
+  compact_field(stiffness, keep);
+  compact_field(damping, keep);
+  compact_field(friction, keep);
+  compact_field(tolerance, keep);
+  compact_field(kind, keep);
+}
+
+void ConnectionStore::reserve(std::size_t n) {
+  a.reserve(n);
+  b.reserve(n);
+  rest_length.reserve(n);
+  stiffness.reserve(n);
+  damping.reserve(n);
+  friction.reserve(n);
+  tolerance.reserve(n);
+  kind.reserve(n);
+}
+
+void ConnectionStore::clear() {
+  a.clear();
+  b.clear();
+  rest_length.clear();
+  stiffness.clear();
+  damping.clear();
+  friction.clear();
+  tolerance.clear();
+  kind.clear();
+}
+
+Index World::find_material(const std::string& name) const {
+  for (std::size_t m = 0; m < materials.size(); ++m) {
+    if (materials[m].name == name) return static_cast<Index>(m);
+  }
+  return kNoIndex;
+}
+
+Index World::group_index(const std::string& name) {
+  for (std::size_t g = 0; g < group_names.size(); ++g) {
+    if (group_names[g] == name) return static_cast<Index>(g);
+  }
+  group_names.push_back(name);
+  return static_cast<Index>(group_names.size() - 1);
+}
+
+ContactParameters combine_contact(const ObjectStore& objects, Index i, Index j) {
+  // Springs in series (harmonic mean, equal to either value when both are
+  // equal), damping alike; the weaker surface decides when the contact lets
+  // go; friction by the geometric mean, which is 0 when either side is
+  // frictionless.
+  const auto harmonic = [](double x, double y) { return x + y > 0.0 ? 2.0 * x * y / (x + y) : 0.0; };
+  ContactParameters p{};
+  p.rest_length = objects.radius[i] + objects.radius[j];
+  p.stiffness = harmonic(objects.stiffness[i], objects.stiffness[j]);
+  p.damping = harmonic(objects.bond_damping[i], objects.bond_damping[j]);
+  p.friction = std::sqrt(objects.friction[i] * objects.friction[j]);
+  p.tolerance = std::min(objects.tolerance[i], objects.tolerance[j]);
+  return p;
+}
+
+double auto_time_step(const World& world) {
+  const ObjectStore& obj = world.objects;
+  const ConnectionStore& con = world.connections;
+  const Index n = obj.size();
+  // Per object: the sum of stiffness and damping of its connections. An
+  // object with no connection yet is charged one contact of its own material,
+  // so that the step stays stable when it first touches something.
+  std::vector<double> k_sum(n, 0.0), b_sum(n, 0.0);
+  for (Index c = 0; c < con.size(); ++c) {
+    k_sum[con.a[c]] += con.stiffness[c];
+    k_sum[con.b[c]] += con.stiffness[c];
+    b_sum[con.a[c]] += con.damping[c];
+    b_sum[con.b[c]] += con.damping[c];
+  }
+  double omega_max = 0.0;  // rad/s
+  double rate_max = 0.0;   // 1/s, damping rate
+  for (Index i = 0; i < n; ++i) {
+    if (obj.fixed[i]) continue;
+    const double k = std::max(k_sum[i], obj.stiffness[i]);
+    const double b = std::max(b_sum[i], obj.bond_damping[i]) + obj.drag[i];
+    // Block Gershgorin: every connection adds at most 2k/m to the largest
+    // eigenvalue of M^-1 K in the rows of its two objects.
+    omega_max = std::max(omega_max, std::sqrt(2.0 * k * obj.inv_mass[i]));
+    rate_max = std::max(rate_max, 2.0 * b * obj.inv_mass[i]);
+  }
+  // Symplectic Euler on x'' = -w^2 x - g x' is stable for dt < 2/w when
+  // undamped; damping needs dt * g < 2 as well. Use the tighter one.
+  double limit = 1.0;  // s; a world with nothing that moves
+  if (omega_max > 0.0) limit = std::min(limit, 2.0 / omega_max);
+  if (rate_max > 0.0) limit = std::min(limit, 2.0 / rate_max);
+  return world.settings.dt_safety * limit;
+}
+
+double effective_time_step(const World& world) {
+  return world.settings.dt > 0.0 ? world.settings.dt : auto_time_step(world);
+}
+
+Index renormalize(World& world, const Box* region) {
+  Index changed = 0;
+  ConnectionStore& con = world.connections;
+  const auto& p = world.objects.position;
+  for (Index c = 0; c < con.size(); ++c) {
+    const Index i = con.a[c], j = con.b[c];
+    if (region && !(region->contains(p[i]) && region->contains(p[j]))) continue;
+    con.rest_length[c] = (p[i] - p[j]).norm();
+    ++changed;
+  }
+  return changed;
+}
+
+double kinetic_energy(const World& world) {
+  const ObjectStore& obj = world.objects;
+  double e = 0.0;
+  for (Index i = 0; i < obj.size(); ++i) {
+    if (!obj.fixed[i]) e += 0.5 * obj.mass[i] * obj.velocity[i].squaredNorm();
+  }
+  return e;
+}
+
+double elastic_energy(const World& world) {
+  const ConnectionStore& con = world.connections;
+  const auto& p = world.objects.position;
+  double e = 0.0;
+  for (Index c = 0; c < con.size(); ++c) {
+    const double stretch = (p[con.a[c]] - p[con.b[c]]).norm() - con.rest_length[c];
+    e += 0.5 * con.stiffness[c] * stretch * stretch;
+  }
+  return e;
+}
+
+Vec3 total_momentum(const World& world) {
+  const ObjectStore& obj = world.objects;
+  Vec3 m = Vec3::Zero();
+  for (Index i = 0; i < obj.size(); ++i) {
+    if (!obj.fixed[i]) m += obj.mass[i] * obj.velocity[i];
+  }
+  return m;
+}
+
+Index count_components(const World& world) {
+  const ObjectStore& obj = world.objects;
+  const ConnectionStore& con = world.connections;
+  std::vector<Index> parent(obj.size());
+  std::iota(parent.begin(), parent.end(), Index{0});
+  const auto find = [&](Index x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (Index c = 0; c < con.size(); ++c) {
+    const Index i = con.a[c], j = con.b[c];
+    if (obj.fixed[i] || obj.fixed[j]) continue;
+    const Index ri = find(i), rj = find(j);
+    if (ri != rj) parent[std::max(ri, rj)] = std::min(ri, rj);
+  }
+  Index roots = 0;
+  for (Index i = 0; i < obj.size(); ++i) {
+    if (!obj.fixed[i] && find(i) == i) ++roots;
+  }
+  return roots;
+}
+
+namespace {
+// FNV-1a over raw bytes: the hash changes with any bit of any value.
+void hash_bytes(std::uint64_t& h, const void* data, std::size_t size) {
+  const auto* bytes = static_cast<const unsigned char*>(data);
+  for (std::size_t k = 0; k < size; ++k) {
+    h ^= bytes[k];
+    h *= 0x100000001b3ull;
+  }
+}
+}  // namespace
+
+std::uint64_t state_hash(const World& world) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  const ObjectStore& obj = world.objects;
+  hash_bytes(h, obj.position.data(), obj.position.size() * sizeof(Vec3));
+  hash_bytes(h, obj.velocity.data(), obj.velocity.size() * sizeof(Vec3));
+  const ConnectionStore& con = world.connections;
+  hash_bytes(h, con.a.data(), con.a.size() * sizeof(Index));
+  hash_bytes(h, con.b.data(), con.b.size() * sizeof(Index));
+  hash_bytes(h, con.rest_length.data(), con.rest_length.size() * sizeof(double));
+  return h;
+}
+
+}  // namespace sculpt

@@ -1,0 +1,765 @@
+// Scene files: TOML text -> World (docs/scene-format.md).
+//
+// The loader reads the whole document into plain descriptions first
+// (settings, materials, blocks, objects, connections), validating every value
+// as it goes, and only then builds the World. So a bad value late in a file
+// is reported before any large block is allocated, and the core receives only
+// data that passed validation.
+//
+// Every error is an InputError "SOURCE:LINE:COLUMN: KEY.PATH: what was
+// expected, what was found".
+#include <sculpt/lattice.h>
+#include <sculpt/scene.h>
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <map>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace sculpt {
+namespace {
+
+/// Largest number of objects one [[block]] may create.
+constexpr long long kMaxBlockObjects = 5'000'000;
+/// Largest number of objects a whole scene may create.
+constexpr long long kMaxSceneObjects = 20'000'000;
+/// Largest accepted world.leaf_size.
+constexpr long long kMaxLeafSize = 1'000'000;
+
+constexpr std::string_view kTopKeys[] = {"world", "material", "block", "object", "connection"};
+constexpr std::string_view kWorldKeys[] = {"dt",       "dt_safety", "integrator",   "gravity",
+                                           "duration", "vicinity",  "leaf_size",    "slip_velocity"};
+constexpr std::string_view kMaterialKeys[] = {"name",     "density",   "stiffness", "bond_damping",
+                                              "drag",     "friction",  "tolerance", "color"};
+constexpr std::string_view kBlockKeys[] = {"name",     "material",    "counts",      "spacing",
+                                           "radius",   "center",      "rotation",    "velocity",
+                                           "fixed",    "fixed_faces", "fixed_boxes", "connect",
+                                           "group"};
+constexpr std::string_view kBoxKeys[] = {"min", "max"};
+constexpr std::string_view kObjectKeys[] = {"position", "velocity", "mass",  "radius",
+                                            "material", "fixed",    "group"};
+constexpr std::string_view kConnectionKeys[] = {"a",         "b",       "rest_length", "stiffness",
+                                                "damping",   "friction", "tolerance"};
+
+/// Accepted interval of a number.
+enum class Range { kFinite, kPositive, kNonNegative, kFraction, kUnit };
+
+const char* range_text(Range r) {
+  switch (r) {
+    case Range::kFinite: return "a finite number";
+    case Range::kPositive: return "a number > 0";
+    case Range::kNonNegative: return "a number >= 0";
+    case Range::kFraction: return "a number in (0, 1]";
+    case Range::kUnit: return "a number in [0, 1]";
+  }
+  return "a number";
+}
+
+bool in_range(double v, Range r) {
+  switch (r) {
+    case Range::kFinite: return true;
+    case Range::kPositive: return v > 0.0;
+    case Range::kNonNegative: return v >= 0.0;
+    case Range::kFraction: return v > 0.0 && v <= 1.0;
+    case Range::kUnit: return v >= 0.0 && v <= 1.0;
+  }
+  return false;
+}
+
+std::string format_number(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.10g", v);
+  return buffer;
+}
+
+/// A string for a message: quoted, shortened, control characters replaced.
+std::string quote(std::string_view s) {
+  constexpr std::size_t kMax = 40;
+  std::string out = "\"";
+  for (std::size_t i = 0; i < s.size() && i < kMax; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    out += (c < 0x20 || c == 0x7f) ? '?' : static_cast<char>(c);
+  }
+  if (s.size() > kMax) out += "...";
+  out += '"';
+  return out;
+}
+
+/// What a node holds, for "got ..." in messages.
+std::string describe(const toml::node& n) {
+  switch (n.type()) {
+    case toml::node_type::string: return "the string " + quote(n.as_string()->get());
+    case toml::node_type::integer: return "the integer " + std::to_string(n.as_integer()->get());
+    case toml::node_type::floating_point:
+      return "the number " + format_number(n.as_floating_point()->get());
+    case toml::node_type::boolean: return n.as_boolean()->get() ? "true" : "false";
+    case toml::node_type::array: {
+      const std::size_t size = n.as_array()->size();
+      return "an array of " + std::to_string(size) + (size == 1 ? " element" : " elements");
+    }
+    case toml::node_type::table: return "a table";
+    case toml::node_type::date: return "a date";
+    case toml::node_type::time: return "a time";
+    case toml::node_type::date_time: return "a date-time";
+    case toml::node_type::none: break;
+  }
+  return "nothing";
+}
+
+std::string lower(std::string_view s) {
+  std::string out(s);
+  for (char& c : out) {
+    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+    if (c == '-') c = '_';
+  }
+  return out;
+}
+
+/// Edit distance (insertions, deletions, substitutions), case-insensitive and
+/// treating '-' as '_'.
+std::size_t edit_distance(std::string_view a_in, std::string_view b_in) {
+  const std::string a = lower(a_in);
+  const std::string b = lower(b_in);
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
+/// The candidate closest to `word`, or empty when none is close enough to be
+/// a plausible typo.
+std::string_view closest(std::string_view word, std::span<const std::string_view> candidates) {
+  std::string_view best;
+  std::size_t best_distance = std::numeric_limits<std::size_t>::max();
+  for (std::string_view c : candidates) {
+    const std::size_t d = edit_distance(word, c);
+    if (d < best_distance) {
+      best_distance = d;
+      best = c;
+    }
+  }
+  if (best.empty()) return {};
+  const std::size_t limit = std::max<std::size_t>(1, std::min<std::size_t>(3, best.size() / 3));
+  if (best_distance <= limit && best_distance < best.size()) return best;
+  return {};
+}
+
+std::string join(std::span<const std::string_view> words) {
+  std::string out;
+  for (std::size_t i = 0; i < words.size(); ++i) {
+    if (i > 0) out += ", ";
+    out += words[i];
+  }
+  return out;
+}
+
+std::string indexed(std::string_view name, std::size_t i) {
+  return std::string(name) + "[" + std::to_string(i) + "]";
+}
+
+bool before(const toml::source_position& a, const toml::source_position& b) {
+  return a.line < b.line || (a.line == b.line && a.column < b.column);
+}
+
+/// A block as read from the file.
+struct BlockEntry {
+  BlockDesc desc;
+};
+
+/// An [[object]] as read from the file.
+struct ObjectEntry {
+  Vec3 position = Vec3::Zero();
+  Vec3 velocity = Vec3::Zero();
+  double mass = 0.0;
+  double radius = 0.0;
+  Index material = 0;
+  bool fixed = false;
+  Index group = kNoGroup;
+};
+
+/// A [[connection]] as read from the file; unset optionals take defaults.
+struct ConnectionEntry {
+  Index a = 0;
+  Index b = 0;
+  bool has_rest = false, has_stiffness = false, has_damping = false, has_friction = false,
+       has_tolerance = false;
+  double rest = 0.0, stiffness = 0.0, damping = 0.0, friction = 0.0, tolerance = 0.0;
+};
+
+class SceneReader {
+ public:
+  explicit SceneReader(std::string source) : source_(std::move(source)) {}
+
+  World read(std::string_view text) {
+    toml::table root;
+    try {
+      root = toml::parse(text, std::string_view(source_));
+    } catch (const toml::parse_error& e) {
+      fail(e.source(), "", std::string(e.description()));
+    }
+    if (root.empty()) {
+      fail_whole("the scene is empty; expected [world], [[material]] and at least one [[block]] or "
+                 "[[object]] (see docs/scene-format.md)");
+    }
+    check_keys(root, "", kTopKeys);
+
+    if (const toml::node* w = root.get("world")) read_world(*w);
+    const auto materials = table_array(root, "material");
+    for (std::size_t i = 0; i < materials.size(); ++i) read_material(*materials[i], indexed("material", i));
+    const auto blocks = table_array(root, "block");
+    for (std::size_t i = 0; i < blocks.size(); ++i) read_block(*blocks[i], indexed("block", i));
+    const auto objects = table_array(root, "object");
+    for (std::size_t i = 0; i < objects.size(); ++i) read_object(*objects[i], indexed("object", i));
+    const auto connections = table_array(root, "connection");
+    for (std::size_t i = 0; i < connections.size(); ++i) {
+      read_connection(*connections[i], indexed("connection", i));
+    }
+    if (total_objects_ == 0) fail_whole("scene has no objects; add a [[block]] or an [[object]]");
+    return build();
+  }
+
+ private:
+  // ---- messages ---------------------------------------------------------
+
+  [[noreturn]] void fail(const toml::source_region& where, const std::string& path,
+                         const std::string& what) const {
+    std::string message = source_;
+    if (where.begin.line > 0) {
+      message += ':' + std::to_string(where.begin.line) + ':' + std::to_string(where.begin.column);
+    }
+    message += ": ";
+    if (!path.empty()) message += path + ": ";
+    message += what;
+    throw InputError(message);
+  }
+
+  [[noreturn]] void fail(const toml::node& n, const std::string& path, const std::string& what) const {
+    fail(n.source(), path, what);
+  }
+
+  [[noreturn]] void fail_whole(const std::string& what) const {
+    throw InputError(source_ + ": " + what);
+  }
+
+  // ---- structure --------------------------------------------------------
+
+  /// Rejects the key of `table` that is not in `known` and comes first in the file.
+  void check_keys(const toml::table& table, const std::string& path,
+                  std::span<const std::string_view> known) const {
+    const toml::key* unknown = nullptr;
+    for (auto&& [key, value] : table) {
+      (void)value;
+      if (std::find(known.begin(), known.end(), key.str()) != known.end()) continue;
+      if (unknown == nullptr || before(key.source().begin, unknown->source().begin)) unknown = &key;
+    }
+    if (unknown == nullptr) return;
+    const std::string_view name = unknown->str();
+    std::string what = "unknown key " + quote(name);
+    const std::string_view suggestion = closest(name, known);
+    if (!suggestion.empty()) {
+      what += "; did you mean '" + std::string(suggestion) + "'?";
+    } else {
+      what += "; expected one of: " + join(known);
+    }
+    const std::string key_path = path.empty() ? std::string(name) : path + "." + std::string(name);
+    const toml::node* value = table.get(name);
+    fail(unknown->source().begin.line > 0 || value == nullptr ? unknown->source() : value->source(),
+         key_path, what);
+  }
+
+  /// The tables of the array of tables `key` of root ([[key]]); empty when absent.
+  std::vector<const toml::table*> table_array(const toml::table& root, std::string_view key) const {
+    std::vector<const toml::table*> out;
+    const toml::node* n = root.get(key);
+    if (n == nullptr) return out;
+    const std::string name(key);
+    const toml::array* array = n->as_array();
+    if (array == nullptr) {
+      fail(*n, name, "expected an array of tables written as [[" + name + "]], got " + describe(*n));
+    }
+    for (std::size_t i = 0; i < array->size(); ++i) {
+      const toml::node& element = *array->get(i);
+      const toml::table* t = element.as_table();
+      if (t == nullptr) {
+        fail(element, indexed(name, i), "expected a table ([[" + name + "]]), got " + describe(element));
+      }
+      out.push_back(t);
+    }
+    return out;
+  }
+
+  /// The value of a required key; fails naming the key when it is missing.
+  const toml::node& require(const toml::table& t, std::string_view key, const std::string& path,
+                            const std::string& expected) const {
+    const toml::node* n = t.get(key);
+    if (n == nullptr) {
+      fail(t, path + "." + std::string(key), "required key is missing; expected " + expected);
+    }
+    return *n;
+  }
+
+  // ---- values -----------------------------------------------------------
+
+  double number(const toml::node& n, const std::string& path, Range range,
+                std::string_view unit = {}, std::string_view alternative = {}) const {
+    std::string expected = range_text(range);
+    if (!unit.empty()) expected += " (" + std::string(unit) + ")";
+    if (!alternative.empty()) expected += " or " + std::string(alternative);
+    double v = 0.0;
+    if (const auto* i = n.as_integer()) {
+      v = static_cast<double>(i->get());
+    } else if (const auto* f = n.as_floating_point()) {
+      v = f->get();
+      if (!std::isfinite(v)) {
+        fail(n, path, "expected " + expected + ", got " + describe(n) +
+                          " (nan and inf are not allowed)");
+      }
+    } else {
+      fail(n, path, "expected " + expected + ", got " + describe(n));
+    }
+    if (!in_range(v, range)) fail(n, path, "expected " + expected + ", got " + describe(n));
+    return v;
+  }
+
+  /// A number >= 0, or the string "inf" for +infinity (a bond that never breaks).
+  double tolerance(const toml::node& n, const std::string& path) const {
+    if (const auto* s = n.as_string()) {
+      if (s->get() == "inf") return std::numeric_limits<double>::infinity();
+      fail(n, path, "expected a number >= 0 (N) or the string \"inf\", got " + describe(n));
+    }
+    if (const auto* f = n.as_floating_point(); f != nullptr && std::isinf(f->get()) && f->get() > 0) {
+      fail(n, path, "expected a number >= 0 (N) or the string \"inf\", got the bare literal inf; "
+                    "write tolerance = \"inf\" (quoted) for a bond that never breaks");
+    }
+    return number(n, path, Range::kNonNegative, "N", "the string \"inf\"");
+  }
+
+  Vec3 vec3(const toml::node& n, const std::string& path, std::string_view unit,
+            Range range = Range::kFinite, std::string_view labels = "[x, y, z]") const {
+    const std::string expected = "an array of 3 numbers " + std::string(labels);
+    const toml::array* a = n.as_array();
+    if (a == nullptr) fail(n, path, "expected " + expected + ", got " + describe(n));
+    if (a->size() != 3) fail(n, path, "expected " + expected + ", got " + describe(n));
+    Vec3 v;
+    for (int i = 0; i < 3; ++i) v[i] = number(*a->get(i), indexed(path, i), range, unit);
+    return v;
+  }
+
+  long long integer(const toml::node& n, const std::string& path, long long min, long long max,
+                    const std::string& expected) const {
+    const auto* i = n.as_integer();
+    if (i == nullptr) {
+      std::string what = "expected " + expected + ", got " + describe(n);
+      if (const auto* f = n.as_floating_point(); f != nullptr && std::isfinite(f->get()) &&
+                                                 f->get() == std::floor(f->get())) {
+        what += " (write it without a decimal point)";
+      }
+      fail(n, path, what);
+    }
+    const long long v = i->get();
+    if (v < min || v > max) fail(n, path, "expected " + expected + ", got " + describe(n));
+    return v;
+  }
+
+  bool boolean(const toml::node& n, const std::string& path) const {
+    const auto* b = n.as_boolean();
+    if (b == nullptr) fail(n, path, "expected true or false, got " + describe(n));
+    return b->get();
+  }
+
+  std::string string(const toml::node& n, const std::string& path) const {
+    const auto* s = n.as_string();
+    if (s == nullptr) fail(n, path, "expected a non-empty string, got " + describe(n));
+    if (s->get().empty()) fail(n, path, "expected a non-empty string, got the empty string");
+    return s->get();
+  }
+
+  /// One of `choices`; returns its position.
+  std::size_t choice(const toml::node& n, const std::string& path,
+                     std::span<const std::string_view> choices) const {
+    std::string expected = "one of ";
+    for (std::size_t i = 0; i < choices.size(); ++i) {
+      if (i > 0) expected += ", ";
+      expected += quote(choices[i]);
+    }
+    const auto* s = n.as_string();
+    if (s != nullptr) {
+      for (std::size_t i = 0; i < choices.size(); ++i) {
+        if (s->get() == choices[i]) return i;
+      }
+    }
+    fail(n, path, "expected " + expected + ", got " + describe(n));
+  }
+
+  Index group(const toml::node& n, const std::string& path) {
+    return world_.group_index(string(n, path));
+  }
+
+  /// The material named by key "material" of `t`, or the only material when absent.
+  Index material(const toml::table& t, const std::string& path) const {
+    const std::string key_path = path + ".material";
+    const toml::node* n = t.get("material");
+    if (n == nullptr) {
+      if (world_.materials.size() == 1) return 0;
+      if (world_.materials.empty()) {
+        fail(t, key_path, "required key is missing, and the scene defines no [[material]]");
+      }
+      fail(t, key_path, "required key is missing (the scene defines " +
+                            std::to_string(world_.materials.size()) +
+                            " materials); expected one of: " + material_names());
+    }
+    const std::string name = string(*n, key_path);
+    const Index m = world_.find_material(name);
+    if (m == kNoIndex) {
+      std::string what = "unknown material " + quote(name);
+      if (world_.materials.empty()) {
+        what += "; the scene defines no [[material]]";
+      } else {
+        what += "; expected one of: " + material_names();
+      }
+      fail(*n, key_path, what);
+    }
+    return m;
+  }
+
+  std::string material_names() const {
+    std::string out;
+    for (std::size_t i = 0; i < world_.materials.size(); ++i) {
+      if (i > 0) out += ", ";
+      out += quote(world_.materials[i].name);
+    }
+    return out;
+  }
+
+  void count_objects(long long count, const toml::table& t, const std::string& path) {
+    total_objects_ += count;
+    if (total_objects_ > kMaxSceneObjects) {
+      fail(t, path, "the scene would have " + std::to_string(total_objects_) +
+                        " objects, more than the limit of " + std::to_string(kMaxSceneObjects));
+    }
+  }
+
+  // ---- sections ---------------------------------------------------------
+
+  void read_world(const toml::node& n) {
+    const toml::table* t = n.as_table();
+    if (t == nullptr) fail(n, "world", "expected a table written as [world], got " + describe(n));
+    check_keys(*t, "world", kWorldKeys);
+    WorldSettings& s = world_.settings;
+    if (const toml::node* v = t->get("dt")) {
+      if (const auto* str = v->as_string()) {
+        if (str->get() != "auto") {
+          fail(*v, "world.dt", "expected a number > 0 (seconds) or the string \"auto\", got " +
+                                   describe(*v));
+        }
+        s.dt = 0.0;
+      } else {
+        s.dt = number(*v, "world.dt", Range::kPositive, "seconds", "the string \"auto\"");
+      }
+    }
+    if (const toml::node* v = t->get("dt_safety")) {
+      s.dt_safety = number(*v, "world.dt_safety", Range::kFraction);
+    }
+    if (const toml::node* v = t->get("integrator")) {
+      constexpr std::string_view kChoices[] = {"symplectic", "euler"};
+      s.integrator = choice(*v, "world.integrator", kChoices) == 0 ? Integrator::kSymplecticEuler
+                                                                   : Integrator::kForwardEuler;
+    }
+    if (const toml::node* v = t->get("gravity")) s.gravity = vec3(*v, "world.gravity", "m/s^2");
+    if (const toml::node* v = t->get("duration")) {
+      s.duration = number(*v, "world.duration", Range::kPositive, "seconds");
+    }
+    if (const toml::node* v = t->get("vicinity")) {
+      constexpr std::string_view kChoices[] = {"half", "median", "brute"};
+      constexpr VicinityMethod kMethods[] = {VicinityMethod::kHalf, VicinityMethod::kMedian,
+                                             VicinityMethod::kBrute};
+      s.vicinity = kMethods[choice(*v, "world.vicinity", kChoices)];
+    }
+    if (const toml::node* v = t->get("leaf_size")) {
+      s.leaf_size = static_cast<int>(integer(*v, "world.leaf_size", 1, kMaxLeafSize,
+                                             "an integer in [1, " + std::to_string(kMaxLeafSize) + "]"));
+    }
+    if (const toml::node* v = t->get("slip_velocity")) {
+      s.slip_velocity = number(*v, "world.slip_velocity", Range::kPositive, "m/s");
+    }
+  }
+
+  void read_material(const toml::table& t, const std::string& path) {
+    check_keys(t, path, kMaterialKeys);
+    Material m;
+    const toml::node& name = require(t, "name", path, "a unique non-empty string");
+    m.name = string(name, path + ".name");
+    for (std::size_t i = 0; i < world_.materials.size(); ++i) {
+      if (world_.materials[i].name == m.name) {
+        fail(name, path + ".name",
+             "duplicate material name " + quote(m.name) + " (already used by material[" +
+                 std::to_string(i) + "]); material names must be unique");
+      }
+    }
+    if (const toml::node* v = t.get("density")) {
+      m.density = number(*v, path + ".density", Range::kPositive, "kg/m^3");
+    }
+    if (const toml::node* v = t.get("stiffness")) {
+      m.stiffness = number(*v, path + ".stiffness", Range::kPositive, "N/m");
+    }
+    if (const toml::node* v = t.get("bond_damping")) {
+      m.bond_damping = number(*v, path + ".bond_damping", Range::kNonNegative, "N s/m");
+    }
+    if (const toml::node* v = t.get("drag")) {
+      m.drag = number(*v, path + ".drag", Range::kNonNegative, "N s/m");
+    }
+    if (const toml::node* v = t.get("friction")) {
+      m.friction = number(*v, path + ".friction", Range::kNonNegative);
+    }
+    if (const toml::node* v = t.get("tolerance")) m.tolerance = tolerance(*v, path + ".tolerance");
+    if (const toml::node* v = t.get("color")) {
+      m.color = vec3(*v, path + ".color", {}, Range::kUnit, "[r, g, b]").cast<float>();
+    }
+    world_.materials.push_back(std::move(m));
+  }
+
+  void read_block(const toml::table& t, const std::string& path) {
+    check_keys(t, path, kBlockKeys);
+    BlockDesc d;
+    if (const toml::node* v = t.get("name")) (void)string(*v, path + ".name");
+    d.material = material(t, path);
+    if (const toml::node* v = t.get("counts")) d.counts = counts(*v, path + ".counts");
+    if (const toml::node* v = t.get("spacing")) {
+      d.spacing = number(*v, path + ".spacing", Range::kPositive, "m");
+    }
+    if (const toml::node* v = t.get("radius")) {
+      d.radius = number(*v, path + ".radius", Range::kPositive, "m");
+    }
+    if (const toml::node* v = t.get("center")) d.center = vec3(*v, path + ".center", "m");
+    if (const toml::node* v = t.get("rotation")) {
+      d.rotation_deg = vec3(*v, path + ".rotation", "degrees", Range::kFinite, "[rx, ry, rz]");
+    }
+    if (const toml::node* v = t.get("velocity")) d.velocity = vec3(*v, path + ".velocity", "m/s");
+    if (const toml::node* v = t.get("fixed")) d.fixed = boolean(*v, path + ".fixed");
+    if (const toml::node* v = t.get("fixed_faces")) d.fixed_faces = faces(*v, path + ".fixed_faces");
+    if (const toml::node* v = t.get("fixed_boxes")) d.fixed_boxes = boxes(*v, path + ".fixed_boxes");
+    if (const toml::node* v = t.get("connect")) d.connect = boolean(*v, path + ".connect");
+    if (const toml::node* v = t.get("group")) d.group = group(*v, path + ".group");
+    count_objects(static_cast<long long>(d.counts[0]) * d.counts[1] * d.counts[2], t, path);
+    blocks_.push_back(BlockEntry{std::move(d)});
+  }
+
+  std::array<int, 3> counts(const toml::node& n, const std::string& path) const {
+    const std::string expected = "an array of 3 positive integers [nx, ny, nz]";
+    const toml::array* a = n.as_array();
+    if (a == nullptr || a->size() != 3) fail(n, path, "expected " + expected + ", got " + describe(n));
+    std::array<int, 3> c{};
+    for (int i = 0; i < 3; ++i) {
+      c[i] = static_cast<int>(integer(*a->get(i), indexed(path, i), 1, kMaxBlockObjects,
+                                      "a positive integer (at most " +
+                                          std::to_string(kMaxBlockObjects) + ")"));
+    }
+    // Each factor is at most kMaxBlockObjects, so checking after each product cannot overflow.
+    long long product = c[0];
+    for (int i = 1; i < 3 && product <= kMaxBlockObjects; ++i) product *= c[i];
+    if (product > kMaxBlockObjects) {
+      fail(n, path, std::to_string(c[0]) + " x " + std::to_string(c[1]) + " x " +
+                        std::to_string(c[2]) + " objects is more than the limit of " +
+                        std::to_string(kMaxBlockObjects) + " objects per block");
+    }
+    return c;
+  }
+
+  std::uint8_t faces(const toml::node& n, const std::string& path) const {
+    constexpr std::string_view kNames[] = {"-x", "+x", "-y", "+y", "-z", "+z"};
+    constexpr std::uint8_t kBits[] = {kFaceMinX, kFaceMaxX, kFaceMinY, kFaceMaxY, kFaceMinZ, kFaceMaxZ};
+    const toml::array* a = n.as_array();
+    if (a == nullptr) {
+      fail(n, path, "expected an array of face names such as [\"-x\", \"+z\"], got " + describe(n));
+    }
+    std::uint8_t bits = 0;
+    for (std::size_t i = 0; i < a->size(); ++i) bits |= kBits[choice(*a->get(i), indexed(path, i), kNames)];
+    return bits;
+  }
+
+  std::vector<Box> boxes(const toml::node& n, const std::string& path) const {
+    const toml::array* a = n.as_array();
+    if (a == nullptr) {
+      fail(n, path, "expected an array of tables {min = [x, y, z], max = [x, y, z]}, got " +
+                        describe(n));
+    }
+    std::vector<Box> out;
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const toml::node& e = *a->get(i);
+      const std::string box_path = indexed(path, i);
+      const toml::table* t = e.as_table();
+      if (t == nullptr) {
+        fail(e, box_path, "expected a table {min = [x, y, z], max = [x, y, z]}, got " + describe(e));
+      }
+      check_keys(*t, box_path, kBoxKeys);
+      Box b;
+      b.min = vec3(require(*t, "min", box_path, "an array of 3 numbers [x, y, z] (m)"),
+                   box_path + ".min", "m");
+      b.max = vec3(require(*t, "max", box_path, "an array of 3 numbers [x, y, z] (m)"),
+                   box_path + ".max", "m");
+      for (int k = 0; k < 3; ++k) {
+        if (b.min[k] > b.max[k]) {
+          fail(e, box_path, std::string("expected min <= max in every component, but min.") +
+                                "xyz"[k] + " = " + format_number(b.min[k]) + " > max." + "xyz"[k] +
+                                " = " + format_number(b.max[k]));
+        }
+      }
+      out.push_back(b);
+    }
+    return out;
+  }
+
+  void read_object(const toml::table& t, const std::string& path) {
+    check_keys(t, path, kObjectKeys);
+    ObjectEntry o;
+    o.position = vec3(require(t, "position", path, "an array of 3 numbers [x, y, z] (m)"),
+                      path + ".position", "m");
+    o.radius = number(require(t, "radius", path, "a number > 0 (m)"), path + ".radius",
+                      Range::kPositive, "m");
+    o.material = material(t, path);
+    if (const toml::node* v = t.get("velocity")) o.velocity = vec3(*v, path + ".velocity", "m/s");
+    if (const toml::node* v = t.get("mass")) {
+      o.mass = number(*v, path + ".mass", Range::kPositive, "kg");
+    } else {
+      const double diameter = 2.0 * o.radius;
+      o.mass = world_.materials[o.material].density * diameter * diameter * diameter;
+      if (!(o.mass > 0.0) || !std::isfinite(o.mass)) {
+        fail(t, path + ".mass", "the default mass density * (2 radius)^3 = " + format_number(o.mass) +
+                                    " kg is not a positive finite number; give mass explicitly");
+      }
+    }
+    if (const toml::node* v = t.get("fixed")) o.fixed = boolean(*v, path + ".fixed");
+    if (const toml::node* v = t.get("group")) o.group = group(*v, path + ".group");
+    count_objects(1, t, path);
+    objects_.push_back(o);
+  }
+
+  void read_connection(const toml::table& t, const std::string& path) {
+    check_keys(t, path, kConnectionKeys);
+    ConnectionEntry c;
+    const std::size_t count = objects_.size();
+    const auto index = [&](std::string_view key) -> Index {
+      const std::string expected =
+          count == 0 ? std::string("an index into the [[object]] list, but the scene has no [[object]]")
+                     : "an index into the [[object]] list in [0, " + std::to_string(count - 1) + "]";
+      const toml::node& n = require(t, key, path, expected);
+      const std::string key_path = path + "." + std::string(key);
+      if (count == 0) fail(n, key_path, "expected " + expected);
+      return static_cast<Index>(integer(n, key_path, 0, static_cast<long long>(count) - 1, expected));
+    };
+    c.a = index("a");
+    c.b = index("b");
+    if (c.a == c.b) {
+      fail(*t.get("b"), path + ".b",
+           "a and b are both " + std::to_string(c.a) + "; a connection joins two different objects");
+    }
+    const std::pair<Index, Index> pair = std::minmax(c.a, c.b);
+    const auto [it, inserted] = pairs_.emplace(pair, connections_.size());
+    if (!inserted) {
+      fail(t, path, "duplicate connection: [[object]] entries " + std::to_string(pair.first) + " and " +
+                        std::to_string(pair.second) + " are already joined by connection[" +
+                        std::to_string(it->second) + "]");
+    }
+    if (const toml::node* v = t.get("rest_length")) {
+      c.has_rest = true;
+      c.rest = number(*v, path + ".rest_length", Range::kNonNegative, "m");
+    }
+    if (const toml::node* v = t.get("stiffness")) {
+      c.has_stiffness = true;
+      c.stiffness = number(*v, path + ".stiffness", Range::kNonNegative, "N/m");
+    }
+    if (const toml::node* v = t.get("damping")) {
+      c.has_damping = true;
+      c.damping = number(*v, path + ".damping", Range::kNonNegative, "N s/m");
+    }
+    if (const toml::node* v = t.get("friction")) {
+      c.has_friction = true;
+      c.friction = number(*v, path + ".friction", Range::kNonNegative);
+    }
+    if (const toml::node* v = t.get("tolerance")) {
+      c.has_tolerance = true;
+      c.tolerance = tolerance(*v, path + ".tolerance");
+    }
+    connections_.push_back(c);
+  }
+
+  // ---- building ---------------------------------------------------------
+
+  World build() {
+    world_.objects.reserve(static_cast<std::size_t>(total_objects_));
+    for (const BlockEntry& b : blocks_) add_block(world_, b.desc);
+    const Index first = world_.objects.size();
+    for (const ObjectEntry& o : objects_) {
+      world_.objects.add(o.position, o.velocity, o.mass, o.radius, world_.materials[o.material],
+                         o.material, o.fixed, o.group);
+    }
+    for (const ConnectionEntry& c : connections_) {
+      const Index i = first + c.a;
+      const Index j = first + c.b;
+      const ContactParameters p = combine_contact(world_.objects, i, j);
+      const double rest =
+          c.has_rest ? c.rest : (world_.objects.position[i] - world_.objects.position[j]).norm();
+      world_.connections.add(i, j, rest, c.has_stiffness ? c.stiffness : p.stiffness,
+                             c.has_damping ? c.damping : p.damping,
+                             c.has_friction ? c.friction : p.friction,
+                             c.has_tolerance ? c.tolerance : p.tolerance, ConnectionKind::kExplicit);
+    }
+    return std::move(world_);
+  }
+
+  std::string source_;
+  World world_;
+  std::vector<BlockEntry> blocks_;
+  std::vector<ObjectEntry> objects_;
+  std::vector<ConnectionEntry> connections_;
+  std::map<std::pair<Index, Index>, std::size_t> pairs_;
+  long long total_objects_ = 0;
+};
+
+}  // namespace
+
+World load_scene_text(std::string_view text, const std::string& source) {
+  return SceneReader(source).read(text);
+}
+
+World load_scene_file(const std::string& path) {
+  std::FILE* file = std::fopen(path.c_str(), "rb");
+  if (file == nullptr) {
+    throw InputError("cannot open scene file '" + path + "': " + std::strerror(errno));
+  }
+  std::string text;
+  char buffer[1 << 16];
+  for (;;) {
+    const std::size_t n = std::fread(buffer, 1, sizeof buffer, file);
+    text.append(buffer, n);
+    if (n < sizeof buffer) break;
+  }
+  const bool failed = std::ferror(file) != 0;
+  const int error = errno;
+  std::fclose(file);
+  if (failed) throw InputError("cannot read scene file '" + path + "': " + std::strerror(error));
+  return load_scene_text(text, path);
+}
+
+World load_default_scene() { return load_scene_text(default_scene_text(), "<default scene>"); }
+
+}  // namespace sculpt
