@@ -81,21 +81,33 @@ class SphereTree {
   struct Node {
     double lo[3], hi[3];   // box of the spheres (centre +- radius) of the subtree
     double split;          // plane position along `axis`
+    double own_rmax;       // largest radius among the node's own spheres
     Index begin;           // first sphere of the subtree
     Index span_end;        // end of this node's own spheres (spanning or leaf)
     Index end;             // end of the subtree
     Index left;            // child indices; kNoIndex for a leaf
     Index right;
     std::uint8_t axis;
+    std::uint8_t sort_axis;  // own spheres sorted by centre along it (when sorted)
+    bool sorted;             // own spheres sorted (only for larger sets)
+  };
+  struct Bounds {            // sphere box and centre box of a range
+    double lo[3], hi[3], clo[3], chi[3];
+    void clear();
+    void add(const Sphere& s);
   };
 
-  Index build_node(Index begin, Index end, int depth);
-  void query_subtree(Index node, const Sphere& s, std::vector<SpherePair>& out) const;
+  Index build_node(Index begin, Index end, int depth, const Bounds& bounds);
+  void finish_own(Index node);
+  void query_own(const Node& node, const Sphere& s, std::vector<SpherePair>& out) const;
+  void query_group(Index node, const Index* group, Index count, Index* scratch,
+                   std::vector<SpherePair>& out) const;
 
   SphereTreeParams m_params;
   std::vector<Sphere> m_spheres;   // (n) packed spheres in tree order
   std::vector<Node> m_nodes;       // node pool
   std::vector<double> m_select;    // (n) scratch for the median selection
+  mutable std::vector<Index> m_group;  // scratch of find_pairs: filtered groups per level
   int m_depth = 0;
 };
 
