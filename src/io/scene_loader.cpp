@@ -180,6 +180,20 @@ bool before(const toml::source_position& a, const toml::source_position& b) {
   return a.line < b.line || (a.line == b.line && a.column < b.column);
 }
 
+/// For a key written at the top level: the header of the section it belongs
+/// to ("[world]", "[[block]]", ...), or empty when no section knows it.
+std::string section_of(std::string_view key) {
+  const auto has = [&](std::span<const std::string_view> keys) {
+    return std::find(keys.begin(), keys.end(), key) != keys.end();
+  };
+  if (has(kWorldKeys)) return "[world]";
+  if (has(kBlockKeys)) return "[[block]]";
+  if (has(kMaterialKeys)) return "[[material]]";
+  if (has(kObjectKeys)) return "[[object]]";
+  if (has(kConnectionKeys)) return "[[connection]]";
+  return {};
+}
+
 /// A block as read from the file.
 struct BlockEntry {
   BlockDesc desc;
@@ -275,8 +289,16 @@ class SceneReader {
     const std::string_view name = unknown->str();
     std::string what = "unknown key " + quote(name);
     const std::string_view suggestion = closest(name, known);
+    const std::string section = section_of(name);
     if (!suggestion.empty()) {
-      what += "; did you mean '" + std::string(suggestion) + "'?";
+      what += "; did you mean " + quote(suggestion) + "?";
+    } else if (!section.empty()) {
+      if (path.empty()) {
+        what += "; it is a key of " + section + ": write it after a " + section + " header";
+      } else {
+        what += "; it is a key of " + section + ", not of " + path +
+                " (a key belongs to the table of the last header above it)";
+      }
     } else {
       what += "; expected one of: " + join(known);
     }
@@ -369,8 +391,9 @@ class SceneReader {
     const auto* i = n.as_integer();
     if (i == nullptr) {
       std::string what = "expected " + expected + ", got " + describe(n);
-      if (const auto* f = n.as_floating_point(); f != nullptr && std::isfinite(f->get()) &&
-                                                 f->get() == std::floor(f->get())) {
+      if (const auto* f = n.as_floating_point();
+          f != nullptr && f->get() == std::floor(f->get()) && f->get() >= static_cast<double>(min) &&
+          f->get() <= static_cast<double>(max)) {
         what += " (write it without a decimal point)";
       }
       fail(n, path, what);
@@ -659,8 +682,8 @@ class SceneReader {
     const std::size_t count = objects_.size();
     const auto index = [&](std::string_view key) -> Index {
       const std::string expected =
-          count == 0 ? std::string("an index into the [[object]] list, but the scene has no [[object]]")
-                     : "an index into the [[object]] list in [0, " + std::to_string(count - 1) + "]";
+          count == 0 ? std::string("an integer index into the [[object]] list, but the scene has no [[object]]")
+                     : "an integer index into the [[object]] list in [0, " + std::to_string(count - 1) + "]";
       const toml::node& n = require(t, key, path, expected);
       const std::string key_path = path + "." + std::string(key);
       if (count == 0) fail(n, key_path, "expected " + expected);

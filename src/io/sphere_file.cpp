@@ -81,8 +81,8 @@ SphereSet read_sphere_file(const std::string& path) {
       const std::string_view field = line.substr(pos, field_end - pos);
       const std::size_t column = pos + 1;
       if (count == 4) {
-        fail(column, "too many fields: expected 4 numbers \"x y z r\", found more (" +
-                         quote_field(field) + " is field 5)");
+        fail(column, "too many fields: expected 4 numbers \"x y z r\", found a fifth field " +
+                         quote_field(field));
       }
       // from_chars rejects a leading '+'; accept it when a digit or '.' follows.
       std::string_view digits = field;
