@@ -12,3 +12,9 @@ sculpt_add_test(sphere_tree_test)
 sculpt_add_test(scene_test)
 target_compile_definitions(scene_test PRIVATE SCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 sculpt_add_test(sphere_file_test)
+sculpt_add_test(dynamics_test)
+
+# The command line, run as a user would run it.
+sculpt_add_test(cli_test)
+target_compile_definitions(cli_test PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>")
+add_dependencies(cli_test sculpt)

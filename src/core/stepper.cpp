@@ -162,6 +162,14 @@ void Stepper::force_phase(const World& world) {
     std::uint32_t broken = 0;
     for (Index c = begin; c < end; ++c) {
       const Index a = con.a[c], b = con.b[c];
+      if (obj.inv_mass[a] == 0.0 && obj.inv_mass[b] == 0.0) {
+        // Between two immovable objects (a wall, a held manipulator) a
+        // connection is inert: its force could move nothing, and rounding in
+        // its length must not break it.
+        m_keep[c] = 1;
+        m_conn_force[c].setZero();
+        continue;
+      }
       const Vec3 x = obj.position[a] - obj.position[b];
       const double length = x.norm();
       const double tension = con.stiffness[c] * (length - con.rest_length[c]);
@@ -176,7 +184,7 @@ void Stepper::force_phase(const World& world) {
         m_conn_force[c].setZero();
         continue;
       }
-      const Vec3 n = x / length;
+      const Vec3 n = x * (1.0 / length);
       const Vec3 w = obj.velocity[a] - obj.velocity[b];
       const double w_n = w.dot(n);
       const double normal = -tension - con.damping[c] * w_n;  // spring + damping, along n

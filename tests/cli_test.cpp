@@ -1,0 +1,143 @@
+// The command line as a user meets it: exit codes and messages of `sculpt`
+// for good and bad input. SCULPT_BINARY is the path of the built executable.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "check.h"
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string out;  // stdout and stderr together
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = std::string(SCULPT_BINARY) + " " + args + " 2>&1";
+  Result r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  char buf[4096];
+  std::size_t got;
+  while ((got = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.out.append(buf, got);
+  const int raw = pclose(pipe);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
+  return r;
+}
+
+bool contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+void write_file(const std::string& path, const std::string& text) {
+  std::ofstream(path) << text;
+}
+
+#define CHECK_CONTAINS(text, part)                                              \
+  do {                                                                          \
+    CHECK(contains(text, part));                                                \
+    if (!contains(text, part)) std::fprintf(stderr, "  output was:\n%s\n", (text).c_str()); \
+  } while (0)
+
+void test_version_and_help() {
+  Result r = run("--version");
+  CHECK(r.status == 0);
+  CHECK_CONTAINS(r.out, "sculpt ");
+  r = run("run --help");
+  CHECK(r.status == 0);
+  CHECK_CONTAINS(r.out, "--steps");
+  r = run("pairs --help");
+  CHECK(r.status == 0);
+  CHECK_CONTAINS(r.out, "--leaf-size");
+}
+
+void test_run_default_scene() {
+  const Result r = run("run --steps 200 --threads 2 --state-out cli_state.csv");
+  CHECK(r.status == 0);
+  CHECK_CONTAINS(r.out, "objects: 587");
+  CHECK_CONTAINS(r.out, "steps: 200");
+  CHECK_CONTAINS(r.out, "ratio simulated/real:");
+  CHECK_CONTAINS(r.out, "connections created:");
+  std::ifstream csv("cli_state.csv");
+  std::string line;
+  int lines = 0;
+  std::getline(csv, line);
+  CHECK(line == "id,x,y,z,vx,vy,vz");
+  while (std::getline(csv, line)) ++lines;
+  CHECK(lines == 587);
+}
+
+void test_bad_command_lines() {
+  Result r = run("run --steps abc");
+  CHECK(r.status == 2);
+  CHECK_CONTAINS(r.out, "--steps");
+  r = run("run --dt -1");
+  CHECK(r.status == 2);
+  CHECK_CONTAINS(r.out, "positive number of seconds");
+  r = run("run --threads 0");
+  CHECK(r.status == 2);
+  CHECK_CONTAINS(r.out, "--threads");
+  r = run("run --vicinity octree");
+  CHECK(r.status == 2);
+  CHECK_CONTAINS(r.out, "octree");
+  r = run("run --steps 10 --duration 1");
+  CHECK(r.status == 2);
+  r = run("run no_such_scene.toml");
+  CHECK(r.status == 2);
+  CHECK_CONTAINS(r.out, "no_such_scene.toml");
+  r = run("frobnicate");
+  CHECK(r.status == 2);
+}
+
+void test_bad_scene_file() {
+  write_file("cli_bad.toml", "[world]\ndt = \"auto\"\n\n[[material]]\nname = \"m\"\nstifness = 3.0\n");
+  const Result r = run("run cli_bad.toml --steps 1");
+  CHECK(r.status == 1);
+  CHECK_CONTAINS(r.out, "cli_bad.toml:6");
+  CHECK_CONTAINS(r.out, "stifness");
+}
+
+void test_pairs() {
+  write_file("cli_spheres.txt",
+             "# three spheres in a row, one far away\n"
+             "0 0 0 0.6\n1 0 0 0.6  # touches the first and the third\n2 0 0 0.6\n\n"
+             "10 10 10 1\n");
+  for (const char* method : {"half", "median", "brute"}) {
+    const Result r = run(std::string("pairs cli_spheres.txt --list --repeat 3 --vicinity ") + method);
+    CHECK(r.status == 0);
+    CHECK_CONTAINS(r.out, "n: 4");
+    CHECK_CONTAINS(r.out, "pairs: 2");
+    CHECK_CONTAINS(r.out, "median: ");
+    CHECK_CONTAINS(r.out, "\n0 1\n1 2\n");
+  }
+  write_file("cli_bad_spheres.txt", "0 0 0 1\n1 2 x 1\n");
+  const Result r = run("pairs cli_bad_spheres.txt");
+  CHECK(r.status == 1);
+  CHECK_CONTAINS(r.out, "cli_bad_spheres.txt:2");
+}
+
+void test_divergence_is_reported() {
+  // A time step far above the stability limit: the run stops with a message
+  // that names the cause, instead of printing NaN.
+  const Result r = run("run --dt 0.01 --steps 2000 --threads 1");
+  CHECK(r.status == 1);
+  CHECK_CONTAINS(r.out, "diverged");
+  CHECK_CONTAINS(r.out, "--dt");
+  CHECK(!contains(r.out, "nan"));
+}
+
+}  // namespace
+
+int main() {
+  RUN_TEST(test_version_and_help);
+  RUN_TEST(test_run_default_scene);
+  RUN_TEST(test_bad_command_lines);
+  RUN_TEST(test_bad_scene_file);
+  RUN_TEST(test_pairs);
+  RUN_TEST(test_divergence_is_reported);
+  return check_exit_code();
+}
