@@ -28,6 +28,13 @@ double seconds_since(Clock::time_point start) {
 constexpr double kConnectionHeadroom = 0.5;
 constexpr std::size_t kConnectionSlack = 4096;
 
+// An adjacency entry is a connection index with two flag bits: the object is
+// the connection's b (it receives the negated force), and the connection is a
+// contact. Connection indices stay below 2^30.
+constexpr Index kAdjSecond = Index{1} << 31;
+constexpr Index kAdjContact = Index{1} << 30;
+constexpr Index kAdjIndexMask = kAdjContact - 1;
+
 }  // namespace
 
 Stepper::Stepper(int thread_count) : m_pool(std::max(thread_count, 1)) {
@@ -91,9 +98,10 @@ void Stepper::rebuild_adjacency(const World& world) {
   m_adj_other.resize(m_adj.size());
   for (Index c = 0; c < con.size(); ++c) {
     const Index a = con.a[c], b = con.b[c];
-    m_adj[m_adj_cursor[a]] = c;
+    const Index contact = con.kind[c] == ConnectionKind::kContact ? kAdjContact : 0;
+    m_adj[m_adj_cursor[a]] = c | contact;
     m_adj_other[m_adj_cursor[a]++] = b;
-    m_adj[m_adj_cursor[b]] = c;
+    m_adj[m_adj_cursor[b]] = c | contact | kAdjSecond;
     m_adj_other[m_adj_cursor[b]++] = a;
   }
   m_adjacency_valid = true;
@@ -208,10 +216,15 @@ void Stepper::force_phase(const World& world) {
       Vec3 f = obj.mass[i] * g - obj.drag[i] * obj.velocity[i];
       Vec3 contact = Vec3::Zero();
       for (Index k = m_adj_offset[i]; k < m_adj_offset[i + 1]; ++k) {
-        const Index c = m_adj[k];
-        const Vec3 fc = con.a[c] == i ? m_conn_force[c] : Vec3(-m_conn_force[c]);
-        f += fc;
-        if (con.kind[c] == ConnectionKind::kContact) contact += fc;
+        const Index entry = m_adj[k];
+        const Vec3& fc = m_conn_force[entry & kAdjIndexMask];
+        if (entry & kAdjSecond) {
+          f -= fc;
+          if (entry & kAdjContact) contact -= fc;
+        } else {
+          f += fc;
+          if (entry & kAdjContact) contact += fc;
+        }
       }
       m_force[i] = f;
       m_contact_force[i] = contact;
