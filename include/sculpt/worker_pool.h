@@ -1,16 +1,23 @@
 // A persistent pool of worker threads for the step's parallel phases.
 //
-// Threads are started once and sleep between jobs; a job is a function called
-// with task indices 0..task_count-1, spread over the workers and the calling
-// thread, which also works. run() returns when every task has finished.
+// Threads are started once. A job is a function called with task indices
+// 0..task_count-1, spread over the workers and the calling thread, which also
+// works; run() returns when every task has finished. Jobs come every few
+// tens of microseconds during a simulation, so an idle worker spins briefly
+// (with a pause instruction) before it sleeps on a condition variable; waking
+// a sleeping thread costs more than a small job.
+//
 // Results never depend on which thread ran a task: each task writes only its
 // own range or its own buffer (docs/architecture.md, "Determinism").
 //
-// Threading: run() must be called from one thread at a time.
+// Threading: run() must be called from one thread at a time, and a task must
+// not call run() itself. run() allocates nothing.
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <cstddef>
+#include <cstdint>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -29,7 +36,6 @@ class WorkerPool {
   int thread_count() const { return static_cast<int>(m_threads.size()) + 1; }
 
   /// Calls task(t) for t = 0..task_count-1 and waits for all of them.
-  /// `task` must not call run() itself. Allocates nothing.
   template <class Task>
   void run(int task_count, const Task& task) {
     run_erased(task_count, &call_task<Task>, &task);
@@ -61,19 +67,22 @@ class WorkerPool {
   }
   void run_erased(int task_count, TaskFn fn, const void* context);
   void worker_main();
-  void work_on_current_job();
+  // Claims and runs tasks of the job of generation `generation` until none is left.
+  void work_on(std::uint32_t generation);
 
   std::vector<std::thread> m_threads;
-  std::mutex m_mutex;
+  // The current job: published before m_state, read after it.
+  std::atomic<TaskFn> m_task{nullptr};
+  std::atomic<const void*> m_context{nullptr};
+  std::atomic<int> m_task_count{0};
+  // High 32 bits: job generation; low 32 bits: next unclaimed task. One word,
+  // so a task can only be claimed for the job it belongs to.
+  std::atomic<std::uint64_t> m_state{0};
+  std::atomic<int> m_unfinished{0};
+  std::atomic<bool> m_stop{false};
+  std::mutex m_mutex;  // guards sleeping only
   std::condition_variable m_wake;
-  std::condition_variable m_done;
-  TaskFn m_task = nullptr;  // the current job, or null
-  const void* m_context = nullptr;
-  int m_task_count = 0;
-  int m_next_task = 0;
-  int m_unfinished = 0;
-  unsigned m_generation = 0;  // bumped once per job
-  bool m_stop = false;
+  int m_sleepers = 0;
 };
 
 }  // namespace sculpt

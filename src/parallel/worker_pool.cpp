@@ -1,9 +1,26 @@
-// Persistent worker threads: started once, woken per job, joined at the end.
+// Persistent worker threads: started once, spinning briefly then sleeping
+// between jobs, joined at the end.
 #include <sculpt/worker_pool.h>
 
 #include <algorithm>
+#include <chrono>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define SCULPT_PAUSE() _mm_pause()
+#else
+#define SCULPT_PAUSE() std::this_thread::yield()
+#endif
 
 namespace sculpt {
+
+namespace {
+// How long an idle worker spins before it sleeps (a step of a small scene
+// takes a few tens of microseconds; waking from sleep takes about as long).
+constexpr auto kSpinTime = std::chrono::microseconds(200);
+
+std::uint32_t generation_of(std::uint64_t state) { return static_cast<std::uint32_t>(state >> 32); }
+}  // namespace
 
 WorkerPool::WorkerPool(int thread_count) {
   const int workers = std::max(thread_count, 1) - 1;
@@ -14,14 +31,14 @@ WorkerPool::WorkerPool(int thread_count) {
 WorkerPool::~WorkerPool() {
   {
     std::lock_guard<std::mutex> lock(m_mutex);
-    m_stop = true;
+    m_stop.store(true);
   }
   m_wake.notify_all();
   for (std::thread& t : m_threads) t.join();
 }
 
 int WorkerPool::hardware_threads() {
-  return std::max(1u, std::thread::hardware_concurrency());
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
 
 void WorkerPool::run_erased(int task_count, TaskFn fn, const void* context) {
@@ -30,56 +47,60 @@ void WorkerPool::run_erased(int task_count, TaskFn fn, const void* context) {
     for (int t = 0; t < task_count; ++t) fn(context, t);
     return;
   }
+  // Publish the job, then open it by moving to the next generation.
+  m_task.store(fn, std::memory_order_relaxed);
+  m_context.store(context, std::memory_order_relaxed);
+  m_task_count.store(task_count, std::memory_order_relaxed);
+  m_unfinished.store(task_count, std::memory_order_relaxed);
+  const std::uint32_t generation = generation_of(m_state.load(std::memory_order_relaxed)) + 1;
+  m_state.store(static_cast<std::uint64_t>(generation) << 32, std::memory_order_release);
   {
     std::lock_guard<std::mutex> lock(m_mutex);
-    m_task = fn;
-    m_context = context;
-    m_task_count = task_count;
-    m_next_task = 0;
-    m_unfinished = task_count;
-    ++m_generation;
+    if (m_sleepers > 0) m_wake.notify_all();
   }
-  m_wake.notify_all();
-  work_on_current_job();
-  std::unique_lock<std::mutex> lock(m_mutex);
-  m_done.wait(lock, [this] { return m_unfinished == 0; });
-  m_task = nullptr;
+  work_on(generation);
+  // Wait for the tasks other threads took.
+  while (m_unfinished.load(std::memory_order_acquire) != 0) SCULPT_PAUSE();
 }
 
-void WorkerPool::work_on_current_job() {
-  // Take tasks one at a time until none are left; which thread runs which
-  // task does not matter, since every task writes only its own output.
+void WorkerPool::work_on(std::uint32_t generation) {
   for (;;) {
-    int t;
-    TaskFn fn;
-    const void* context;
-    {
-      std::lock_guard<std::mutex> lock(m_mutex);
-      if (m_task == nullptr || m_next_task >= m_task_count) return;
-      t = m_next_task++;
-      fn = m_task;
-      context = m_context;
-    }
+    std::uint64_t state = m_state.load(std::memory_order_acquire);
+    if (generation_of(state) != generation) return;
+    const int count = m_task_count.load(std::memory_order_relaxed);
+    const TaskFn fn = m_task.load(std::memory_order_relaxed);
+    const void* context = m_context.load(std::memory_order_relaxed);
+    const int t = static_cast<int>(state & 0xffffffffu);
+    if (t >= count) return;
+    // Claim task t of this generation; fails if another thread took it or a
+    // new job began, in which case look again.
+    if (!m_state.compare_exchange_weak(state, state + 1, std::memory_order_acq_rel)) continue;
     fn(context, t);
-    bool last;
-    {
-      std::lock_guard<std::mutex> lock(m_mutex);
-      last = --m_unfinished == 0;
-    }
-    if (last) m_done.notify_all();
+    m_unfinished.fetch_sub(1, std::memory_order_acq_rel);
   }
 }
 
 void WorkerPool::worker_main() {
-  unsigned seen = 0;
+  std::uint32_t seen = 0;
   for (;;) {
-    {
-      std::unique_lock<std::mutex> lock(m_mutex);
-      m_wake.wait(lock, [&] { return m_stop || m_generation != seen; });
-      if (m_stop) return;
-      seen = m_generation;
+    // Spin a while for the next job, then sleep until one comes.
+    const auto spin_until = std::chrono::steady_clock::now() + kSpinTime;
+    std::uint32_t generation = generation_of(m_state.load(std::memory_order_acquire));
+    while (generation == seen && !m_stop.load(std::memory_order_relaxed)) {
+      if (std::chrono::steady_clock::now() > spin_until) {
+        std::unique_lock<std::mutex> lock(m_mutex);
+        ++m_sleepers;
+        m_wake.wait(lock, [&] {
+          return m_stop.load() || generation_of(m_state.load(std::memory_order_acquire)) != seen;
+        });
+        --m_sleepers;
+      }
+      for (int k = 0; k < 64; ++k) SCULPT_PAUSE();
+      generation = generation_of(m_state.load(std::memory_order_acquire));
     }
-    work_on_current_job();
+    if (m_stop.load()) return;
+    seen = generation;
+    work_on(generation);
   }
 }
 
