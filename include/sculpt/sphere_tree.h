@@ -15,8 +15,11 @@
 // built so far and are reused: after the first build of a given size, build()
 // and find_pairs() allocate nothing (the paper's node pool).
 //
-// Threading: build() and find_pairs() are not thread-safe on one tree; const
-// member functions are safe from any thread once build() has returned.
+// Threading: build() must not run concurrently with anything else on the same
+// tree. find_pairs() and the other const member functions keep no state in the
+// tree (find_pairs works on its own stack: a fixed-size pair buffer and one
+// 64-bit mask per level), so several threads may call them at the same time on
+// one built tree, each appending to its own vector.
 #pragma once
 
 #include <sculpt/types.h>
@@ -73,41 +76,42 @@ class SphereTree {
   int depth() const { return m_depth; }
 
  private:
-  struct Sphere {  // packed copy, in tree order
-    double c[3];    // centre
-    double r;       // radius
-    Index id;       // index in the caller's arrays
+  struct Sphere {    // packed copy (32 B); the caller's index is in a parallel array
+    double c[3];     // centre
+    double r;        // radius
   };
   struct Node {
-    double lo[3], hi[3];   // box of the spheres (centre +- radius) of the subtree
-    double split;          // plane position along `axis`
-    double own_rmax;       // largest radius among the node's own spheres
-    Index begin;           // first sphere of the subtree
-    Index span_end;        // end of this node's own spheres (spanning or leaf)
-    Index end;             // end of the subtree
-    Index left;            // child indices; kNoIndex for a leaf
-    Index right;
-    std::uint8_t axis;
+    // Box reached by the subtree's spheres: |c - mid| < half on every axis,
+    // from the box of centres grown by the largest radius and the slack.
+    double mid[3], half[3];
+    double own_rmax;         // largest radius among the node's own spheres
+    Index begin;             // first sphere of the subtree (in m_spheres)
+    Index own_end;           // end of this node's own spheres (spanning, or a leaf's)
+    Index end;               // end of the subtree
+    Index left, right;       // children; kNoIndex when absent
     std::uint8_t sort_axis;  // own spheres sorted by centre along it (when sorted)
-    bool sorted;             // own spheres sorted (only for larger sets)
+    bool sorted;             // own spheres sorted (only larger sets)
   };
-  struct Bounds {            // sphere box and centre box of a range
-    double lo[3], hi[3], clo[3], chi[3];
-    void clear();
-    void add(const Sphere& s);
+  struct Bounds {            // box of the centres and largest radius of a range
+    double lo[3], hi[3], rmax;
   };
+  struct Search;             // the pair search (find_pairs), in the .cpp
 
-  Index build_node(Index begin, Index end, int depth, const Bounds& bounds);
-  void finish_own(Index node);
-  void query_own(const Node& node, const Sphere& s, std::vector<SpherePair>& out) const;
-  void query_group(Index node, const Index* group, Index count, Index* scratch,
-                   std::vector<SpherePair>& out) const;
+  Index build_node(int buf, Index lo, Index hi, Index fin, int depth, const Bounds& bounds);
+  void finish_own(Node& node, int split_axis, int buf, Index lo);
 
   SphereTreeParams m_params;
-  std::vector<Sphere> m_spheres;   // (n) packed spheres in tree order
-  std::vector<Node> m_nodes;       // node pool
-  std::vector<double> m_select;    // (n) scratch for the median selection
-  mutable std::vector<Index> m_group;  // scratch of find_pairs: filtered groups per level
+  // Buffers only grow (never shrink), so a rebuild of a size seen before
+  // allocates nothing; m_count is the number of spheres of the last build.
+  std::vector<Sphere> m_spheres;    // (n) spheres in tree order
+  std::vector<Index> m_ids;         // (n) the caller's index of each sphere of m_spheres
+  std::vector<Sphere> m_work[2];    // (n) ping-pong buffers of the partition
+  std::vector<Index> m_work_ids[2];
+  std::vector<double> m_select;     // (n) scratch for the median selection
+  std::vector<std::pair<double, Index>> m_keys;  // scratch for sorting own sets
+  std::vector<Node> m_nodes;        // node pool
+  std::size_t m_count = 0;
+  double m_slack = 0.0;             // rounding allowance of the plane and box tests
   int m_depth = 0;
 };
 

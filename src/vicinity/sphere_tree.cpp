@@ -1,255 +1,401 @@
-// BSP sphere tree: build by three-way partition, self-join by node.
+// BSP sphere tree: build by out-of-place three-way partition, self-join by node.
 //
-// Build. A node owns the range [begin, end) of the packed sphere array. It
-// computes the box of its spheres and of their centres, picks the split
-// plane (axis cycling with depth; an axis along which all centres agree is
-// skipped), and partitions its range into [spanning | left | right] in one
-// pass. Left spheres satisfy c + r <= split, right ones c - r >= split, so
-// no left sphere can strictly intersect a right one. The children are built
-// on the left and right sub-ranges.
+// Build. A node owns a range of spheres. From the box of their centres (and
+// their largest radius) it picks the split plane (axis cycling with depth; an
+// axis along which all centres agree is skipped) and distributes the range in
+// one branch-free pass: spanning spheres go straight to their final place in
+// m_spheres, left and right ones to the two ends of the same range in the
+// other ping-pong buffer, where the children pick them up. Left spheres end at
+// least a slack before the plane (c + r <= split - slack), right ones start a
+// slack after it, so no left sphere can intersect a right one even with the
+// rounding of the intersection test. In m_spheres every subtree is one
+// contiguous range: the node's own spheres, then its left, then its right
+// subtree.
 //
-// Pairs. For every node: the pairs among its own spheres, then each own
-// sphere against the two subtrees (descending only where its extent reaches
-// across the child planes and boxes). A pair is thus found at the highest
-// node holding one of its spheres, and only there.
+// Pairs. For every node: the pairs among its own spheres, then its own
+// spheres against the two subtrees. The own spheres go down a subtree in
+// groups of up to 64, one bit each: at every node the group is filtered by
+// the node's box, the survivors are tested against the node's own spheres and
+// passed on to the children; a small subtree is scanned flat instead. A pair is
+// thus found at the highest node holding one of its spheres, and only there.
+// Larger own sets are sorted along one axis so that a query scans a window.
+// Every loop that tests spheres is branch-free: the pair is written to a
+// buffer on the stack and the count advances by the test's result.
 #include <sculpt/sphere_tree.h>
 
 #include <algorithm>
+#include <bit>
 #include <cassert>
+#include <cmath>
 #include <limits>
 
 namespace sculpt {
 
 namespace {
 
-// The query stack holds at most depth + 1 nodes; 128 levels is far more than
-// any real input reaches (a balanced tree of 10^9 spheres is 30 deep).
+// The build recursion is at most this deep; a balanced tree of 10^9 spheres
+// is 30 deep.
 constexpr int kMaxDepth = 128;
 // Own sphere sets larger than this are sorted for windowed queries.
-constexpr Index kSortThreshold = 8;
+constexpr Index kSortThreshold = 16;
+// A subtree of at most this many spheres is tested flat (no boxes, no
+// descent): cheaper than filtering the group at each of its nodes.
+constexpr Index kFlatSize = 16;
+// Relative rounding allowance: a sphere within this fraction of the scene's
+// coordinate scale of a split plane counts as spanning it, and boxes are grown
+// by as much, so that no filter drops a pair that the exact test
+// (distance^2 < (ra + rb)^2 in doubles) would accept. ~4500 ulps: far above
+// the few ulps of rounding, far below any sphere size that matters.
+constexpr double kSlack = 1e-12;
+
+// Pairs are collected on the stack and appended to the caller's vector in
+// bulk, so that the test loops store unconditionally and advance the count by
+// the result of the test (no branch on it).
+constexpr unsigned kBufferSize = 1024;
+constexpr Index kBlock = 256;  // most tests between two room checks (< kBufferSize)
+
+struct PairBuffer {
+  explicit PairBuffer(std::vector<SpherePair>& o) : out(o) {}
+  ~PairBuffer() { flush(); }
+  // Makes room for `k` <= kBlock more pairs.
+  void room(Index k) {
+    if (n + k > kBufferSize) flush();
+  }
+  void flush() {
+    out.insert(out.end(), buf, buf + n);
+    n = 0;
+  }
+  std::vector<SpherePair>& out;
+  unsigned n = 0;
+  SpherePair buf[kBufferSize];
+};
 
 inline bool intersect(const double* ca, double ra, const double* cb, double rb) {
+  // The formula of spheres_intersect() (same operations, same rounding).
   const double dx = ca[0] - cb[0], dy = ca[1] - cb[1], dz = ca[2] - cb[2];
   const double s = ra + rb;
   return dx * dx + dy * dy + dz * dz < s * s;
 }
 
-inline void emit(Index i, Index j, std::vector<SpherePair>& out) {
-  out.emplace_back(std::min(i, j), std::max(i, j));
-}
-
 }  // namespace
 
-void SphereTree::Bounds::clear() {
-  for (int a = 0; a < 3; ++a) {
-    lo[a] = clo[a] = std::numeric_limits<double>::infinity();
-    hi[a] = chi[a] = -std::numeric_limits<double>::infinity();
-  }
-}
-
-void SphereTree::Bounds::add(const Sphere& s) {
-  for (int a = 0; a < 3; ++a) {
-    lo[a] = std::min(lo[a], s.c[a] - s.r);
-    hi[a] = std::max(hi[a], s.c[a] + s.r);
-    clo[a] = std::min(clo[a], s.c[a]);
-    chi[a] = std::max(chi[a], s.c[a]);
-  }
-}
+// ---------------------------------------------------------------- build
 
 void SphereTree::build(std::span<const Vec3> centers, std::span<const double> radii) {
   assert(centers.size() == radii.size());
   const std::size_t n = centers.size();
-  m_spheres.resize(n);
-  Bounds bounds;
-  bounds.clear();
-  for (std::size_t i = 0; i < n; ++i) {
-    m_spheres[i] = Sphere{{centers[i].x(), centers[i].y(), centers[i].z()}, radii[i],
-                          static_cast<Index>(i)};
-    bounds.add(m_spheres[i]);
+  // Grow only: resize() down and up again would rewrite every element.
+  auto grow = [n](auto& v) {
+    if (v.size() < n) v.resize(n);
+  };
+  grow(m_spheres);
+  grow(m_ids);
+  for (int b = 0; b < 2; ++b) {
+    grow(m_work[b]);
+    grow(m_work_ids[b]);
   }
-  if (m_params.split == SplitRule::kMedian) m_select.resize(n);
+  if (m_params.split == SplitRule::kMedian) grow(m_select);
+  m_count = n;
   m_nodes.clear();
   m_depth = 0;
-  if (n > 0) build_node(0, static_cast<Index>(n), 0, bounds);
+  if (n == 0) return;
+
+  Bounds bounds;
+  for (int a = 0; a < 3; ++a) {
+    bounds.lo[a] = std::numeric_limits<double>::infinity();
+    bounds.hi[a] = -std::numeric_limits<double>::infinity();
+  }
+  bounds.rmax = 0.0;
+  Sphere* work = m_work[0].data();
+  Index* ids = m_work_ids[0].data();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Sphere s{{centers[i].x(), centers[i].y(), centers[i].z()}, radii[i]};
+    work[i] = s;
+    ids[i] = static_cast<Index>(i);
+    for (int a = 0; a < 3; ++a) {
+      bounds.lo[a] = std::min(bounds.lo[a], s.c[a]);
+      bounds.hi[a] = std::max(bounds.hi[a], s.c[a]);
+    }
+    bounds.rmax = std::max(bounds.rmax, s.r);
+  }
+  double scale = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    scale = std::max({scale, std::abs(bounds.lo[a]), std::abs(bounds.hi[a])});
+  }
+  m_slack = kSlack * (scale + bounds.rmax);
+  build_node(0, 0, static_cast<Index>(n), 0, 0, bounds);
 }
 
-Index SphereTree::build_node(Index begin, Index end, int depth, const Bounds& bounds) {
+namespace {
+
+template <class SphereT, class BoundsT>
+void range_bounds(const SphereT* s, Index count, BoundsT& b) {
+  // Centre box and largest radius only (not the boxes of the spheres): the
+  // node box grows the centre box by the largest radius, which is all the
+  // group filter needs and a third of the work.
+  double lo0 = s[0].c[0], lo1 = s[0].c[1], lo2 = s[0].c[2];
+  double hi0 = lo0, hi1 = lo1, hi2 = lo2, rmax = s[0].r;
+  for (Index k = 1; k < count; ++k) {
+    lo0 = std::min(lo0, s[k].c[0]);
+    hi0 = std::max(hi0, s[k].c[0]);
+    lo1 = std::min(lo1, s[k].c[1]);
+    hi1 = std::max(hi1, s[k].c[1]);
+    lo2 = std::min(lo2, s[k].c[2]);
+    hi2 = std::max(hi2, s[k].c[2]);
+    rmax = std::max(rmax, s[k].r);
+  }
+  b.lo[0] = lo0, b.lo[1] = lo1, b.lo[2] = lo2;
+  b.hi[0] = hi0, b.hi[1] = hi1, b.hi[2] = hi2;
+  b.rmax = rmax;
+}
+
+}  // namespace
+
+// Builds the subtree of the spheres m_work[buf][lo, hi), whose final place is
+// m_spheres[fin, fin + hi - lo). `bounds` are those of the range.
+Index SphereTree::build_node(int buf, Index lo, Index hi, Index fin, int depth,
+                             const Bounds& bounds) {
   const Index id = static_cast<Index>(m_nodes.size());
   m_nodes.emplace_back();
   m_depth = std::max(m_depth, depth + 1);
+  const Index count = hi - lo;
   {
     Node& node = m_nodes[id];
     for (int a = 0; a < 3; ++a) {
-      node.lo[a] = bounds.lo[a];
-      node.hi[a] = bounds.hi[a];
+      node.mid[a] = 0.5 * (bounds.lo[a] + bounds.hi[a]);
+      node.half[a] = 0.5 * (bounds.hi[a] - bounds.lo[a]) + bounds.rmax + m_slack;
     }
-    node.begin = begin;
-    node.end = end;
-    node.span_end = end;
+    node.begin = fin;
+    node.end = fin + count;
+    node.own_end = node.end;
     node.left = node.right = kNoIndex;
-    node.axis = 0;
-    node.split = 0.0;
   }
+  const Sphere* src = m_work[buf].data();
+  const Index* src_ids = m_work_ids[buf].data();
 
   // The split axis: cycle with depth, skipping axes along which all centres
   // agree. A leaf: few spheres, the depth limit, or all centres at one point.
   int axis = depth % 3;
   int tries = 0;
-  while (!(bounds.chi[axis] > bounds.clo[axis]) && tries < 3) {
+  while (!(bounds.hi[axis] > bounds.lo[axis]) && tries < 3) {
     axis = (axis + 1) % 3;
     ++tries;
   }
-  const bool leaf = end - begin <= static_cast<Index>(std::max(m_params.leaf_size, 1)) ||
+  const bool leaf = count <= static_cast<Index>(std::max(m_params.leaf_size, 1)) ||
                     depth + 1 >= std::clamp(m_params.max_depth, 1, kMaxDepth) || tries == 3;
   if (leaf) {
-    finish_own(id);
+    std::copy(src + lo, src + hi, m_spheres.begin() + fin);
+    std::copy(src_ids + lo, src_ids + hi, m_ids.begin() + fin);
+    finish_own(m_nodes[id], -1, buf, lo);
     return id;
   }
 
   // The split plane.
   double split;
   if (m_params.split == SplitRule::kHalf) {
-    split = 0.5 * (bounds.clo[axis] + bounds.chi[axis]);
+    split = 0.5 * (bounds.lo[axis] + bounds.hi[axis]);
   } else {
-    const Index count = end - begin;
-    double* values = m_select.data() + begin;
-    for (Index k = 0; k < count; ++k) values[k] = m_spheres[begin + k].c[axis];
+    double* values = m_select.data() + lo;
+    for (Index k = 0; k < count; ++k) values[k] = src[lo + k].c[axis];
     std::nth_element(values, values + count / 2, values + count);
     split = values[count / 2];
   }
 
-  // Three-way partition into [spanning | left | right] (Dutch national
-  // flag), collecting the children's bounds on the way.
-  Bounds left_bounds, right_bounds;
-  left_bounds.clear();
-  right_bounds.clear();
-  Index span_end = begin, scan = begin, right_begin = end;
-  while (scan < right_begin) {
-    const Sphere& s = m_spheres[scan];
-    if (s.c[axis] + s.r <= split) {
-      left_bounds.add(s);
-      ++scan;
-    } else if (s.c[axis] - s.r >= split) {
-      right_bounds.add(s);
-      std::swap(m_spheres[scan], m_spheres[--right_begin]);
-    } else {
-      std::swap(m_spheres[scan++], m_spheres[span_end++]);
-    }
+  // Distribute: own spheres to m_spheres[fin...], left ones to the front of
+  // dst[lo, hi), right ones to its back (in reverse order). Every sphere is
+  // stored at the next own slot and at the next left or right slot; only the
+  // counter of its class advances, so the other store is overwritten later
+  // (by the next sphere of that class, or by the children's output).
+  Sphere* dst = m_work[buf ^ 1].data();
+  Index* dst_ids = m_work_ids[buf ^ 1].data();
+  Sphere* own = m_spheres.data() + fin;
+  Index* own_ids = m_ids.data() + fin;
+  const double left_limit = split - m_slack, right_limit = split + m_slack;
+  Index n_own = 0, n_left = 0, n_right = 0;
+  for (Index k = lo; k < hi; ++k) {
+    const Sphere s = src[k];
+    const Index sid = src_ids[k];
+    const bool is_left = s.c[axis] + s.r <= left_limit;
+    const bool is_right = s.c[axis] - s.r >= right_limit;
+    own[n_own] = s;
+    own_ids[n_own] = sid;
+    const Index slot = is_left ? lo + n_left : hi - 1 - n_right;
+    dst[slot] = s;
+    dst_ids[slot] = sid;
+    n_own += !(is_left | is_right);
+    n_left += is_left;
+    n_right += is_right;
   }
+  m_nodes[id].own_end = fin + n_own;
+  finish_own(m_nodes[id], axis, buf, lo);
 
-  {
-    Node& node = m_nodes[id];
-    node.axis = static_cast<std::uint8_t>(axis);
-    node.split = split;
-    node.span_end = span_end;
-  }
-  finish_own(id);
-  if (right_begin > span_end) {
-    const Index left = build_node(span_end, right_begin, depth + 1, left_bounds);
+  if (n_left > 0) {
+    Bounds b;
+    range_bounds(dst + lo, n_left, b);
+    const Index left = build_node(buf ^ 1, lo, lo + n_left, fin + n_own, depth + 1, b);
     m_nodes[id].left = left;
   }
-  if (end > right_begin) {
-    const Index right = build_node(right_begin, end, depth + 1, right_bounds);
+  if (n_right > 0) {
+    Bounds b;
+    range_bounds(dst + hi - n_right, n_right, b);
+    const Index right =
+        build_node(buf ^ 1, hi - n_right, hi, fin + n_own + n_left, depth + 1, b);
     m_nodes[id].right = right;
   }
   return id;
 }
 
-void SphereTree::finish_own(Index id) {
-  // A larger set of own spheres is sorted along the widest axis of the node
-  // other than its split axis (spanning spheres lie in a slab across the
-  // split axis), so that a query only scans a window of it.
-  Node& node = m_nodes[id];
+// The node's own spheres are in place in m_spheres; m_work[buf][lo...] is
+// free (its spheres have been distributed) and serves for the sort.
+void SphereTree::finish_own(Node& node, int split_axis, int buf, Index lo) {
+  const Sphere* own = m_spheres.data() + node.begin;
+  const Index count = node.own_end - node.begin;
   double rmax = 0.0;
-  for (Index k = node.begin; k < node.span_end; ++k) rmax = std::max(rmax, m_spheres[k].r);
+  for (Index k = 0; k < count; ++k) rmax = std::max(rmax, own[k].r);
   node.own_rmax = rmax;
-  node.sorted = node.span_end - node.begin > kSortThreshold;
+  node.sorted = count > kSortThreshold;
   node.sort_axis = 0;
   if (!node.sorted) return;
-  const bool is_leaf = node.span_end == node.end;
+  // Sort along the widest axis of the node other than its split axis
+  // (spanning spheres lie in a slab across the split axis), so that a query
+  // only scans a window. Ties are broken by position: the order depends only
+  // on the input.
   int best = -1;
   for (int a = 0; a < 3; ++a) {
-    if (!is_leaf && a == node.axis) continue;
-    if (best < 0 || node.hi[a] - node.lo[a] > node.hi[best] - node.lo[best]) best = a;
+    if (a == split_axis) continue;
+    if (best < 0 || node.half[a] > node.half[best]) best = a;
   }
   node.sort_axis = static_cast<std::uint8_t>(best);
-  std::sort(m_spheres.begin() + node.begin, m_spheres.begin() + node.span_end,
-            [best](const Sphere& x, const Sphere& y) {
-              return x.c[best] < y.c[best] || (x.c[best] == y.c[best] && x.id < y.id);
-            });
+  if (m_keys.size() < count) m_keys.resize(std::max<std::size_t>(count, m_count));
+  for (Index k = 0; k < count; ++k) m_keys[k] = {own[k].c[best], k};
+  std::sort(m_keys.begin(), m_keys.begin() + count);
+  Sphere* tmp = m_work[buf].data() + lo;
+  Index* tmp_ids = m_work_ids[buf].data() + lo;
+  Index* ids = m_ids.data() + node.begin;
+  for (Index k = 0; k < count; ++k) {
+    tmp[k] = own[m_keys[k].second];
+    tmp_ids[k] = ids[m_keys[k].second];
+  }
+  std::copy(tmp, tmp + count, m_spheres.begin() + node.begin);
+  std::copy(tmp_ids, tmp_ids + count, ids);
 }
 
-void SphereTree::query_own(const Node& node, const Sphere& s, std::vector<SpherePair>& out) const {
-  Index k = node.begin;
-  Index stop = node.span_end;
-  if (node.sorted) {
-    // Only spheres whose centre lies within s.r + own_rmax along the sort axis.
-    const int u = node.sort_axis;
-    const double lo = s.c[u] - s.r - node.own_rmax;
-    const double hi = s.c[u] + s.r + node.own_rmax;
-    k = static_cast<Index>(
-        std::partition_point(m_spheres.begin() + node.begin, m_spheres.begin() + node.span_end,
-                             [&](const Sphere& t) { return t.c[u] <= lo; }) -
-        m_spheres.begin());
-    for (; k < stop; ++k) {
-      const Sphere& t = m_spheres[k];
-      if (t.c[u] >= hi) break;
-      if (intersect(s.c, s.r, t.c, t.r)) emit(s.id, t.id, out);
+// ---------------------------------------------------------------- search
+
+struct SphereTree::Search {
+  const Node* nodes;
+  const Sphere* spheres;
+  const Index* ids;
+  double slack;
+  PairBuffer& out;
+
+  // Sphere k against the spheres [first, last).
+  void test_range(Index k, Index first, Index last) {
+    const Sphere s = spheres[k];
+    const Index sid = ids[k];
+    while (first < last) {
+      const Index stop = std::min(last, first + kBlock);
+      out.room(stop - first);
+      SpherePair* buf = out.buf + out.n;
+      unsigned n = 0;
+      for (Index j = first; j < stop; ++j) {
+        const Sphere& t = spheres[j];
+        const bool hit = intersect(s.c, s.r, t.c, t.r);
+        // min/max by masks: a compare-and-branch here would be mispredicted
+        // half of the time.
+        const Index tid = ids[j];
+        const Index less = Index{0} - static_cast<Index>(sid < tid);
+        const Index lo = (sid & less) | (tid & ~less);
+        buf[n] = SpherePair(lo, sid ^ tid ^ lo);
+        n += hit;
+      }
+      out.n += n;
+      first = stop;
     }
-    return;
   }
-  for (; k < stop; ++k) {
-    const Sphere& t = m_spheres[k];
-    if (intersect(s.c, s.r, t.c, t.r)) emit(s.id, t.id, out);
-  }
-}
 
-void SphereTree::query_group(Index node_index, const Index* group, Index count, Index* scratch,
-                             std::vector<SpherePair>& out) const {
-  // The members of `group` (indices into m_spheres) whose box reaches this
-  // node's box are tested against its own spheres and carried on to its
-  // children; `scratch` has room for the filtered lists of every level below.
-  const Node& node = m_nodes[node_index];
-  Index kept = 0;
-  for (Index g = 0; g < count; ++g) {
-    const Sphere& s = m_spheres[group[g]];
-    const bool apart = s.c[0] + s.r <= node.lo[0] || s.c[0] - s.r >= node.hi[0] ||
-                       s.c[1] + s.r <= node.lo[1] || s.c[1] - s.r >= node.hi[1] ||
-                       s.c[2] + s.r <= node.lo[2] || s.c[2] - s.r >= node.hi[2];
-    if (!apart) scratch[kept++] = group[g];
-  }
-  if (kept == 0) return;
-  for (Index g = 0; g < kept; ++g) query_own(node, m_spheres[scratch[g]], out);
-  if (node.left != kNoIndex) query_group(node.left, scratch, kept, scratch + kept, out);
-  if (node.right != kNoIndex) query_group(node.right, scratch, kept, scratch + kept, out);
-}
-
-void SphereTree::find_pairs(std::vector<SpherePair>& pairs) const {
-  // Room for one filtered group per level below the largest own set.
-  Index largest = 0;
-  for (const Node& node : m_nodes) largest = std::max(largest, node.span_end - node.begin);
-  const std::size_t need = static_cast<std::size_t>(largest) * static_cast<std::size_t>(m_depth + 1) * 2;
-  if (m_group.size() < need) m_group.resize(need);
-
-  for (const Node& node : m_nodes) {
-    // Pairs among the node's own spheres (a sweep when they are sorted).
+  // Sphere k against the sorted own spheres of `node`: only those whose
+  // centre lies within s.r + own_rmax (+ slack) of its own along the sort axis.
+  void test_window(Index k, const Node& node) {
     const int u = node.sort_axis;
-    for (Index i = node.begin; i < node.span_end; ++i) {
-      const Sphere& s = m_spheres[i];
-      const double reach = s.c[u] + s.r + node.own_rmax;
-      for (Index j = i + 1; j < node.span_end; ++j) {
-        const Sphere& t = m_spheres[j];
-        if (node.sorted && t.c[u] >= reach) break;
-        if (intersect(s.c, s.r, t.c, t.r)) emit(s.id, t.id, pairs);
+    const Sphere& s = spheres[k];
+    const double reach = s.r + node.own_rmax + slack;
+    const double from = s.c[u] - reach, to = s.c[u] + reach;
+    // Branch-free lower bound: the first own sphere with centre > from.
+    const Sphere* base = spheres + node.begin;
+    Index len = node.own_end - node.begin;
+    while (len > 1) {
+      const Index half = len / 2;
+      base = base[half - 1].c[u] <= from ? base + half : base;
+      len -= half;
+    }
+    Index first = static_cast<Index>(base - spheres) + (len == 1 && base->c[u] <= from);
+    Index last = first;
+    while (last < node.own_end && spheres[last].c[u] < to) ++last;
+    test_range(k, first, last);
+  }
+
+  // The pairs among the node's own spheres (a sweep when they are sorted).
+  void own_pairs(const Node& node) {
+    if (!node.sorted) {
+      for (Index i = node.begin; i + 1 < node.own_end; ++i) test_range(i, i + 1, node.own_end);
+      return;
+    }
+    const int u = node.sort_axis;
+    for (Index i = node.begin; i + 1 < node.own_end; ++i) {
+      const double to = spheres[i].c[u] + spheres[i].r + node.own_rmax + slack;
+      Index last = i + 1;
+      while (last < node.own_end && spheres[last].c[u] < to) ++last;
+      test_range(i, i + 1, last);
+    }
+  }
+
+  // The group {base + k : bit k of mask} (own spheres of an ancestor) against
+  // the subtree of node `index`.
+  void cross(Index index, Index base, std::uint64_t mask) {
+    const Node& node = nodes[index];
+    std::uint64_t keep = 0;
+    for (std::uint64_t m = mask; m != 0; m &= m - 1) {
+      const int k = std::countr_zero(m);
+      const Sphere& s = spheres[base + k];
+      const bool reach = (std::abs(s.c[0] - node.mid[0]) < node.half[0] + s.r) &
+                         (std::abs(s.c[1] - node.mid[1]) < node.half[1] + s.r) &
+                         (std::abs(s.c[2] - node.mid[2]) < node.half[2] + s.r);
+      keep |= static_cast<std::uint64_t>(reach) << k;
+    }
+    if (keep == 0) return;
+    if (node.end - node.begin <= kFlatSize) {
+      for (std::uint64_t m = keep; m != 0; m &= m - 1) {
+        test_range(base + std::countr_zero(m), node.begin, node.end);
+      }
+      return;
+    }
+    for (std::uint64_t m = keep; m != 0; m &= m - 1) {
+      const Index k = base + std::countr_zero(m);
+      if (node.sorted) {
+        test_window(k, node);
+      } else {
+        test_range(k, node.begin, node.own_end);
       }
     }
+    if (node.left != kNoIndex) cross(node.left, base, keep);
+    if (node.right != kNoIndex) cross(node.right, base, keep);
+  }
+};
+
+void SphereTree::find_pairs(std::vector<SpherePair>& pairs) const {
+  PairBuffer buffer(pairs);
+  Search search{m_nodes.data(), m_spheres.data(), m_ids.data(), m_slack, buffer};
+  for (const Node& node : m_nodes) {
+    search.own_pairs(node);
     if (node.left == kNoIndex && node.right == kNoIndex) continue;
-    // The own spheres, as one group, against each subtree.
-    const Index count = node.span_end - node.begin;
-    Index* group = m_group.data();
-    for (Index k = 0; k < count; ++k) group[k] = node.begin + k;
-    if (node.left != kNoIndex) query_group(node.left, group, count, group + count, pairs);
-    if (node.right != kNoIndex) query_group(node.right, group, count, group + count, pairs);
+    // The own spheres, in groups of up to 64, against each subtree.
+    for (Index base = node.begin; base < node.own_end; base += 64) {
+      const Index count = std::min<Index>(64, node.own_end - base);
+      const std::uint64_t mask = count == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << count) - 1;
+      if (node.left != kNoIndex) search.cross(node.left, base, mask);
+      if (node.right != kNoIndex) search.cross(node.right, base, mask);
+    }
   }
 }
 
