@@ -1,0 +1,167 @@
+// A warmed-up step allocates nothing: every global operator new and delete
+// is replaced by a counting version, a world with contacts forming and
+// breaking is warmed up, and the next 500 steps must not allocate.
+#include <sculpt/lattice.h>
+#include <sculpt/stepper.h>
+#include <sculpt/world.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <new>
+
+#include "check.h"
+
+namespace {
+std::atomic<long> g_new_calls{0};
+std::atomic<long> g_delete_calls{0};
+
+void* counted_alloc(std::size_t size) {
+  g_new_calls.fetch_add(1, std::memory_order_relaxed);
+  return std::malloc(size == 0 ? 1 : size);
+}
+
+void* counted_aligned_alloc(std::size_t size, std::align_val_t align) {
+  g_new_calls.fetch_add(1, std::memory_order_relaxed);
+  std::size_t a = static_cast<std::size_t>(align);
+  if (a < sizeof(void*)) a = sizeof(void*);
+  void* p = nullptr;
+  if (posix_memalign(&p, a, size == 0 ? 1 : size) != 0) return nullptr;
+  return p;
+}
+
+void counted_free(void* p) {
+  if (p == nullptr) return;
+  g_delete_calls.fetch_add(1, std::memory_order_relaxed);
+  std::free(p);  // posix_memalign memory is released by free() as well
+}
+}  // namespace
+
+// Throwing forms.
+void* operator new(std::size_t size) {
+  if (void* p = counted_alloc(size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) {
+  if (void* p = counted_alloc(size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new(std::size_t size, std::align_val_t align) {
+  if (void* p = counted_aligned_alloc(size, align)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size, std::align_val_t align) {
+  if (void* p = counted_aligned_alloc(size, align)) return p;
+  throw std::bad_alloc();
+}
+// Non-throwing forms.
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept { return counted_alloc(size); }
+void* operator new[](std::size_t size, const std::nothrow_t&) noexcept { return counted_alloc(size); }
+void* operator new(std::size_t size, std::align_val_t align, const std::nothrow_t&) noexcept {
+  return counted_aligned_alloc(size, align);
+}
+void* operator new[](std::size_t size, std::align_val_t align, const std::nothrow_t&) noexcept {
+  return counted_aligned_alloc(size, align);
+}
+// Every delete: plain, sized, aligned, sized aligned, nothrow.
+void operator delete(void* p) noexcept { counted_free(p); }
+void operator delete[](void* p) noexcept { counted_free(p); }
+void operator delete(void* p, std::size_t) noexcept { counted_free(p); }
+void operator delete[](void* p, std::size_t) noexcept { counted_free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { counted_free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { counted_free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { counted_free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { counted_free(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { counted_free(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { counted_free(p); }
+void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept { counted_free(p); }
+void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept { counted_free(p); }
+
+using namespace sculpt;
+
+namespace {
+
+// Two blocks that meet head-on and bounce apart (tolerance-0 contacts), and a
+// third one that bounces on a fixed floor under gravity, again and again, so
+// contacts keep forming and breaking through the counted steps.
+World bouncing_scene() {
+  World w;
+  w.settings.gravity = Vec3(0.0, 0.0, -9.81);
+  w.settings.dt = 1e-4;
+  Material bouncy;
+  bouncy.name = "bouncy";
+  bouncy.stiffness = 1000.0;
+  bouncy.bond_damping = 0.005;
+  bouncy.tolerance = 0.0;  // contacts let go as soon as they are stretched
+  w.materials.push_back(bouncy);
+
+  BlockDesc f;
+  f.counts = {10, 10, 1};
+  f.spacing = 0.01;
+  f.radius = 0.0055;
+  f.center = Vec3(0.0, 0.0, 0.0);
+  f.fixed = true;
+  f.connect = false;
+  add_block(w, f);
+
+  BlockDesc d;
+  d.counts = {3, 3, 3};
+  d.spacing = 0.01;
+  d.radius = 0.0055;
+  // Its bottom spheres sit over the gaps between four floor spheres, so they
+  // touch those at a height of sqrt(0.011^2 - 2 * 0.005^2) = 9.8 mm: start
+  // 0.2 mm above that.
+  d.center = Vec3(0.0, 0.0, std::sqrt(0.011 * 0.011 - 2.0 * 0.005 * 0.005) + 0.0002 + 0.01);
+  add_block(w, d);
+  // The head-on pair, high above the floor.
+  d.center = Vec3(-0.0165, 0.0, 0.2);
+  d.velocity = Vec3(0.2, 0.0, 0.0);
+  add_block(w, d);
+  d.center = Vec3(0.0165, 0.0, 0.2);
+  d.velocity = Vec3(-0.2, 0.0, 0.0);
+  add_block(w, d);
+  // Lattice bonds unbreakable; contacts (min of the two objects) stay at 0.
+  for (Index c = 0; c < w.connections.size(); ++c) w.connections.tolerance[c] = 1e30;
+  return w;
+}
+
+void count_steps(int threads) {
+  World w = bouncing_scene();
+  Stepper stepper(threads);
+
+  const long first_before = g_new_calls.load();
+  stepper.step(w);
+  const long first_step_allocations = g_new_calls.load() - first_before;
+
+  for (int n = 1; n < 200; ++n) stepper.step(w);
+  const StepCounters warm = stepper.counters();
+
+  const long new_before = g_new_calls.load();
+  const long delete_before = g_delete_calls.load();
+  for (int n = 0; n < 500; ++n) stepper.step(w);
+  const long allocations = g_new_calls.load() - new_before;
+  const long frees = g_delete_calls.load() - delete_before;
+  const StepCounters end = stepper.counters();
+
+  std::printf("  %d thread(s): first step %ld allocations; steps 200-699: %ld allocations, %ld frees; contacts made %llu and broken %llu in those steps\n",
+              threads, first_step_allocations, allocations, frees,
+              (unsigned long long)(end.created - warm.created),
+              (unsigned long long)(end.broken - warm.broken));
+  CHECK(first_step_allocations > 0);  // the counter counts
+  CHECK(end.created > warm.created);  // contacts formed in the counted steps
+  CHECK(end.broken > warm.broken);    // and broke
+  CHECK(allocations == 0);
+  CHECK(frees == 0);
+}
+
+void test_no_allocation_one_thread() { count_steps(1); }
+void test_no_allocation_three_threads() { count_steps(3); }
+
+}  // namespace
+
+int main() {
+  RUN_TEST(test_no_allocation_one_thread);
+  RUN_TEST(test_no_allocation_three_threads);
+  return check_exit_code();
+}
