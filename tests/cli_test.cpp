@@ -121,13 +121,22 @@ void test_pairs() {
 }
 
 void test_divergence_is_reported() {
-  // A time step far above the stability limit: the run stops with a message
-  // that names the cause, instead of printing NaN.
-  const Result r = run("run --dt 0.01 --steps 2000 --threads 1");
+  // Two objects on an unbreakable, stiff spring, stepped 10x over the
+  // stability limit (w dt = 20): the run stops with a message that names the
+  // cause, instead of printing NaN.
+  write_file("cli_diverge.toml",
+             "[[material]]\nname = \"stiff\"\nstiffness = 1e4\nbond_damping = 0.0\ntolerance = \"inf\"\n"
+             "[[object]]\nposition = [0.0, 0.0, 0.0]\nradius = 0.001\nmass = 0.001\n"
+             "[[object]]\nposition = [0.011, 0.0, 0.0]\nradius = 0.001\nmass = 0.001\n"
+             "[[connection]]\na = 0\nb = 1\nrest_length = 0.01\n");
+  const Result r = run("run cli_diverge.toml --dt 0.01 --steps 100000 --threads 1");
   CHECK(r.status == 1);
   CHECK_CONTAINS(r.out, "diverged");
   CHECK_CONTAINS(r.out, "--dt");
   CHECK(!contains(r.out, "nan"));
+  // The same scene with the automatic step runs to the end.
+  const Result ok = run("run cli_diverge.toml --steps 1000 --threads 1");
+  CHECK(ok.status == 0);
 }
 
 }  // namespace

@@ -64,6 +64,11 @@ void Stepper::prepare(World& world) {
     m_contact_force.assign(n, Vec3::Zero());
     m_adj_offset.assign(static_cast<std::size_t>(n) + 1, 0);
     m_adj_cursor.assign(n, 0);
+    // Touching pairs per object stay near the 6 face neighbours of a lattice
+    // (12 at the densest packing); room for 8 each, and for a new contact on
+    // every object in one step, before the step has to grow them.
+    if (m_pairs.capacity() < 8 * static_cast<std::size_t>(n)) m_pairs.reserve(8 * static_cast<std::size_t>(n));
+    if (m_new_contacts.capacity() < n) m_new_contacts.reserve(n);
     m_objects_seen = n;
     m_adjacency_valid = false;
   }

@@ -152,22 +152,20 @@ double auto_time_step(const World& world) {
     b_sum[con.a[c]] += con.damping[c];
     b_sum[con.b[c]] += con.damping[c];
   }
-  double omega_max = 0.0;  // rad/s
-  double rate_max = 0.0;   // 1/s, damping rate
+  // Symplectic Euler on x'' = -w^2 x - c x' is stable when w^2 h^2 + 2 c h < 4,
+  // that is h < 4 / (c + sqrt(c^2 + 4 w^2)); take the smallest over objects.
+  double limit = 1.0;  // s; a world with nothing that moves
   for (Index i = 0; i < n; ++i) {
     if (obj.fixed[i]) continue;
     const double k = std::max(k_sum[i], obj.stiffness[i]);
     const double b = std::max(b_sum[i], obj.bond_damping[i]) + obj.drag[i];
     // Block Gershgorin: every connection adds at most 2k/m to the largest
-    // eigenvalue of M^-1 K in the rows of its two objects.
-    omega_max = std::max(omega_max, std::sqrt(2.0 * k * obj.inv_mass[i]));
-    rate_max = std::max(rate_max, 2.0 * b * obj.inv_mass[i]);
+    // eigenvalue of M^-1 K in the rows of its two objects (and 2b/m to M^-1 B).
+    const double w2 = 2.0 * k * obj.inv_mass[i];
+    const double c = 2.0 * b * obj.inv_mass[i];
+    const double h = 4.0 / (c + std::sqrt(c * c + 4.0 * w2));
+    if (h > 0.0) limit = std::min(limit, h);
   }
-  // Symplectic Euler on x'' = -w^2 x - g x' is stable for dt < 2/w when
-  // undamped; damping needs dt * g < 2 as well. Use the tighter one.
-  double limit = 1.0;  // s; a world with nothing that moves
-  if (omega_max > 0.0) limit = std::min(limit, 2.0 / omega_max);
-  if (rate_max > 0.0) limit = std::min(limit, 2.0 / rate_max);
   return world.settings.dt_safety * limit;
 }
 
