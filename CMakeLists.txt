@@ -31,6 +31,7 @@ add_library(sculpt_core STATIC
   src/parallel/worker_pool.cpp
   src/io/scene_loader.cpp
   src/io/sphere_file.cpp
+  src/io/text_file.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_scene.cpp
 )
 target_include_directories(sculpt_core PUBLIC include)

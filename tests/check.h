@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <initializer_list>
+#include <string>
 
 namespace check_detail {
 inline int& failures() {
@@ -49,6 +51,18 @@ inline int& checks() {
     std::printf("%s %s\n",                                        \
                 check_detail::failures() == check_before_ ? "ok  " : "FAIL", #fn); \
   } while (0)
+
+/// True when `message` contains every one of `parts`; prints each missing part.
+inline bool message_has_all(const std::string& message, std::initializer_list<const char*> parts) {
+  bool all = true;
+  for (const char* part : parts) {
+    if (message.find(part) == std::string::npos) {
+      std::fprintf(stderr, "message lacks \"%s\": %s\n", part, message.c_str());
+      all = false;
+    }
+  }
+  return all;
+}
 
 /// Exit code for main(): 0 when every check passed; also fails a file that
 /// checked nothing, so an empty test cannot pass.

@@ -49,14 +49,7 @@ void expect_error(const std::string& text, std::initializer_list<const char*> pa
   } catch (const InputError& e) {
     const std::string message = e.what();
     if (std::getenv("SCENE_TEST_VERBOSE") != nullptr) std::printf("  %s\n", message.c_str());
-    bool all = true;
-    for (const char* part : parts) {
-      if (message.find(part) == std::string::npos) {
-        std::fprintf(stderr, "message lacks \"%s\": %s\n", part, message.c_str());
-        all = false;
-      }
-    }
-    CHECK(all);
+    CHECK(message_has_all(message, parts));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "expected an InputError, got another exception: %s\n", e.what());
     CHECK(false);

@@ -11,6 +11,8 @@
 #include <sculpt/lattice.h>
 #include <sculpt/scene.h>
 
+#include "text_file.h"
+
 #include <toml++/toml.h>
 
 #include <algorithm>
@@ -765,22 +767,7 @@ World load_scene_text(std::string_view text, const std::string& source) {
 }
 
 World load_scene_file(const std::string& path) {
-  std::FILE* file = std::fopen(path.c_str(), "rb");
-  if (file == nullptr) {
-    throw InputError("cannot open scene file '" + path + "': " + std::strerror(errno));
-  }
-  std::string text;
-  char buffer[1 << 16];
-  for (;;) {
-    const std::size_t n = std::fread(buffer, 1, sizeof buffer, file);
-    text.append(buffer, n);
-    if (n < sizeof buffer) break;
-  }
-  const bool failed = std::ferror(file) != 0;
-  const int error = errno;
-  std::fclose(file);
-  if (failed) throw InputError("cannot read scene file '" + path + "': " + std::strerror(error));
-  return load_scene_text(text, path);
+  return load_scene_text(read_text_file(path, "scene file"), path);
 }
 
 World load_default_scene() { return load_scene_text(default_scene_text(), "<default scene>"); }

@@ -2,6 +2,8 @@
 #include <sculpt/scene.h>
 #include <sculpt/sphere_file.h>
 
+#include "text_file.h"
+
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -26,32 +28,10 @@ std::string quote_field(std::string_view s) {
   return out;
 }
 
-/// Reads the whole file; throws InputError naming `what` when it cannot.
-std::string read_file(const std::string& path, const char* what) {
-  std::FILE* file = std::fopen(path.c_str(), "rb");
-  if (file == nullptr) {
-    throw InputError(std::string("cannot open ") + what + " '" + path + "': " + std::strerror(errno));
-  }
-  std::string text;
-  char buffer[1 << 16];
-  for (;;) {
-    const std::size_t n = std::fread(buffer, 1, sizeof buffer, file);
-    text.append(buffer, n);
-    if (n < sizeof buffer) break;
-  }
-  const bool failed = std::ferror(file) != 0;
-  const int error = errno;
-  std::fclose(file);
-  if (failed) {
-    throw InputError(std::string("cannot read ") + what + " '" + path + "': " + std::strerror(error));
-  }
-  return text;
-}
-
 }  // namespace
 
 SphereSet read_sphere_file(const std::string& path) {
-  const std::string text = read_file(path, "sphere file");
+  const std::string text = read_text_file(path, "sphere file");
   static constexpr const char* kFieldNames[] = {"x", "y", "z", "r"};
   SphereSet set;
   std::string_view rest(text);

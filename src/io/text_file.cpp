@@ -1,0 +1,33 @@
+// Whole-file reads for the loaders, with errors that name the file.
+#include "text_file.h"
+
+#include <sculpt/scene.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+
+namespace sculpt {
+
+std::string read_text_file(const std::string& path, const char* what) {
+  std::FILE* file = std::fopen(path.c_str(), "rb");
+  if (file == nullptr) {
+    throw InputError(std::string("cannot open ") + what + " '" + path + "': " + std::strerror(errno));
+  }
+  std::string text;
+  char buffer[1 << 16];
+  for (;;) {
+    const std::size_t n = std::fread(buffer, 1, sizeof buffer, file);
+    text.append(buffer, n);
+    if (n < sizeof buffer) break;
+  }
+  const bool failed = std::ferror(file) != 0;
+  const int error = errno;
+  std::fclose(file);
+  if (failed) {
+    throw InputError(std::string("cannot read ") + what + " '" + path + "': " + std::strerror(error));
+  }
+  return text;
+}
+
+}  // namespace sculpt

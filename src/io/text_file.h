@@ -1,0 +1,12 @@
+// Internal to src/io: reading a whole text file.
+#pragma once
+
+#include <string>
+
+namespace sculpt {
+
+/// Reads the whole file at `path`; throws InputError "cannot open WHAT 'PATH':
+/// reason" (or "cannot read ...") when it cannot.
+std::string read_text_file(const std::string& path, const char* what);
+
+}  // namespace sculpt
