@@ -84,6 +84,7 @@ class SphereTree {
     // Box reached by the subtree's spheres: |c - mid| < half on every axis,
     // from the box of centres grown by the largest radius and the slack.
     double mid[3], half[3];
+    double own_mid[3], own_half[3];  // the same box for the node's own spheres only
     double own_rmax;         // largest radius among the node's own spheres
     Index begin;             // first sphere of the subtree (in m_spheres)
     Index own_end;           // end of this node's own spheres (spanning, or a leaf's)

@@ -48,26 +48,42 @@ constexpr Index kFlatSize = 16;
 // the few ulps of rounding, far below any sphere size that matters.
 constexpr double kSlack = 1e-12;
 
-// Pairs are collected on the stack and appended to the caller's vector in
-// bulk, so that the test loops store unconditionally and advance the count by
-// the result of the test (no branch on it).
+// Pairs are collected on the stack as tree positions and appended to the
+// caller's vector in bulk, translated to the caller's indices and ordered
+// (i < j) only then: the test loops store unconditionally and advance the
+// count by the result of the test (no branch on it), and do no more work
+// for the ~90% of tests that miss.
 constexpr unsigned kBufferSize = 1024;
 constexpr Index kBlock = 256;  // most tests between two room checks (< kBufferSize)
 
 struct PairBuffer {
-  explicit PairBuffer(std::vector<SpherePair>& o) : out(o) {}
+  PairBuffer(std::vector<SpherePair>& o, const Index* i) : out(o), ids(i) {}
   ~PairBuffer() { flush(); }
   // Makes room for `k` <= kBlock more pairs.
   void room(Index k) {
     if (n + k > kBufferSize) flush();
   }
   void flush() {
-    out.insert(out.end(), buf, buf + n);
+    const std::size_t old = out.size();
+    out.resize(old + n);
+    SpherePair* dst = out.data() + old;
+    for (unsigned k = 0; k < n; ++k) {
+      const Index a = ids[buf[k].a], b = ids[buf[k].b];
+      // min/max by masks: a compare-and-branch would be mispredicted half
+      // of the time.
+      const Index less = Index{0} - static_cast<Index>(a < b);
+      const Index lo = (a & less) | (b & ~less);
+      dst[k] = SpherePair(lo, a ^ b ^ lo);
+    }
     n = 0;
   }
+  struct Hit {
+    Index a, b;  // positions in the tree order
+  };
   std::vector<SpherePair>& out;
+  const Index* ids;
   unsigned n = 0;
-  SpherePair buf[kBufferSize];
+  Hit buf[kBufferSize];
 };
 
 inline bool intersect(const double* ca, double ra, const double* cb, double rb) {
@@ -213,14 +229,16 @@ Index SphereTree::build_node(int buf, Index lo, Index hi, Index fin, int depth,
   const double left_limit = split - m_slack, right_limit = split + m_slack;
   Index n_own = 0, n_left = 0, n_right = 0;
   for (Index k = lo; k < hi; ++k) {
-    const Sphere s = src[k];
+    // (Read the coordinate from memory, not from a local copy of the sphere:
+    // indexing a local by `axis` would put it on the stack.)
+    const double c = src[k].c[axis], r = src[k].r;
     const Index sid = src_ids[k];
-    const bool is_left = s.c[axis] + s.r <= left_limit;
-    const bool is_right = s.c[axis] - s.r >= right_limit;
-    own[n_own] = s;
+    const bool is_left = c + r <= left_limit;
+    const bool is_right = c - r >= right_limit;
+    own[n_own] = src[k];
     own_ids[n_own] = sid;
     const Index slot = is_left ? lo + n_left : hi - 1 - n_right;
-    dst[slot] = s;
+    dst[slot] = src[k];
     dst_ids[slot] = sid;
     n_own += !(is_left | is_right);
     n_left += is_left;
@@ -250,9 +268,22 @@ Index SphereTree::build_node(int buf, Index lo, Index hi, Index fin, int depth,
 void SphereTree::finish_own(Node& node, int split_axis, int buf, Index lo) {
   const Sphere* own = m_spheres.data() + node.begin;
   const Index count = node.own_end - node.begin;
-  double rmax = 0.0;
-  for (Index k = 0; k < count; ++k) rmax = std::max(rmax, own[k].r);
-  node.own_rmax = rmax;
+  if (count == 0) {
+    // No own spheres: a box that nothing reaches.
+    for (int a = 0; a < 3; ++a) node.own_mid[a] = node.own_half[a] = 0.0;
+    node.own_half[0] = -std::numeric_limits<double>::infinity();
+    node.own_rmax = 0.0;
+    node.sorted = false;
+    node.sort_axis = 0;
+    return;
+  }
+  Bounds b;
+  range_bounds(own, count, b);
+  for (int a = 0; a < 3; ++a) {
+    node.own_mid[a] = 0.5 * (b.lo[a] + b.hi[a]);
+    node.own_half[a] = 0.5 * (b.hi[a] - b.lo[a]) + b.rmax + m_slack;
+  }
+  node.own_rmax = b.rmax;
   node.sorted = count > kSortThreshold;
   node.sort_axis = 0;
   if (!node.sorted) return;
@@ -285,29 +316,63 @@ void SphereTree::finish_own(Node& node, int split_axis, int buf, Index lo) {
 struct SphereTree::Search {
   const Node* nodes;
   const Sphere* spheres;
-  const Index* ids;
   double slack;
   PairBuffer& out;
+  // Box of the current group (all of it, not only the bits still set):
+  // |c - group_mid| < group_half for every member, grown by its largest radius.
+  double group_mid[3], group_half[3];
+
+  // Box of the group members {base + k : bit k of mask}.
+  void set_group(Index base, Index count) {
+    Bounds b;
+    range_bounds(spheres + base, count, b);
+    for (int a = 0; a < 3; ++a) {
+      group_mid[a] = 0.5 * (b.lo[a] + b.hi[a]);
+      group_half[a] = 0.5 * (b.hi[a] - b.lo[a]) + b.rmax + slack;
+    }
+  }
+
+  // Writes the spheres of [first, last) that reach the group's box to `list`;
+  // returns their number.
+  Index near_group(Index first, Index last, Index* list) const {
+    Index n = 0;
+    for (Index j = first; j < last; ++j) {
+      const Sphere& t = spheres[j];
+      list[n] = j;
+      n += (std::abs(t.c[0] - group_mid[0]) < group_half[0] + t.r) &
+           (std::abs(t.c[1] - group_mid[1]) < group_half[1] + t.r) &
+           (std::abs(t.c[2] - group_mid[2]) < group_half[2] + t.r);
+    }
+    return n;
+  }
+
+  // Sphere k against the spheres list[0, count), count <= kBlock.
+  void test_list(Index k, const Index* list, Index count) {
+    const Sphere s = spheres[k];
+    out.room(count);
+    PairBuffer::Hit* buf = out.buf + out.n;
+    unsigned n = 0;
+    for (Index q = 0; q < count; ++q) {
+      const Index j = list[q];
+      const Sphere& t = spheres[j];
+      buf[n] = {k, j};
+      n += intersect(s.c, s.r, t.c, t.r);
+    }
+    out.n += n;
+  }
 
   // Sphere k against the spheres [first, last).
   void test_range(Index k, Index first, Index last) {
     const Sphere s = spheres[k];
-    const Index sid = ids[k];
     while (first < last) {
       const Index stop = std::min(last, first + kBlock);
       out.room(stop - first);
-      SpherePair* buf = out.buf + out.n;
+      PairBuffer::Hit* buf = out.buf + out.n;
       unsigned n = 0;
       for (Index j = first; j < stop; ++j) {
         const Sphere& t = spheres[j];
-        const bool hit = intersect(s.c, s.r, t.c, t.r);
-        // min/max by masks: a compare-and-branch here would be mispredicted
-        // half of the time.
-        const Index tid = ids[j];
-        const Index less = Index{0} - static_cast<Index>(sid < tid);
-        const Index lo = (sid & less) | (tid & ~less);
-        buf[n] = SpherePair(lo, sid ^ tid ^ lo);
-        n += hit;
+        buf[n] = {k, j};
+        n += intersect(s.c, s.r, t.c, t.r);
       }
       out.n += n;
       first = stop;
@@ -350,32 +415,59 @@ struct SphereTree::Search {
     }
   }
 
-  // The group {base + k : bit k of mask} (own spheres of an ancestor) against
-  // the subtree of node `index`.
-  void cross(Index index, Index base, std::uint64_t mask) {
-    const Node& node = nodes[index];
+  // The members of the group {base + k : bit k of mask} that reach the box
+  // |c - mid| < half.
+  std::uint64_t filter(Index base, std::uint64_t mask, const double* mid,
+                       const double* half) const {
     std::uint64_t keep = 0;
     for (std::uint64_t m = mask; m != 0; m &= m - 1) {
       const int k = std::countr_zero(m);
       const Sphere& s = spheres[base + k];
-      const bool reach = (std::abs(s.c[0] - node.mid[0]) < node.half[0] + s.r) &
-                         (std::abs(s.c[1] - node.mid[1]) < node.half[1] + s.r) &
-                         (std::abs(s.c[2] - node.mid[2]) < node.half[2] + s.r);
+      const bool reach = (std::abs(s.c[0] - mid[0]) < half[0] + s.r) &
+                         (std::abs(s.c[1] - mid[1]) < half[1] + s.r) &
+                         (std::abs(s.c[2] - mid[2]) < half[2] + s.r);
       keep |= static_cast<std::uint64_t>(reach) << k;
     }
+    return keep;
+  }
+
+  // The group {base + k : bit k of mask} (own spheres of an ancestor) against
+  // the subtree of node `index`.
+  void cross(Index index, Index base, std::uint64_t mask) {
+    const Node& node = nodes[index];
+    // The whole group misses the subtree's box: nothing to filter.
+    if (!(std::abs(node.mid[0] - group_mid[0]) < node.half[0] + group_half[0]) ||
+        !(std::abs(node.mid[1] - group_mid[1]) < node.half[1] + group_half[1]) ||
+        !(std::abs(node.mid[2] - group_mid[2]) < node.half[2] + group_half[2])) {
+      return;
+    }
+    const std::uint64_t keep = filter(base, mask, node.mid, node.half);
     if (keep == 0) return;
+    // Both sides are filtered: the members by the node's box, the node's
+    // spheres by the group's box (the group is a slab across an ancestor's
+    // plane, so only the node's spheres near that plane remain).
+    Index list[std::max(kFlatSize, kSortThreshold)];
     if (node.end - node.begin <= kFlatSize) {
+      const Index count = near_group(node.begin, node.end, list);
+      if (count == 0) return;
       for (std::uint64_t m = keep; m != 0; m &= m - 1) {
-        test_range(base + std::countr_zero(m), node.begin, node.end);
+        test_list(base + std::countr_zero(m), list, count);
       }
       return;
     }
-    for (std::uint64_t m = keep; m != 0; m &= m - 1) {
-      const Index k = base + std::countr_zero(m);
+    // The own spheres are a slab across the node's plane: most of the group
+    // misses their box.
+    const std::uint64_t own_keep = filter(base, keep, node.own_mid, node.own_half);
+    if (own_keep != 0) {
       if (node.sorted) {
-        test_window(k, node);
+        for (std::uint64_t m = own_keep; m != 0; m &= m - 1) {
+          test_window(base + std::countr_zero(m), node);
+        }
       } else {
-        test_range(k, node.begin, node.own_end);
+        const Index count = near_group(node.begin, node.own_end, list);
+        for (std::uint64_t m = count == 0 ? 0 : own_keep; m != 0; m &= m - 1) {
+          test_list(base + std::countr_zero(m), list, count);
+        }
       }
     }
     if (node.left != kNoIndex) cross(node.left, base, keep);
@@ -384,8 +476,8 @@ struct SphereTree::Search {
 };
 
 void SphereTree::find_pairs(std::vector<SpherePair>& pairs) const {
-  PairBuffer buffer(pairs);
-  Search search{m_nodes.data(), m_spheres.data(), m_ids.data(), m_slack, buffer};
+  PairBuffer buffer(pairs, m_ids.data());
+  Search search{m_nodes.data(), m_spheres.data(), m_slack, buffer, {}, {}};
   for (const Node& node : m_nodes) {
     search.own_pairs(node);
     if (node.left == kNoIndex && node.right == kNoIndex) continue;
@@ -393,6 +485,7 @@ void SphereTree::find_pairs(std::vector<SpherePair>& pairs) const {
     for (Index base = node.begin; base < node.own_end; base += 64) {
       const Index count = std::min<Index>(64, node.own_end - base);
       const std::uint64_t mask = count == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << count) - 1;
+      search.set_group(base, count);
       if (node.left != kNoIndex) search.cross(node.left, base, mask);
       if (node.right != kNoIndex) search.cross(node.right, base, mask);
     }
