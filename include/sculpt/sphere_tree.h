@@ -99,20 +99,21 @@ class SphereTree {
   struct Search;             // the pair search (find_pairs), in the .cpp
 
   Index build_node(int buf, Index lo, Index hi, Index fin, int depth, const Bounds& bounds);
-  void finish_own(Node& node, int split_axis, int buf, Index lo);
+  void finish_own(Node& node, int split_axis);
 
   SphereTreeParams m_params;
   // Buffers only grow (never shrink), so a rebuild of a size seen before
   // allocates nothing; m_count is the number of spheres of the last build.
   std::vector<Sphere> m_spheres;    // (n) spheres in tree order
   std::vector<Index> m_ids;         // (n) the caller's index of each sphere of m_spheres
-  std::vector<Sphere> m_work[2];    // (n) ping-pong buffers of the partition
-  std::vector<Index> m_work_ids[2];
+  std::vector<Index> m_work[2];     // (n) ping-pong index buffers of the partition
   std::vector<double> m_select;     // (n) scratch for the median selection
   std::vector<std::pair<double, Index>> m_keys;  // scratch for sorting own sets
   std::vector<Node> m_nodes;        // node pool
   std::size_t m_count = 0;
   double m_slack = 0.0;             // rounding allowance of the plane and box tests
+  const Vec3* m_in_centers = nullptr;  // the caller's arrays, during build() only
+  const double* m_in_radii = nullptr;
   int m_depth = 0;
 };
 

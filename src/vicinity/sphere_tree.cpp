@@ -1,13 +1,15 @@
 // BSP sphere tree: build by out-of-place three-way partition, self-join by node.
 //
-// Build. A node owns a range of spheres. From the box of their centres (and
-// their largest radius) it picks the split plane (axis cycling with depth; an
-// axis along which all centres agree is skipped) and distributes the range in
-// one branch-free pass: spanning spheres go straight to their final place in
-// m_spheres, left and right ones to the two ends of the same range in the
-// other ping-pong buffer, where the children pick them up. Left spheres end at
-// least a slack before the plane (c + r <= split - slack), right ones start a
-// slack after it, so no left sphere can intersect a right one even with the
+// Build. A node owns a range of spheres (as the caller's indices). From the
+// box of their centres (and their largest radius) it picks the split plane
+// (axis cycling with depth; an axis along which all centres agree is skipped)
+// and distributes the range in one branch-free pass: spanning spheres go
+// straight to their final place in m_ids, left and right ones to the two ends
+// of the same range in the other ping-pong index buffer, where the children
+// pick them up. Only 4-byte indices move; the packed spheres (m_spheres) are
+// written once, when a node's own set is final. Left spheres end at least a
+// slack before the plane (c + r <= split - slack), right ones start a slack
+// after it, so no left sphere can intersect a right one even with the
 // rounding of the intersection test. In m_spheres every subtree is one
 // contiguous range: the node's own spheres, then its left, then its right
 // subtree.
@@ -15,12 +17,13 @@
 // Pairs. For every node: the pairs among its own spheres, then its own
 // spheres against the two subtrees. The own spheres go down a subtree in
 // groups of up to 64, one bit each: at every node the group is filtered by
-// the node's box, the survivors are tested against the node's own spheres and
-// passed on to the children; a small subtree is scanned flat instead. A pair is
-// thus found at the highest node holding one of its spheres, and only there.
-// Larger own sets are sorted along one axis so that a query scans a window.
-// Every loop that tests spheres is branch-free: the pair is written to a
-// buffer on the stack and the count advances by the test's result.
+// the node's box and by the box of the node's own spheres, the node's spheres
+// by the box of the group, and the survivors of both sides are tested; a
+// small subtree is scanned flat instead of descended. A pair is thus found at
+// the highest node holding one of its spheres, and only there. Large own sets
+// are sorted along one axis so that a query scans a window. Every loop that
+// tests spheres is branch-free: the hit is written to a buffer on the stack
+// and the count advances by the test's result.
 #include <sculpt/sphere_tree.h>
 
 #include <algorithm>
@@ -36,8 +39,10 @@ namespace {
 // The build recursion is at most this deep; a balanced tree of 10^9 spheres
 // is 30 deep.
 constexpr int kMaxDepth = 128;
-// Own sphere sets larger than this are sorted for windowed queries.
-constexpr Index kSortThreshold = 16;
+// Own sphere sets larger than this are sorted for windowed queries. Below
+// it, the branch-free all-pairs loops beat the sort plus the windows' binary
+// searches and scans (measured: 64 beats 16 and 256 on the aggregates).
+constexpr Index kSortThreshold = 64;
 // A subtree of at most this many spheres is tested flat (no boxes, no
 // descent): cheaper than filtering the group at each of its nodes.
 constexpr Index kFlatSize = 16;
@@ -97,58 +102,34 @@ inline bool intersect(const double* ca, double ra, const double* cb, double rb) 
 
 // ---------------------------------------------------------------- build
 
-void SphereTree::build(std::span<const Vec3> centers, std::span<const double> radii) {
-  assert(centers.size() == radii.size());
-  const std::size_t n = centers.size();
-  // Grow only: resize() down and up again would rewrite every element.
-  auto grow = [n](auto& v) {
-    if (v.size() < n) v.resize(n);
-  };
-  grow(m_spheres);
-  grow(m_ids);
-  for (int b = 0; b < 2; ++b) {
-    grow(m_work[b]);
-    grow(m_work_ids[b]);
-  }
-  if (m_params.split == SplitRule::kMedian) grow(m_select);
-  m_count = n;
-  m_nodes.clear();
-  m_depth = 0;
-  if (n == 0) return;
-
-  Bounds bounds;
-  for (int a = 0; a < 3; ++a) {
-    bounds.lo[a] = std::numeric_limits<double>::infinity();
-    bounds.hi[a] = -std::numeric_limits<double>::infinity();
-  }
-  bounds.rmax = 0.0;
-  Sphere* work = m_work[0].data();
-  Index* ids = m_work_ids[0].data();
-  for (std::size_t i = 0; i < n; ++i) {
-    const Sphere s{{centers[i].x(), centers[i].y(), centers[i].z()}, radii[i]};
-    work[i] = s;
-    ids[i] = static_cast<Index>(i);
-    for (int a = 0; a < 3; ++a) {
-      bounds.lo[a] = std::min(bounds.lo[a], s.c[a]);
-      bounds.hi[a] = std::max(bounds.hi[a], s.c[a]);
-    }
-    bounds.rmax = std::max(bounds.rmax, s.r);
-  }
-  double scale = 0.0;
-  for (int a = 0; a < 3; ++a) {
-    scale = std::max({scale, std::abs(bounds.lo[a]), std::abs(bounds.hi[a])});
-  }
-  m_slack = kSlack * (scale + bounds.rmax);
-  build_node(0, 0, static_cast<Index>(n), 0, 0, bounds);
-}
-
 namespace {
 
+// Centre box and largest radius of spheres given by a list of the caller's
+// indices (not the boxes of the spheres: the node box grows the centre box
+// by the largest radius, which is all the group filter needs).
+template <class BoundsT>
+void gather_bounds(const Vec3* centers, const double* radii, const Index* ids, Index count,
+                   BoundsT& b) {
+  double lo0 = centers[ids[0]].x(), lo1 = centers[ids[0]].y(), lo2 = centers[ids[0]].z();
+  double hi0 = lo0, hi1 = lo1, hi2 = lo2, rmax = radii[ids[0]];
+  for (Index k = 1; k < count; ++k) {
+    const Vec3& c = centers[ids[k]];
+    lo0 = std::min(lo0, c.x());
+    hi0 = std::max(hi0, c.x());
+    lo1 = std::min(lo1, c.y());
+    hi1 = std::max(hi1, c.y());
+    lo2 = std::min(lo2, c.z());
+    hi2 = std::max(hi2, c.z());
+    rmax = std::max(rmax, radii[ids[k]]);
+  }
+  b.lo[0] = lo0, b.lo[1] = lo1, b.lo[2] = lo2;
+  b.hi[0] = hi0, b.hi[1] = hi1, b.hi[2] = hi2;
+  b.rmax = rmax;
+}
+
+// The same for a contiguous array of packed spheres.
 template <class SphereT, class BoundsT>
 void range_bounds(const SphereT* s, Index count, BoundsT& b) {
-  // Centre box and largest radius only (not the boxes of the spheres): the
-  // node box grows the centre box by the largest radius, which is all the
-  // group filter needs and a third of the work.
   double lo0 = s[0].c[0], lo1 = s[0].c[1], lo2 = s[0].c[2];
   double hi0 = lo0, hi1 = lo1, hi2 = lo2, rmax = s[0].r;
   for (Index k = 1; k < count; ++k) {
@@ -167,16 +148,51 @@ void range_bounds(const SphereT* s, Index count, BoundsT& b) {
 
 }  // namespace
 
-// Builds the subtree of the spheres m_work[buf][lo, hi), whose final place is
-// m_spheres[fin, fin + hi - lo). `bounds` are those of the range.
+void SphereTree::build(std::span<const Vec3> centers, std::span<const double> radii) {
+  assert(centers.size() == radii.size());
+  const std::size_t n = centers.size();
+  // Grow only: resize() down and up again would rewrite every element.
+  auto grow = [n](auto& v) {
+    if (v.size() < n) v.resize(n);
+  };
+  grow(m_spheres);
+  grow(m_ids);
+  grow(m_work[0]);
+  grow(m_work[1]);
+  if (m_params.split == SplitRule::kMedian) grow(m_select);
+  m_count = n;
+  m_nodes.clear();
+  m_depth = 0;
+  if (n == 0) return;
+
+  // The partition moves 4-byte indices and reads the caller's arrays; the
+  // packed spheres are written once, when a node's own set is final.
+  m_in_centers = centers.data();
+  m_in_radii = radii.data();
+  Index* ids = m_work[0].data();
+  for (std::size_t i = 0; i < n; ++i) ids[i] = static_cast<Index>(i);
+  Bounds bounds;
+  gather_bounds(m_in_centers, m_in_radii, ids, static_cast<Index>(n), bounds);
+  double scale = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    scale = std::max({scale, std::abs(bounds.lo[a]), std::abs(bounds.hi[a])});
+  }
+  m_slack = kSlack * (scale + bounds.rmax);
+  build_node(0, 0, static_cast<Index>(n), 0, 0, bounds);
+  m_in_centers = nullptr;
+  m_in_radii = nullptr;
+}
+
+// Builds the subtree of the spheres m_work[buf][lo, hi) (the caller's
+// indices), whose final place is [fin, fin + hi - lo) of m_spheres and m_ids.
+// `bounds` are those of the range.
 Index SphereTree::build_node(int buf, Index lo, Index hi, Index fin, int depth,
                              const Bounds& bounds) {
   const Index id = static_cast<Index>(m_nodes.size());
-  m_nodes.emplace_back();
   m_depth = std::max(m_depth, depth + 1);
   const Index count = hi - lo;
   {
-    Node& node = m_nodes[id];
+    Node node;  // every field is set here or by finish_own()
     for (int a = 0; a < 3; ++a) {
       node.mid[a] = 0.5 * (bounds.lo[a] + bounds.hi[a]);
       node.half[a] = 0.5 * (bounds.hi[a] - bounds.lo[a]) + bounds.rmax + m_slack;
@@ -185,9 +201,11 @@ Index SphereTree::build_node(int buf, Index lo, Index hi, Index fin, int depth,
     node.end = fin + count;
     node.own_end = node.end;
     node.left = node.right = kNoIndex;
+    m_nodes.push_back(node);
   }
-  const Sphere* src = m_work[buf].data();
-  const Index* src_ids = m_work_ids[buf].data();
+  const Index* src = m_work[buf].data();
+  const Vec3* centers = m_in_centers;
+  const double* radii = m_in_radii;
 
   // The split axis: cycle with depth, skipping axes along which all centres
   // agree. A leaf: few spheres, the depth limit, or all centres at one point.
@@ -200,9 +218,8 @@ Index SphereTree::build_node(int buf, Index lo, Index hi, Index fin, int depth,
   const bool leaf = count <= static_cast<Index>(std::max(m_params.leaf_size, 1)) ||
                     depth + 1 >= std::clamp(m_params.max_depth, 1, kMaxDepth) || tries == 3;
   if (leaf) {
-    std::copy(src + lo, src + hi, m_spheres.begin() + fin);
-    std::copy(src_ids + lo, src_ids + hi, m_ids.begin() + fin);
-    finish_own(m_nodes[id], -1, buf, lo);
+    std::copy(src + lo, src + hi, m_ids.begin() + fin);
+    finish_own(m_nodes[id], -1);
     return id;
   }
 
@@ -212,50 +229,45 @@ Index SphereTree::build_node(int buf, Index lo, Index hi, Index fin, int depth,
     split = 0.5 * (bounds.lo[axis] + bounds.hi[axis]);
   } else {
     double* values = m_select.data() + lo;
-    for (Index k = 0; k < count; ++k) values[k] = src[lo + k].c[axis];
+    for (Index k = 0; k < count; ++k) values[k] = centers[src[lo + k]](axis);
     std::nth_element(values, values + count / 2, values + count);
     split = values[count / 2];
   }
 
-  // Distribute: own spheres to m_spheres[fin...], left ones to the front of
+  // Distribute: own spheres to m_ids[fin...], left ones to the front of
   // dst[lo, hi), right ones to its back (in reverse order). Every sphere is
   // stored at the next own slot and at the next left or right slot; only the
   // counter of its class advances, so the other store is overwritten later
   // (by the next sphere of that class, or by the children's output).
-  Sphere* dst = m_work[buf ^ 1].data();
-  Index* dst_ids = m_work_ids[buf ^ 1].data();
-  Sphere* own = m_spheres.data() + fin;
-  Index* own_ids = m_ids.data() + fin;
+  Index* dst = m_work[buf ^ 1].data();
+  Index* own = m_ids.data() + fin;
   const double left_limit = split - m_slack, right_limit = split + m_slack;
   Index n_own = 0, n_left = 0, n_right = 0;
   for (Index k = lo; k < hi; ++k) {
-    // (Read the coordinate from memory, not from a local copy of the sphere:
-    // indexing a local by `axis` would put it on the stack.)
-    const double c = src[k].c[axis], r = src[k].r;
-    const Index sid = src_ids[k];
+    const Index i = src[k];
+    const double c = centers[i](axis), r = radii[i];
     const bool is_left = c + r <= left_limit;
     const bool is_right = c - r >= right_limit;
-    own[n_own] = src[k];
-    own_ids[n_own] = sid;
-    const Index slot = is_left ? lo + n_left : hi - 1 - n_right;
-    dst[slot] = src[k];
-    dst_ids[slot] = sid;
+    own[n_own] = i;
+    // The slot by masks: GCC turns a ?: here into a (mispredicted) branch.
+    const Index left_mask = Index{0} - static_cast<Index>(is_left);
+    dst[((lo + n_left) & left_mask) | ((hi - 1 - n_right) & ~left_mask)] = i;
     n_own += !(is_left | is_right);
     n_left += is_left;
     n_right += is_right;
   }
   m_nodes[id].own_end = fin + n_own;
-  finish_own(m_nodes[id], axis, buf, lo);
+  finish_own(m_nodes[id], axis);
 
   if (n_left > 0) {
     Bounds b;
-    range_bounds(dst + lo, n_left, b);
+    gather_bounds(centers, radii, dst + lo, n_left, b);
     const Index left = build_node(buf ^ 1, lo, lo + n_left, fin + n_own, depth + 1, b);
     m_nodes[id].left = left;
   }
   if (n_right > 0) {
     Bounds b;
-    range_bounds(dst + hi - n_right, n_right, b);
+    gather_bounds(centers, radii, dst + hi - n_right, n_right, b);
     const Index right =
         build_node(buf ^ 1, hi - n_right, hi, fin + n_own + n_left, depth + 1, b);
     m_nodes[id].right = right;
@@ -263,19 +275,41 @@ Index SphereTree::build_node(int buf, Index lo, Index hi, Index fin, int depth,
   return id;
 }
 
-// The node's own spheres are in place in m_spheres; m_work[buf][lo...] is
-// free (its spheres have been distributed) and serves for the sort.
-void SphereTree::finish_own(Node& node, int split_axis, int buf, Index lo) {
-  const Sphere* own = m_spheres.data() + node.begin;
+// The node's own set is final in m_ids: writes the packed spheres, their box,
+// and sorts a larger set.
+void SphereTree::finish_own(Node& node, int split_axis) {
+  Index* ids = m_ids.data() + node.begin;
+  Sphere* own = m_spheres.data() + node.begin;
   const Index count = node.own_end - node.begin;
+  node.sorted = false;
+  node.sort_axis = 0;
   if (count == 0) {
     // No own spheres: a box that nothing reaches.
     for (int a = 0; a < 3; ++a) node.own_mid[a] = node.own_half[a] = 0.0;
     node.own_half[0] = -std::numeric_limits<double>::infinity();
     node.own_rmax = 0.0;
-    node.sorted = false;
-    node.sort_axis = 0;
     return;
+  }
+  if (count > kSortThreshold) {
+    // Sort along the widest axis of the node other than its split axis
+    // (spanning spheres lie in a slab across the split axis), so that a
+    // query only scans a window. Ties are broken by index: the order depends
+    // only on the input.
+    int best = -1;
+    for (int a = 0; a < 3; ++a) {
+      if (a == split_axis) continue;
+      if (best < 0 || node.half[a] > node.half[best]) best = a;
+    }
+    node.sorted = true;
+    node.sort_axis = static_cast<std::uint8_t>(best);
+    if (m_keys.size() < count) m_keys.resize(std::max<std::size_t>(count, m_count));
+    for (Index k = 0; k < count; ++k) m_keys[k] = {m_in_centers[ids[k]](best), ids[k]};
+    std::sort(m_keys.begin(), m_keys.begin() + count);
+    for (Index k = 0; k < count; ++k) ids[k] = m_keys[k].second;
+  }
+  for (Index k = 0; k < count; ++k) {
+    const Vec3& c = m_in_centers[ids[k]];
+    own[k] = Sphere{{c.x(), c.y(), c.z()}, m_in_radii[ids[k]]};
   }
   Bounds b;
   range_bounds(own, count, b);
@@ -284,31 +318,6 @@ void SphereTree::finish_own(Node& node, int split_axis, int buf, Index lo) {
     node.own_half[a] = 0.5 * (b.hi[a] - b.lo[a]) + b.rmax + m_slack;
   }
   node.own_rmax = b.rmax;
-  node.sorted = count > kSortThreshold;
-  node.sort_axis = 0;
-  if (!node.sorted) return;
-  // Sort along the widest axis of the node other than its split axis
-  // (spanning spheres lie in a slab across the split axis), so that a query
-  // only scans a window. Ties are broken by position: the order depends only
-  // on the input.
-  int best = -1;
-  for (int a = 0; a < 3; ++a) {
-    if (a == split_axis) continue;
-    if (best < 0 || node.half[a] > node.half[best]) best = a;
-  }
-  node.sort_axis = static_cast<std::uint8_t>(best);
-  if (m_keys.size() < count) m_keys.resize(std::max<std::size_t>(count, m_count));
-  for (Index k = 0; k < count; ++k) m_keys[k] = {own[k].c[best], k};
-  std::sort(m_keys.begin(), m_keys.begin() + count);
-  Sphere* tmp = m_work[buf].data() + lo;
-  Index* tmp_ids = m_work_ids[buf].data() + lo;
-  Index* ids = m_ids.data() + node.begin;
-  for (Index k = 0; k < count; ++k) {
-    tmp[k] = own[m_keys[k].second];
-    tmp_ids[k] = ids[m_keys[k].second];
-  }
-  std::copy(tmp, tmp + count, m_spheres.begin() + node.begin);
-  std::copy(tmp_ids, tmp_ids + count, ids);
 }
 
 // ---------------------------------------------------------------- search
