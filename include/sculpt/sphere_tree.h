@@ -106,7 +106,7 @@ class SphereTree {
   // allocates nothing; m_count is the number of spheres of the last build.
   std::vector<Sphere> m_spheres;    // (n) spheres in tree order
   std::vector<Index> m_ids;         // (n) the caller's index of each sphere of m_spheres
-  std::vector<Index> m_work[2];     // (n) ping-pong index buffers of the partition
+  std::vector<Index> m_work[3];     // (n) index buffers of the partition: in, left, right
   std::vector<double> m_select;     // (n) scratch for the median selection
   std::vector<std::pair<double, Index>> m_keys;  // scratch for sorting own sets
   std::vector<Node> m_nodes;        // node pool

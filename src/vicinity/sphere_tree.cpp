@@ -28,6 +28,9 @@
 
 #include <algorithm>
 #include <bit>
+#if defined(__SSE2__)
+#include <emmintrin.h>  // baseline on x86-64: no -march flag needed
+#endif
 #include <cassert>
 #include <cmath>
 #include <limits>
@@ -110,6 +113,27 @@ namespace {
 template <class BoundsT>
 void gather_bounds(const Vec3* centers, const double* radii, const Index* ids, Index count,
                    BoundsT& b) {
+#if defined(__SSE2__)
+  // x and y in one register, z and r in another: 4 min/max per sphere
+  // instead of 7 (min/max are exact, so the result is the same).
+  auto load_zr = [&](Index i) {
+    return _mm_unpacklo_pd(_mm_load_sd(centers[i].data() + 2), _mm_load_sd(radii + i));
+  };
+  __m128d lo_xy = _mm_loadu_pd(centers[ids[0]].data()), hi_xy = lo_xy;
+  __m128d lo_zr = load_zr(ids[0]), hi_zr = lo_zr;
+  for (Index k = 1; k < count; ++k) {
+    const __m128d xy = _mm_loadu_pd(centers[ids[k]].data()), zr = load_zr(ids[k]);
+    lo_xy = _mm_min_pd(lo_xy, xy);
+    hi_xy = _mm_max_pd(hi_xy, xy);
+    lo_zr = _mm_min_pd(lo_zr, zr);
+    hi_zr = _mm_max_pd(hi_zr, zr);
+  }
+  _mm_storeu_pd(b.lo, lo_xy);
+  _mm_storeu_pd(b.hi, hi_xy);
+  _mm_store_sd(b.lo + 2, lo_zr);
+  _mm_store_sd(b.hi + 2, hi_zr);
+  _mm_storeh_pd(&b.rmax, hi_zr);
+#else
   double lo0 = centers[ids[0]].x(), lo1 = centers[ids[0]].y(), lo2 = centers[ids[0]].z();
   double hi0 = lo0, hi1 = lo1, hi2 = lo2, rmax = radii[ids[0]];
   for (Index k = 1; k < count; ++k) {
@@ -125,6 +149,7 @@ void gather_bounds(const Vec3* centers, const double* radii, const Index* ids, I
   b.lo[0] = lo0, b.lo[1] = lo1, b.lo[2] = lo2;
   b.hi[0] = hi0, b.hi[1] = hi1, b.hi[2] = hi2;
   b.rmax = rmax;
+#endif
 }
 
 // The same for a contiguous array of packed spheres.
@@ -157,8 +182,7 @@ void SphereTree::build(std::span<const Vec3> centers, std::span<const double> ra
   };
   grow(m_spheres);
   grow(m_ids);
-  grow(m_work[0]);
-  grow(m_work[1]);
+  for (auto& work : m_work) grow(work);
   if (m_params.split == SplitRule::kMedian) grow(m_select);
   m_count = n;
   m_nodes.clear();
@@ -185,6 +209,8 @@ void SphereTree::build(std::span<const Vec3> centers, std::span<const double> ra
 
 // Builds the subtree of the spheres m_work[buf][lo, hi) (the caller's
 // indices), whose final place is [fin, fin + hi - lo) of m_spheres and m_ids.
+// (Its range of every work buffer is free: an ancestor's other data lies in
+// other ranges.)
 // `bounds` are those of the range.
 Index SphereTree::build_node(int buf, Index lo, Index hi, Index fin, int depth,
                              const Bounds& bounds) {
@@ -235,41 +261,49 @@ Index SphereTree::build_node(int buf, Index lo, Index hi, Index fin, int depth,
   }
 
   // Distribute: own spheres to m_ids[fin...], left ones to the front of
-  // dst[lo, hi), right ones to its back (in reverse order). Every sphere is
-  // stored at the next own slot and at the next left or right slot; only the
-  // counter of its class advances, so the other store is overwritten later
-  // (by the next sphere of that class, or by the children's output).
-  Index* dst = m_work[buf ^ 1].data();
-  Index* own = m_ids.data() + fin;
+  // [lo, hi) in the next work buffer, right ones to the back of it in the one
+  // after (in reverse order). Every sphere is stored at all three next slots
+  // and only the counter of its class advances, so the other two stores are
+  // overwritten later (by the next sphere of that class, or by the children's
+  // output): no branch, no select. The range [lo, hi) of every buffer belongs
+  // to this node alone until its children run.
+  const int left_buf = (buf + 1) % 3, right_buf = (buf + 2) % 3;
+  Index* const left_begin = m_work[left_buf].data() + lo;
+  Index* const right_last = m_work[right_buf].data() + hi - 1;
+  Index* const own_begin = m_ids.data() + fin;
+  Index *own = own_begin, *to_left = left_begin, *to_right = right_last;
   const double left_limit = split - m_slack, right_limit = split + m_slack;
-  Index n_own = 0, n_left = 0, n_right = 0;
-  for (Index k = lo; k < hi; ++k) {
-    const Index i = src[k];
-    const double c = centers[i](axis), r = radii[i];
+  static_assert(sizeof(Vec3) == 3 * sizeof(double));
+  const double* coord = centers[0].data() + axis;  // centre i along the axis: coord[3 * i]
+  for (const Index* in = src + lo; in != src + hi; ++in) {
+    const Index i = *in;
+    const double c = coord[3 * static_cast<std::size_t>(i)], r = radii[i];
     const bool is_left = c + r <= left_limit;
     const bool is_right = c - r >= right_limit;
-    own[n_own] = i;
-    // The slot by masks: GCC turns a ?: here into a (mispredicted) branch.
-    const Index left_mask = Index{0} - static_cast<Index>(is_left);
-    dst[((lo + n_left) & left_mask) | ((hi - 1 - n_right) & ~left_mask)] = i;
-    n_own += !(is_left | is_right);
-    n_left += is_left;
-    n_right += is_right;
+    *own = i;
+    *to_left = i;
+    *to_right = i;
+    own += !(is_left | is_right);
+    to_left += is_left;
+    to_right -= is_right;
   }
+  const Index n_own = static_cast<Index>(own - own_begin);
+  const Index n_left = static_cast<Index>(to_left - left_begin);
+  const Index n_right = static_cast<Index>(right_last - to_right);
   m_nodes[id].own_end = fin + n_own;
   finish_own(m_nodes[id], axis);
 
   if (n_left > 0) {
     Bounds b;
-    gather_bounds(centers, radii, dst + lo, n_left, b);
-    const Index left = build_node(buf ^ 1, lo, lo + n_left, fin + n_own, depth + 1, b);
+    gather_bounds(centers, radii, left_begin, n_left, b);
+    const Index left = build_node(left_buf, lo, lo + n_left, fin + n_own, depth + 1, b);
     m_nodes[id].left = left;
   }
   if (n_right > 0) {
     Bounds b;
-    gather_bounds(centers, radii, dst + hi - n_right, n_right, b);
+    gather_bounds(centers, radii, to_right + 1, n_right, b);
     const Index right =
-        build_node(buf ^ 1, hi - n_right, hi, fin + n_own + n_left, depth + 1, b);
+        build_node(right_buf, hi - n_right, hi, fin + n_own + n_left, depth + 1, b);
     m_nodes[id].right = right;
   }
   return id;
