@@ -101,6 +101,38 @@ inline bool intersect(const double* ca, double ra, const double* cb, double rb) 
   return dx * dx + dy * dy + dz * dz < s * s;
 }
 
+// Does a sphere reach the box |c - mid| < half (on every axis)? With SSE2,
+// x and y in one register and z in another (whose second lane, the radius
+// against an infinite half extent, always passes): the same comparisons as
+// the scalar version, in half the instructions.
+template <class SphereT>
+struct BoxTest {
+#if defined(__SSE2__)
+  BoxTest(const double* mid, const double* half)
+      : mid_xy(_mm_loadu_pd(mid)), mid_z(_mm_set_pd(0.0, mid[2])), half_xy(_mm_loadu_pd(half)),
+        half_z(_mm_set_pd(std::numeric_limits<double>::infinity(), half[2])) {}
+  bool reaches(const SphereT& s) const {
+    const __m128d abs_mask = _mm_castsi128_pd(_mm_set1_epi64x(0x7fffffffffffffff));
+    const __m128d xy = _mm_loadu_pd(s.c), zr = _mm_loadu_pd(s.c + 2);
+    const __m128d r = _mm_unpackhi_pd(zr, zr);
+    const __m128d in_xy = _mm_cmplt_pd(_mm_and_pd(_mm_sub_pd(xy, mid_xy), abs_mask),
+                                       _mm_add_pd(half_xy, r));
+    const __m128d in_z = _mm_cmplt_pd(_mm_and_pd(_mm_sub_pd(zr, mid_z), abs_mask),
+                                      _mm_add_pd(half_z, r));
+    return _mm_movemask_pd(_mm_and_pd(in_xy, in_z)) == 3;
+  }
+  __m128d mid_xy, mid_z, half_xy, half_z;
+#else
+  BoxTest(const double* m, const double* h) : mid{m[0], m[1], m[2]}, half{h[0], h[1], h[2]} {}
+  bool reaches(const SphereT& s) const {
+    return (std::abs(s.c[0] - mid[0]) < half[0] + s.r) &
+           (std::abs(s.c[1] - mid[1]) < half[1] + s.r) &
+           (std::abs(s.c[2] - mid[2]) < half[2] + s.r);
+  }
+  double mid[3], half[3];
+#endif
+};
+
 }  // namespace
 
 // ---------------------------------------------------------------- build
@@ -378,13 +410,11 @@ struct SphereTree::Search {
   // Writes the spheres of [first, last) that reach the group's box to `list`;
   // returns their number.
   Index near_group(Index first, Index last, Index* list) const {
+    const BoxTest<Sphere> box(group_mid, group_half);
     Index n = 0;
     for (Index j = first; j < last; ++j) {
-      const Sphere& t = spheres[j];
       list[n] = j;
-      n += (std::abs(t.c[0] - group_mid[0]) < group_half[0] + t.r) &
-           (std::abs(t.c[1] - group_mid[1]) < group_half[1] + t.r) &
-           (std::abs(t.c[2] - group_mid[2]) < group_half[2] + t.r);
+      n += box.reaches(spheres[j]);
     }
     return n;
   }
@@ -462,14 +492,11 @@ struct SphereTree::Search {
   // |c - mid| < half.
   std::uint64_t filter(Index base, std::uint64_t mask, const double* mid,
                        const double* half) const {
+    const BoxTest<Sphere> box(mid, half);
     std::uint64_t keep = 0;
     for (std::uint64_t m = mask; m != 0; m &= m - 1) {
       const int k = std::countr_zero(m);
-      const Sphere& s = spheres[base + k];
-      const bool reach = (std::abs(s.c[0] - mid[0]) < half[0] + s.r) &
-                         (std::abs(s.c[1] - mid[1]) < half[1] + s.r) &
-                         (std::abs(s.c[2] - mid[2]) < half[2] + s.r);
-      keep |= static_cast<std::uint64_t>(reach) << k;
+      keep |= static_cast<std::uint64_t>(box.reaches(spheres[base + k])) << k;
     }
     return keep;
   }
