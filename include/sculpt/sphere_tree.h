@@ -17,9 +17,9 @@
 //
 // Threading: build() must not run concurrently with anything else on the same
 // tree. find_pairs() and the other const member functions keep no state in the
-// tree (find_pairs works on its own stack: a fixed-size pair buffer and one
-// 64-bit mask per level), so several threads may call them at the same time on
-// one built tree, each appending to its own vector.
+// tree (find_pairs works on its own stack: an 8 KB pair buffer, and a 64-bit
+// mask and a few hundred bytes per tree level), so several threads may call
+// them at the same time on one built tree, each appending to its own vector.
 #pragma once
 
 #include <sculpt/types.h>

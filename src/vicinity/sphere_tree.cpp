@@ -46,8 +46,9 @@ constexpr int kMaxDepth = 128;
 // it, the branch-free all-pairs loops beat the sort plus the windows' binary
 // searches and scans (measured: 64 beats 16 and 256 on the aggregates).
 constexpr Index kSortThreshold = 64;
-// A subtree of at most this many spheres is tested flat (no boxes, no
-// descent): cheaper than filtering the group at each of its nodes.
+// A subtree of at most this many spheres is tested flat (its spheres
+// filtered by the group's box, no descent): cheaper than filtering the group
+// at each of its nodes (measured: 16 beats 0, 4, 8 and 32).
 constexpr Index kFlatSize = 16;
 // Relative rounding allowance: a sphere within this fraction of the scene's
 // coordinate scale of a split plane counts as spanning it, and boxes are grown
@@ -240,10 +241,9 @@ void SphereTree::build(std::span<const Vec3> centers, std::span<const double> ra
 }
 
 // Builds the subtree of the spheres m_work[buf][lo, hi) (the caller's
-// indices), whose final place is [fin, fin + hi - lo) of m_spheres and m_ids.
-// (Its range of every work buffer is free: an ancestor's other data lies in
-// other ranges.)
-// `bounds` are those of the range.
+// indices), whose final place is [fin, fin + hi - lo) of m_spheres and m_ids;
+// `bounds` are those of the range. The range [lo, hi) of the other two work
+// buffers is free: the pending data of the ancestors lies in other ranges.
 Index SphereTree::build_node(int buf, Index lo, Index hi, Index fin, int depth,
                              const Bounds& bounds) {
   const Index id = static_cast<Index>(m_nodes.size());
