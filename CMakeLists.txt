@@ -27,6 +27,7 @@ add_library(sculpt_core STATIC
   src/core/world.cpp
   src/core/lattice.cpp
   src/core/stepper.cpp
+  src/core/bench_suite.cpp
   src/vicinity/sphere_tree.cpp
   src/parallel/worker_pool.cpp
   src/io/scene_loader.cpp
@@ -38,7 +39,7 @@ target_include_directories(sculpt_core PUBLIC include)
 target_link_libraries(sculpt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE tomlplusplus::tomlplusplus)
 target_compile_definitions(sculpt_core PUBLIC SCULPT_VERSION="${PROJECT_VERSION}")
 
-add_executable(sculpt src/app/main.cpp src/app/cli.cpp)
+add_executable(sculpt src/app/main.cpp src/app/cli.cpp src/app/bench.cpp)
 target_link_libraries(sculpt PRIVATE sculpt_core CLI11::CLI11)
 
 include(CTest)

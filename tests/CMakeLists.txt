@@ -21,3 +21,12 @@ add_dependencies(cli_test sculpt)
 sculpt_add_test(fracture_test)
 sculpt_add_test(determinism_test)
 sculpt_add_test(allocation_test)
+
+# `sculpt bench`: the suite, the CSV and gnuplot files, and its command line
+# (bench.cpp is compiled in, as the app's code is not in the core library).
+sculpt_add_test(bench_test)
+target_sources(bench_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app/bench.cpp)
+target_include_directories(bench_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
+target_link_libraries(bench_test PRIVATE CLI11::CLI11)
+target_compile_definitions(bench_test PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>")
+add_dependencies(bench_test sculpt)

@@ -2,6 +2,8 @@
 // search on a sphere file, timed). Argument parsing is CLI11's.
 #include "cli.h"
 
+#include "bench.h"
+
 #include <sculpt/scene.h>
 #include <sculpt/sphere_file.h>
 #include <sculpt/sphere_tree.h>
@@ -224,6 +226,8 @@ int run_cli(int argc, char** argv) {
       ->check(CLI::Range(1, 1000000));
   pairs_cmd->add_flag("--list", pairs.list, "Print every pair 'i j' (0-based, i < j), sorted");
 
+  BenchCommand bench(app);  // `sculpt bench`: the paper's timing experiment (bench.cpp)
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -233,6 +237,7 @@ int run_cli(int argc, char** argv) {
 
   try {
     if (*pairs_cmd) return command_pairs(pairs);
+    if (bench.selected()) return bench.run();
     return command_run(run);  // `sculpt run`, or no command at all
   } catch (const InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
