@@ -29,6 +29,7 @@ add_library(sculpt_core STATIC
   src/core/stepper.cpp
   src/core/bench_suite.cpp
   src/vicinity/sphere_tree.cpp
+  src/vicinity/pair_search.cpp
   src/parallel/worker_pool.cpp
   src/io/scene_loader.cpp
   src/io/sphere_file.cpp
@@ -39,8 +40,24 @@ target_include_directories(sculpt_core PUBLIC include)
 target_link_libraries(sculpt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE tomlplusplus::tomlplusplus)
 target_compile_definitions(sculpt_core PUBLIC SCULPT_VERSION="${PROJECT_VERSION}")
 
+# Rendering: the only code that sees GL (OSMesa, linked alone: never -lGL,
+# which would take the gl* symbols and leave the frames empty), and PNG files.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+find_package(PNG REQUIRED)
+find_path(STB_INCLUDE_DIR stb_easy_font.h PATH_SUFFIXES stb REQUIRED)
+add_library(sculpt_render STATIC
+  src/render/camera.cpp
+  src/render/draw_scene.cpp
+  src/render/renderer.cpp
+  src/render/frame_recorder.cpp
+  src/io/png_file.cpp
+)
+target_include_directories(sculpt_render SYSTEM PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(sculpt_render PUBLIC sculpt_core PRIVATE PkgConfig::OSMESA PNG::PNG)
+
 add_executable(sculpt src/app/main.cpp src/app/cli.cpp src/app/bench.cpp)
-target_link_libraries(sculpt PRIVATE sculpt_core CLI11::CLI11)
+target_link_libraries(sculpt PRIVATE sculpt_core sculpt_render CLI11::CLI11)
 
 include(CTest)
 if(BUILD_TESTING)

@@ -9,6 +9,7 @@ function(sculpt_add_test name)
 endfunction()
 
 sculpt_add_test(sphere_tree_test)
+sculpt_add_test(pair_search_test)
 sculpt_add_test(scene_test)
 target_compile_definitions(scene_test PRIVATE SCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 sculpt_add_test(sphere_file_test)

@@ -1,6 +1,6 @@
 // Determinism: a scene of blocks that collide, fracture and land on a floor
-// gives bit-identical states when run twice, with 1 to 4 threads, and with
-// each vicinity method (the contacts are appended in sorted pair order, so
+// gives bit-identical states when run twice, with 1 to 4 threads, with both
+// pair-search schedules, and with each vicinity method (the contacts are appended in sorted pair order, so
 // the connection order does not depend on how the pairs were found).
 #include <sculpt/lattice.h>
 #include <sculpt/stepper.h>
@@ -76,10 +76,10 @@ struct Run {
   Index lattice_left = 0;
 };
 
-Run run(int threads, VicinityMethod method) {
+Run run(int threads, VicinityMethod method, PairSchedule schedule = PairSchedule::kBalanced) {
   World w = collision_scene();
   w.settings.vicinity = method;
-  Stepper stepper(threads);
+  Stepper stepper(threads, schedule);
   Run r;
   for (int n = 1; n <= kSteps; ++n) {
     const StepStatus status = stepper.step(w);
@@ -149,10 +149,24 @@ void test_vicinity_methods() {
   }
 }
 
+void test_schedules() {
+  // The paper's partitioned pair search gives the same state as the
+  // balanced one, for any number of threads.
+  const Run reference = run(1, VicinityMethod::kHalf);
+  for (int threads : {2, 3, 4}) {
+    const Run r = run(threads, VicinityMethod::kHalf, PairSchedule::kPartitioned);
+    const bool same = r.hashes == reference.hashes;
+    std::printf("  partitioned, %d thread(s): %s\n", threads, same ? "identical" : "DIFFERENT");
+    CHECK(same);
+    if (!same) report_difference("partitioned", reference, r);
+  }
+}
+
 }  // namespace
 
 int main() {
   RUN_TEST(test_repeat_and_threads);
   RUN_TEST(test_vicinity_methods);
+  RUN_TEST(test_schedules);
   return check_exit_code();
 }

@@ -63,12 +63,28 @@ class SphereTree {
   /// Replaces the parameters (takes effect at the next build).
   void set_params(const SphereTreeParams& params) { m_params = params; }
 
-  /// Rebuilds the tree over spheres i = 0..n-1 (centres in metres, radii >= 0).
-  void build(std::span<const Vec3> centers, std::span<const double> radii);
+  /// Rebuilds the tree over spheres i = 0..n-1 (centres in metres, radii >= 0);
+  /// pairs report sphere i as first_id + i.
+  void build(std::span<const Vec3> centers, std::span<const double> radii, Index first_id = 0);
 
   /// Appends every intersecting pair (i < j) to `pairs`, each exactly once, in
   /// an order fixed by the input (not sorted).
   void find_pairs(std::vector<SpherePair>& pairs) const;
+
+  /// The part of find_pairs() found at the nodes [first_node, last_node) (in
+  /// build order): the pairs whose higher sphere is stored at one of them.
+  /// The ranges of a partition of [0, node_count()) together find every pair
+  /// once, so threads can share the search.
+  void find_pairs(std::vector<SpherePair>& pairs, std::size_t first_node,
+                  std::size_t last_node) const;
+
+  /// Appends every intersecting pair of one sphere of this tree and one of
+  /// `other` (two disjoint sets of spheres; ids as given to each build).
+  void find_pairs_with(const SphereTree& other, std::vector<SpherePair>& pairs) const;
+
+  /// Cuts [0, node_count()) into `parts` consecutive node ranges of about
+  /// equal estimated search work: bounds gets parts + 1 ascending entries.
+  void split_work(std::size_t parts, std::vector<std::size_t>& bounds) const;
 
   /// Number of nodes of the last build.
   std::size_t node_count() const { return m_nodes.size(); }
@@ -111,6 +127,7 @@ class SphereTree {
   std::vector<std::pair<double, Index>> m_keys;  // scratch for sorting own sets
   std::vector<Node> m_nodes;        // node pool
   std::size_t m_count = 0;
+  Index m_first_id = 0;             // added to every reported index
   double m_slack = 0.0;             // rounding allowance of the plane and box tests
   const Vec3* m_in_centers = nullptr;  // the caller's arrays, during build() only
   const double* m_in_radii = nullptr;

@@ -6,6 +6,7 @@
 // warmed-up world allocates nothing.
 #pragma once
 
+#include <sculpt/pair_search.h>
 #include <sculpt/sphere_tree.h>
 #include <sculpt/world.h>
 #include <sculpt/worker_pool.h>
@@ -42,8 +43,9 @@ enum class StepStatus : std::uint8_t {
 /// Steps a World.
 class Stepper {
  public:
-  /// thread_count >= 1 workers share the phases.
-  explicit Stepper(int thread_count = 1);
+  /// thread_count >= 1 workers share the phases; `schedule` shares the pair
+  /// search (the result does not depend on either).
+  explicit Stepper(int thread_count = 1, PairSchedule schedule = PairSchedule::kBalanced);
   ~Stepper();
 
   /// Advances `world` by one step of time_step() seconds.
@@ -76,8 +78,9 @@ class Stepper {
   bool connected(Index i, Index j) const;
 
   WorkerPool m_pool;
-  SphereTree m_tree;
-  std::vector<SpherePair> m_pairs;         // (pairs) found by the tree
+  PairSearch m_search;                     // the pairs of the vicinity phase, per worker
+  PairSchedule m_schedule;
+  std::vector<std::vector<SpherePair>> m_part_new;  // (workers) new contacts of each pair list
   std::vector<SpherePair> m_new_contacts;  // (new contacts) sorted
   std::vector<Vec3> m_conn_force;          // (connections) force on a[c]; written by forces
   std::vector<std::uint8_t> m_keep;        // (connections) 0: broken this step

@@ -20,6 +20,7 @@
 #include <cstdint>
 #include <mutex>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 namespace sculpt {
@@ -35,7 +36,11 @@ class WorkerPool {
   /// Threads that run tasks, the caller included.
   int thread_count() const { return static_cast<int>(m_threads.size()) + 1; }
 
-  /// Calls task(t) for t = 0..task_count-1 and waits for all of them.
+  /// Calls task(t) for t = 0..task_count-1 and waits for all of them. The
+  /// task may also take the index of the worker running it, task(t, worker),
+  /// worker in [0, thread_count()), 0 being the caller: a task may write a
+  /// per-worker buffer, as long as what it writes does not depend on which
+  /// worker ran which task.
   template <class Task>
   void run(int task_count, const Task& task) {
     run_erased(task_count, &call_task<Task>, &task);
@@ -60,15 +65,19 @@ class WorkerPool {
   static int hardware_threads();
 
  private:
-  using TaskFn = void (*)(const void* context, int task);
+  using TaskFn = void (*)(const void* context, int task, int worker);
   template <class Task>
-  static void call_task(const void* context, int t) {
-    (*static_cast<const Task*>(context))(t);
+  static void call_task(const void* context, int t, int worker) {
+    if constexpr (std::is_invocable_v<const Task&, int, int>) {
+      (*static_cast<const Task*>(context))(t, worker);
+    } else {
+      (*static_cast<const Task*>(context))(t);
+    }
   }
   void run_erased(int task_count, TaskFn fn, const void* context);
-  void worker_main();
+  void worker_main(int worker);
   // Claims and runs tasks of the job of generation `generation` until none is left.
-  void work_on(std::uint32_t generation);
+  void work_on(std::uint32_t generation, int worker);
 
   std::vector<std::thread> m_threads;
   // The current job: published before m_state, read after it.

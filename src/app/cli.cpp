@@ -1,5 +1,6 @@
-// Commands: `run` (headless simulation with a summary), `pairs` (the vicinity
-// search on a sphere file, timed). Argument parsing is CLI11's.
+// Commands: `run` (headless simulation with a summary, optionally writing PNG
+// frames), `render` (one image of a scene), `pairs` (the vicinity search on a
+// sphere file, timed). Argument parsing is CLI11's.
 #include "cli.h"
 
 #include "bench.h"
@@ -8,12 +9,16 @@
 #include <sculpt/sphere_file.h>
 #include <sculpt/sphere_tree.h>
 #include <sculpt/stepper.h>
+#include <sculpt/frame_recorder.h>
+#include <sculpt/png_file.h>
+#include <sculpt/render.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <optional>
 #include <string>
 #include <unistd.h>
@@ -69,6 +74,9 @@ struct RunOptions {
   std::optional<std::string> integrator;
   std::optional<std::string> dt;
   std::string state_out;
+  std::string frames;               // directory of PNG frames; none when empty
+  std::optional<long long> every;   // steps between frames
+  std::string size = "1280x720";    // frame size
 };
 
 struct PairsOptions {
@@ -78,6 +86,83 @@ struct PairsOptions {
   int repeat = 5;
   bool list = false;
 };
+
+// --- render and frames (sculpt_render) ---------------------------------------
+
+// A CLI11 validator for an image size "WxH".
+struct ImageSizeValidator : CLI::Validator {
+  ImageSizeValidator() {
+    name_ = "WxH";
+    func_ = [](const std::string& s) {
+      int w = 0, h = 0;
+      return parse_image_size(s, w, h);
+    };
+  }
+};
+
+const std::map<std::string, ColorMode> kColorModeNames{
+    {"material", ColorMode::kMaterial}, {"strain", ColorMode::kStrain}, {"load", ColorMode::kLoad}};
+
+struct RenderCommandOptions {
+  std::string scene;
+  std::string out;
+  std::string size = "1280x720";
+  int repeat = 1;
+  std::string color_by = "material";
+  bool connections = false;
+  double azimuth = kDefaultAzimuth * 180.0 / 3.14159265358979323846;
+  double elevation = kDefaultElevation * 180.0 / 3.14159265358979323846;
+  double zoom = 1.0;
+};
+
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+int command_render(const RenderCommandOptions& opt) {
+  World world = opt.scene.empty() ? load_default_scene() : load_scene_file(opt.scene);
+  int width = 0, height = 0;
+  parse_image_size(opt.size, width, height);
+  SceneOptions scene_options;
+  scene_options.color_mode = kColorModeNames.at(opt.color_by);
+  scene_options.connections = opt.connections;
+  Renderer renderer(width, height);
+  SceneBuilder builder;
+  DrawScene scene;
+  Camera camera;
+  std::vector<double> build_ms, draw_ms, total_ms;
+  const Image* image = nullptr;
+  for (int r = 0; r < opt.repeat; ++r) {
+    const Clock::time_point t0 = Clock::now();
+    builder.build(world, scene_options, nullptr, scene);
+    const Clock::time_point t1 = Clock::now();
+    if (r == 0) {
+      const double deg = 3.14159265358979323846 / 180.0;
+      camera = fit_camera(scene.bounds, static_cast<double>(width) / height, opt.azimuth * deg,
+                          opt.elevation * deg);
+      camera.zoom(opt.zoom);
+    }
+    image = &renderer.render(scene, camera);
+    const Clock::time_point t2 = Clock::now();
+    build_ms.push_back(1e3 * std::chrono::duration<double>(t1 - t0).count());
+    draw_ms.push_back(1e3 * std::chrono::duration<double>(t2 - t1).count());
+    total_ms.push_back(1e3 * std::chrono::duration<double>(t2 - t0).count());
+  }
+  const Clock::time_point w0 = Clock::now();
+  write_png(opt.out, *image, 6);
+  const double png_ms = 1e3 * std::chrono::duration<double>(Clock::now() - w0).count();
+  std::printf("scene: %s\n", opt.scene.empty() ? "<default scene>" : opt.scene.c_str());
+  std::printf("renderer: %s\n", renderer.description().c_str());
+  std::printf("objects: %u  connections: %u\n", world.objects.size(), world.connections.size());
+  std::printf("drawn: %zu spheres (%u hidden objects skipped), %zu boxes, %zu lines\n",
+              scene.spheres.size(), scene.culled, scene.boxes.size(), scene.lines.size() / 2);
+  std::printf("image: %s (%dx%d)\n", opt.out.c_str(), width, height);
+  std::printf("frame ms (median of %d): build %.2f  draw %.2f  total %.2f\n", opt.repeat,
+              median_of(build_ms), median_of(draw_ms), median_of(total_ms));
+  std::printf("png write ms (level 6): %.1f\n", png_ms);
+  return 0;
+}
 
 bool stderr_is_terminal() { return isatty(STDERR_FILENO) != 0; }
 
@@ -112,6 +197,27 @@ int command_run(const RunOptions& opt) {
   const bool progress = stderr_is_terminal();
   const Clock::time_point start = Clock::now();
   Clock::time_point last_report = start;
+  // Frames: every `every` steps (default about 30 a simulated second), frame 0 at the start.
+  std::unique_ptr<FrameRecorder> recorder;
+  long long every = 0;
+  const auto record_frame = [&](long long steps_done) {
+    OverlayInfo info;
+    info.real_time = std::chrono::duration<double>(Clock::now() - start).count();
+    if (info.real_time > 0.0 && steps_done > 0) {
+      info.sim_real_ratio = world.time / info.real_time;
+      info.steps_per_second = steps_done / info.real_time;
+      info.frames_per_second = recorder->frames() / info.real_time;
+    }
+    recorder->record(world, info);
+  };
+  if (!opt.frames.empty()) {
+    FrameRecorderOptions fo;
+    fo.directory = opt.frames;
+    parse_image_size(opt.size, fo.width, fo.height);
+    recorder = std::make_unique<FrameRecorder>(fo);
+    every = opt.every ? *opt.every : std::max<long long>(1, std::llround(1.0 / (30.0 * dt)));
+    record_frame(0);
+  }
   for (long long s = 0; s < steps; ++s) {
     if (stepper.step(world) != StepStatus::kOk) {
       const Index bad = stepper.diverged_object();
@@ -123,6 +229,7 @@ int command_run(const RunOptions& opt) {
                    s + 1, world.time, bad, dt);
       return 1;
     }
+    if (recorder && (s + 1) % every == 0) record_frame(s + 1);
     if (progress && (s & 255) == 0) {
       const Clock::time_point now = Clock::now();
       if (std::chrono::duration<double>(now - last_report).count() > 0.5) {
@@ -148,6 +255,11 @@ int command_run(const RunOptions& opt) {
   std::printf("phase ms/step: vicinity %.4f  forces %.4f  integrate %.4f  total %.4f\n",
               1e3 * p.vicinity / steps, 1e3 * p.forces / steps, 1e3 * p.integrate / steps,
               1e3 * p.total / steps);
+  if (recorder) {
+    recorder->finish();
+    std::printf("frames: %lld written to %s (every %lld steps, %s)\n", recorder->frames(),
+                opt.frames.c_str(), every, opt.size.c_str());
+  }
   if (!opt.state_out.empty()) {
     write_state_csv(world, opt.state_out);
     std::printf("state written to %s\n", opt.state_out.c_str());
@@ -214,6 +326,34 @@ int run_cli(int argc, char** argv) {
       ->check(CLI::IsMember({"symplectic", "euler"}));
   run_cmd->add_option("--dt", run.dt, "Time step in seconds, or auto")->check(TimeStepValidator());
   run_cmd->add_option("--state-out", run.state_out, "Write the final state as CSV (id,x,y,z,vx,vy,vz)");
+  CLI::Option* frames_opt =
+      run_cmd->add_option("--frames", run.frames, "Write PNG frames DIR/frame_000000.png ... (DIR is created)");
+  run_cmd->add_option("--every", run.every, "Steps between frames (default: about 30 a simulated second)")
+      ->check(CLI::Range(1LL, 1000000000000LL))
+      ->needs(frames_opt);
+  run_cmd->add_option("--size", run.size, "Frame size in pixels (default 1280x720)")
+      ->check(ImageSizeValidator())
+      ->needs(frames_opt);
+
+  RenderCommandOptions render;
+  CLI::App* render_cmd =
+      app.add_subcommand("render", "Render one image of a scene's start (off-screen, OSMesa) to a PNG");
+  render_cmd->add_option("scene", render.scene, "Scene file (TOML); the embedded default scene when omitted")
+      ->check(CLI::ExistingFile);
+  render_cmd->add_option("--out", render.out, "PNG file to write")->required();
+  render_cmd->add_option("--size", render.size, "Image size in pixels (default 1280x720)")
+      ->check(ImageSizeValidator());
+  render_cmd->add_option("--repeat", render.repeat, "Render this many times and print the median frame time")
+      ->check(CLI::Range(1, 100000));
+  render_cmd->add_option("--color-by", render.color_by, "material (default), strain or load (tension/tolerance)")
+      ->check(CLI::IsMember({"material", "strain", "load"}));
+  render_cmd->add_flag("--connections", render.connections, "Draw the connections as lines (smaller spheres)");
+  render_cmd->add_option("--azimuth", render.azimuth, "Camera angle about +z from +x, degrees")
+      ->check(CLI::Range(-360.0, 360.0));
+  render_cmd->add_option("--elevation", render.elevation, "Camera angle above the horizon, degrees")
+      ->check(CLI::Range(-89.0, 89.0));
+  render_cmd->add_option("--zoom", render.zoom, "Zoom factor on the fitted view (> 1 closer)")
+      ->check(CLI::Range(0.01, 100.0));
 
   PairsOptions pairs;
   CLI::App* pairs_cmd =
@@ -237,9 +377,13 @@ int run_cli(int argc, char** argv) {
 
   try {
     if (*pairs_cmd) return command_pairs(pairs);
+    if (*render_cmd) return command_render(render);
     if (bench.selected()) return bench.run();
     return command_run(run);  // `sculpt run`, or no command at all
   } catch (const InputError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  } catch (const RenderError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;
   } catch (const std::bad_alloc&) {

@@ -37,7 +37,9 @@ constexpr Index kAdjIndexMask = kAdjContact - 1;
 
 }  // namespace
 
-Stepper::Stepper(int thread_count) : m_pool(std::max(thread_count, 1)) {
+Stepper::Stepper(int thread_count, PairSchedule schedule)
+    : m_pool(std::max(thread_count, 1)), m_search(m_pool), m_schedule(schedule) {
+  m_part_new.resize(static_cast<std::size_t>(m_pool.thread_count()));
   m_part_diverged.resize(static_cast<std::size_t>(m_pool.thread_count()));
   m_part_broken.resize(static_cast<std::size_t>(m_pool.thread_count()));
 }
@@ -67,8 +69,11 @@ void Stepper::prepare(World& world) {
     // Touching pairs per object stay near the 6 face neighbours of a lattice
     // (12 at the densest packing); room for 8 each, and for a new contact on
     // every object in one step, before the step has to grow them.
-    if (m_pairs.capacity() < 8 * static_cast<std::size_t>(n)) m_pairs.reserve(8 * static_cast<std::size_t>(n));
     if (m_new_contacts.capacity() < n) m_new_contacts.reserve(n);
+    const std::size_t per_part = n / m_part_new.size() + 1024;
+    for (auto& part : m_part_new) {
+      if (part.capacity() < per_part) part.reserve(per_part);
+    }
     m_objects_seen = n;
     m_adjacency_valid = false;
   }
@@ -123,32 +128,36 @@ void Stepper::vicinity_phase(World& world) {
   ObjectStore& obj = world.objects;
   if (!m_adjacency_valid) rebuild_adjacency(world);
 
-  // All intersecting pairs.
-  m_pairs.clear();
-  if (world.settings.vicinity == VicinityMethod::kBrute) {
-    brute_force_pairs(obj.position, obj.radius, m_pairs);
-  } else {
-    m_tree.set_params(SphereTreeParams{world.settings.vicinity == VicinityMethod::kMedian
-                                           ? SplitRule::kMedian
-                                           : SplitRule::kHalf,
-                                       world.settings.leaf_size, 64});
-    m_tree.build(obj.position, obj.radius);
-    m_tree.find_pairs(m_pairs);
-  }
-  m_counters.pairs = m_pairs.size();
+  // All intersecting pairs, in one list per worker.
+  PairSearchSettings search;
+  search.tree = SphereTreeParams{world.settings.vicinity == VicinityMethod::kMedian ? SplitRule::kMedian
+                                                                                   : SplitRule::kHalf,
+                                 world.settings.leaf_size, 64};
+  search.brute = world.settings.vicinity == VicinityMethod::kBrute;
+  search.schedule = m_schedule;
+  m_search.set_settings(search);
+  m_search.find(obj.position, obj.radius);
+  m_counters.pairs = m_search.pair_count();
 
-  // New contacts: touching, not joined yet, not both immovable, not one rigid group.
+  // New contacts: touching, not joined yet, not both immovable, not one
+  // rigid group. Each list is filtered into its own output (in parallel).
+  m_pool.run(m_search.worker_count(), [&](int list) {
+    std::vector<SpherePair>& out = m_part_new[static_cast<std::size_t>(list)];
+    out.clear();
+    for (const SpherePair& pair : m_search.worker_pairs(list)) {
+      const Index i = pair.first, j = pair.second;
+      if (obj.inv_mass[i] == 0.0 && obj.inv_mass[j] == 0.0) continue;
+      if (obj.group[i] != kNoGroup && obj.group[i] == obj.group[j]) continue;
+      if (connected(i, j)) continue;
+      out.push_back(pair);
+    }
+  });
   m_new_contacts.clear();
-  for (const SpherePair& pair : m_pairs) {
-    const Index i = pair.first, j = pair.second;
-    if (obj.inv_mass[i] == 0.0 && obj.inv_mass[j] == 0.0) continue;
-    if (obj.group[i] != kNoGroup && obj.group[i] == obj.group[j]) continue;
-    if (connected(i, j)) continue;
-    m_new_contacts.push_back(pair);
-  }
+  for (const auto& part : m_part_new) m_new_contacts.insert(m_new_contacts.end(), part.begin(), part.end());
   if (m_new_contacts.empty()) return;
 
-  // Appended in sorted pair order, so the connection order is canonical.
+  // Appended in sorted pair order, so the connection order does not depend
+  // on which worker found which pair.
   std::sort(m_new_contacts.begin(), m_new_contacts.end());
   for (const SpherePair& pair : m_new_contacts) {
     const ContactParameters p = combine_contact(obj, pair.first, pair.second);

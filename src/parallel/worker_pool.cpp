@@ -25,7 +25,7 @@ std::uint32_t generation_of(std::uint64_t state) { return static_cast<std::uint3
 WorkerPool::WorkerPool(int thread_count) {
   const int workers = std::max(thread_count, 1) - 1;
   m_threads.reserve(static_cast<std::size_t>(workers));
-  for (int t = 0; t < workers; ++t) m_threads.emplace_back([this] { worker_main(); });
+  for (int t = 0; t < workers; ++t) m_threads.emplace_back([this, t] { worker_main(t + 1); });
 }
 
 WorkerPool::~WorkerPool() {
@@ -44,7 +44,7 @@ int WorkerPool::hardware_threads() {
 void WorkerPool::run_erased(int task_count, TaskFn fn, const void* context) {
   if (task_count <= 0) return;
   if (m_threads.empty() || task_count == 1) {
-    for (int t = 0; t < task_count; ++t) fn(context, t);
+    for (int t = 0; t < task_count; ++t) fn(context, t, 0);
     return;
   }
   // Publish the job, then open it by moving to the next generation.
@@ -58,12 +58,12 @@ void WorkerPool::run_erased(int task_count, TaskFn fn, const void* context) {
     std::lock_guard<std::mutex> lock(m_mutex);
     if (m_sleepers > 0) m_wake.notify_all();
   }
-  work_on(generation);
+  work_on(generation, 0);
   // Wait for the tasks other threads took.
   while (m_unfinished.load(std::memory_order_acquire) != 0) SCULPT_PAUSE();
 }
 
-void WorkerPool::work_on(std::uint32_t generation) {
+void WorkerPool::work_on(std::uint32_t generation, int worker) {
   for (;;) {
     std::uint64_t state = m_state.load(std::memory_order_acquire);
     if (generation_of(state) != generation) return;
@@ -75,12 +75,12 @@ void WorkerPool::work_on(std::uint32_t generation) {
     // Claim task t of this generation; fails if another thread took it or a
     // new job began, in which case look again.
     if (!m_state.compare_exchange_weak(state, state + 1, std::memory_order_acq_rel)) continue;
-    fn(context, t);
+    fn(context, t, worker);
     m_unfinished.fetch_sub(1, std::memory_order_acq_rel);
   }
 }
 
-void WorkerPool::worker_main() {
+void WorkerPool::worker_main(int worker) {
   std::uint32_t seen = 0;
   for (;;) {
     // Spin a while for the next job, then sleep until one comes.
@@ -100,7 +100,7 @@ void WorkerPool::worker_main() {
     }
     if (m_stop.load()) return;
     seen = generation;
-    work_on(generation);
+    work_on(generation, worker);
   }
 }
 

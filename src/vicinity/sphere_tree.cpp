@@ -66,7 +66,11 @@ constexpr unsigned kBufferSize = 1024;
 constexpr Index kBlock = 256;  // most tests between two room checks (< kBufferSize)
 
 struct PairBuffer {
-  PairBuffer(std::vector<SpherePair>& o, const Index* i) : out(o), ids(i) {}
+  // Hits are (a, b): a a position in the group's tree, b in the searched
+  // tree (the same tree for a self-search); ids and offsets translate them
+  // to the caller's indices.
+  PairBuffer(std::vector<SpherePair>& o, const Index* ia, Index oa, const Index* ib, Index ob)
+      : out(o), ids_a(ia), ids_b(ib), offset_a(oa), offset_b(ob) {}
   ~PairBuffer() { flush(); }
   // Makes room for `k` <= kBlock more pairs.
   void room(Index k) {
@@ -77,7 +81,7 @@ struct PairBuffer {
     out.resize(old + n);
     SpherePair* dst = out.data() + old;
     for (unsigned k = 0; k < n; ++k) {
-      const Index a = ids[buf[k].a], b = ids[buf[k].b];
+      const Index a = ids_a[buf[k].a] + offset_a, b = ids_b[buf[k].b] + offset_b;
       // min/max by masks: a compare-and-branch would be mispredicted half
       // of the time.
       const Index less = Index{0} - static_cast<Index>(a < b);
@@ -90,7 +94,9 @@ struct PairBuffer {
     Index a, b;  // positions in the tree order
   };
   std::vector<SpherePair>& out;
-  const Index* ids;
+  const Index* ids_a;
+  const Index* ids_b;
+  Index offset_a, offset_b;
   unsigned n = 0;
   Hit buf[kBufferSize];
 };
@@ -206,8 +212,10 @@ void range_bounds(const SphereT* s, Index count, BoundsT& b) {
 
 }  // namespace
 
-void SphereTree::build(std::span<const Vec3> centers, std::span<const double> radii) {
+void SphereTree::build(std::span<const Vec3> centers, std::span<const double> radii,
+                       Index first_id) {
   assert(centers.size() == radii.size());
+  m_first_id = first_id;
   const std::size_t n = centers.size();
   // Grow only: resize() down and up again would rewrite every element.
   auto grow = [n](auto& v) {
@@ -389,8 +397,9 @@ void SphereTree::finish_own(Node& node, int split_axis) {
 // ---------------------------------------------------------------- search
 
 struct SphereTree::Search {
-  const Node* nodes;
-  const Sphere* spheres;
+  const Node* nodes;      // the searched tree
+  const Sphere* spheres;  // its spheres
+  const Sphere* group;    // the spheres the groups come from (== spheres in a self-search)
   double slack;
   PairBuffer& out;
   // Box of the current group (all of it, not only the bits still set):
@@ -400,7 +409,7 @@ struct SphereTree::Search {
   // Box of the group members {base + k : bit k of mask}.
   void set_group(Index base, Index count) {
     Bounds b;
-    range_bounds(spheres + base, count, b);
+    range_bounds(group + base, count, b);
     for (int a = 0; a < 3; ++a) {
       group_mid[a] = 0.5 * (b.lo[a] + b.hi[a]);
       group_half[a] = 0.5 * (b.hi[a] - b.lo[a]) + b.rmax + slack;
@@ -419,9 +428,9 @@ struct SphereTree::Search {
     return n;
   }
 
-  // Sphere k against the spheres list[0, count), count <= kBlock.
+  // Group sphere k against the spheres list[0, count), count <= kBlock.
   void test_list(Index k, const Index* list, Index count) {
-    const Sphere s = spheres[k];
+    const Sphere s = group[k];
     out.room(count);
     PairBuffer::Hit* buf = out.buf + out.n;
     unsigned n = 0;
@@ -434,9 +443,9 @@ struct SphereTree::Search {
     out.n += n;
   }
 
-  // Sphere k against the spheres [first, last).
+  // Group sphere k against the spheres [first, last).
   void test_range(Index k, Index first, Index last) {
-    const Sphere s = spheres[k];
+    const Sphere s = group[k];
     while (first < last) {
       const Index stop = std::min(last, first + kBlock);
       out.room(stop - first);
@@ -456,7 +465,7 @@ struct SphereTree::Search {
   // centre lies within s.r + own_rmax (+ slack) of its own along the sort axis.
   void test_window(Index k, const Node& node) {
     const int u = node.sort_axis;
-    const Sphere& s = spheres[k];
+    const Sphere& s = group[k];
     const double reach = s.r + node.own_rmax + slack;
     const double from = s.c[u] - reach, to = s.c[u] + reach;
     // Branch-free lower bound: the first own sphere with centre > from.
@@ -473,7 +482,8 @@ struct SphereTree::Search {
     test_range(k, first, last);
   }
 
-  // The pairs among the node's own spheres (a sweep when they are sorted).
+  // The pairs among the node's own spheres (a sweep when they are sorted);
+  // self-search only.
   void own_pairs(const Node& node) {
     if (!node.sorted) {
       for (Index i = node.begin; i + 1 < node.own_end; ++i) test_range(i, i + 1, node.own_end);
@@ -496,7 +506,7 @@ struct SphereTree::Search {
     std::uint64_t keep = 0;
     for (std::uint64_t m = mask; m != 0; m &= m - 1) {
       const int k = std::countr_zero(m);
-      keep |= static_cast<std::uint64_t>(box.reaches(spheres[base + k])) << k;
+      keep |= static_cast<std::uint64_t>(box.reaches(group[base + k])) << k;
     }
     return keep;
   }
@@ -546,9 +556,16 @@ struct SphereTree::Search {
 };
 
 void SphereTree::find_pairs(std::vector<SpherePair>& pairs) const {
-  PairBuffer buffer(pairs, m_ids.data());
-  Search search{m_nodes.data(), m_spheres.data(), m_slack, buffer, {}, {}};
-  for (const Node& node : m_nodes) {
+  find_pairs(pairs, 0, m_nodes.size());
+}
+
+void SphereTree::find_pairs(std::vector<SpherePair>& pairs, std::size_t first_node,
+                            std::size_t last_node) const {
+  PairBuffer buffer(pairs, m_ids.data(), m_first_id, m_ids.data(), m_first_id);
+  Search search{m_nodes.data(), m_spheres.data(), m_spheres.data(), m_slack, buffer, {}, {}};
+  last_node = std::min(last_node, m_nodes.size());
+  for (std::size_t index = first_node; index < last_node; ++index) {
+    const Node& node = m_nodes[index];
     search.own_pairs(node);
     if (node.left == kNoIndex && node.right == kNoIndex) continue;
     // The own spheres, in groups of up to 64, against each subtree.
@@ -560,6 +577,52 @@ void SphereTree::find_pairs(std::vector<SpherePair>& pairs) const {
       if (node.right != kNoIndex) search.cross(node.right, base, mask);
     }
   }
+}
+
+void SphereTree::find_pairs_with(const SphereTree& other, std::vector<SpherePair>& pairs) const {
+  if (m_nodes.empty() || other.m_nodes.empty()) return;
+  // This tree's spheres, in tree order (so a group of 64 is compact in
+  // space), as groups searched down the other tree from its root.
+  PairBuffer buffer(pairs, m_ids.data(), m_first_id, other.m_ids.data(), other.m_first_id);
+  Search search{other.m_nodes.data(), other.m_spheres.data(), m_spheres.data(),
+                std::max(m_slack, other.m_slack), buffer, {}, {}};
+  const Index n = static_cast<Index>(m_count);
+  for (Index base = 0; base < n; base += 64) {
+    const Index count = std::min<Index>(64, n - base);
+    const std::uint64_t mask = count == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << count) - 1;
+    search.set_group(base, count);
+    search.cross(0, base, mask);
+  }
+}
+
+void SphereTree::split_work(std::size_t parts, std::vector<std::size_t>& bounds) const {
+  // Estimated work of a node: its own spheres, each searched down a subtree
+  // of depth ~ log2(size), plus the all-pairs among them when they are few.
+  bounds.clear();
+  bounds.push_back(0);
+  const std::size_t n = m_nodes.size();
+  if (parts <= 1 || n == 0) {
+    bounds.push_back(n);
+    return;
+  }
+  const auto work = [&](const Node& node) {
+    const double own = static_cast<double>(node.own_end - node.begin);
+    const double below = static_cast<double>(node.end - node.own_end);
+    return own * (4.0 + std::log2(2.0 + below)) + std::min(own, 64.0) * own * 0.5;
+  };
+  double total = 0.0;
+  for (const Node& node : m_nodes) total += work(node);
+  double sum = 0.0;
+  std::size_t part = 1;
+  for (std::size_t i = 0; i < n && part < parts; ++i) {
+    sum += work(m_nodes[i]);
+    if (sum >= total * static_cast<double>(part) / static_cast<double>(parts)) {
+      bounds.push_back(i + 1);
+      ++part;
+    }
+  }
+  while (bounds.size() < parts + 1) bounds.push_back(n);
+  bounds.back() = n;
 }
 
 void brute_force_pairs(std::span<const Vec3> centers, std::span<const double> radii,

@@ -1,0 +1,143 @@
+// What to draw, built from the world: spheres, boxes, lines, meshes, the
+// ground and the overlay text. Building is apart from drawing (as MuJoCo's
+// mjv_updateScene is apart from mjr_render): the world is only read, nothing
+// here sees GL, and a DrawScene can be inspected by tests or drawn by any
+// renderer. Buffers are reused from one build to the next.
+#pragma once
+
+#include <sculpt/image.h>
+#include <sculpt/types.h>
+#include <sculpt/world.h>
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace sculpt {
+
+/// How material objects are coloured.
+enum class ColorMode : std::uint8_t {
+  kMaterial,  ///< each object in its material's colour
+  kStrain,    ///< signed strain (L - l) / l of its most strained connection: blue compressed, red stretched
+  kLoad,      ///< tension / tolerance of its most loaded connection: 0 green .. 1 (breaking) red
+};
+
+/// Marker bits of DrawSphere::color[3].
+inline constexpr std::uint8_t kSphereFixed = 1;  ///< a fixed object: drawn with a dark ring
+
+/// One sphere: 20 bytes, the renderer's instance layout.
+struct DrawSphere {
+  Eigen::Vector3f center;     ///< m
+  float radius;               ///< m
+  std::array<std::uint8_t, 4> color;  ///< rgb: linear albedo 0..255; [3]: marker bits (kSphereFixed)
+};
+static_assert(sizeof(DrawSphere) == 20, "DrawSphere is uploaded as is");
+
+/// A solid box: a rigid group's bounding box (a manipulator, the wall).
+struct DrawBox {
+  Eigen::Vector3f center;       ///< m
+  Eigen::Matrix3f axes;         ///< columns: the box's unit axes (orthonormal, right-handed)
+  Eigen::Vector3f half_extent;  ///< m along each axis, > 0
+  Eigen::Vector3f color;        ///< linear albedo, 0..1
+  Index group = kNoGroup;       ///< the rigid group it stands for
+};
+
+/// A line end: two of them make a line (connections).
+struct DrawLineVertex {
+  Eigen::Vector3f position;            ///< m
+  std::array<std::uint8_t, 4> color;   ///< linear rgb 0..255, alpha 255
+};
+static_assert(sizeof(DrawLineVertex) == 16, "DrawLineVertex is uploaded as is");
+
+/// A triangle mesh (a surface of the material, when one exists).
+struct DrawMesh {
+  std::vector<Eigen::Vector3f> positions;  ///< m
+  std::vector<Eigen::Vector3f> normals;    ///< unit, one per position
+  std::vector<std::uint32_t> indices;      ///< three per triangle, counter-clockwise outside
+  Eigen::Vector3f color{0.8f, 0.8f, 0.8f}; ///< linear albedo, 0..1
+};
+
+/// The ground: a square grid under the scene that fades out at its edge.
+struct DrawGround {
+  bool enabled = true;
+  float z = 0.0f;                             ///< height, m
+  Eigen::Vector2f center = Eigen::Vector2f::Zero();  ///< m
+  float half_size = 1.0f;                     ///< m
+  float grid_step = 0.1f;                     ///< spacing of the grid lines, m
+  bool shadows = true;                        ///< blob shadows straight below objects and boxes
+};
+
+/// Options of build_draw_scene.
+struct SceneOptions {
+  ColorMode color_mode = ColorMode::kMaterial;
+  double strain_range = 0.05;   ///< |strain| drawn at full colour in kStrain, > 0
+  bool connections = false;     ///< draw connections as lines (spheres shrink to ball_scale)
+  float ball_scale = 0.35f;     ///< sphere radius factor while connections are drawn
+  bool cull_hidden = true;      ///< skip objects walled in on every side by their neighbours
+  bool rigid_boxes = true;      ///< rigid groups as solid boxes, not as their spheres
+  bool overlay = true;          ///< the text overlay
+  bool ground = true;           ///< the ground grid
+  bool shadows = true;          ///< blob shadows on the ground
+};
+
+/// Numbers of a run for the overlay; NaN for those that do not apply.
+struct OverlayInfo {
+  double real_time = 0.0;          ///< wall seconds since the run started
+  double sim_real_ratio = std::numeric_limits<double>::quiet_NaN();  ///< simulated / real time
+  double steps_per_second = std::numeric_limits<double>::quiet_NaN();  ///< update rate, steps per wall second
+  double frames_per_second = std::numeric_limits<double>::quiet_NaN(); ///< frames written per wall second
+  long long frame = -1;            ///< frame number, -1: none
+};
+
+/// Everything a renderer draws for one frame.
+struct DrawScene {
+  std::vector<DrawSphere> spheres;
+  std::vector<DrawBox> boxes;
+  std::vector<DrawLineVertex> lines;   ///< two vertices per line
+  std::vector<DrawMesh> meshes;
+  DrawGround ground;
+  std::vector<std::string> text;       ///< overlay lines, top left, ASCII
+  Eigen::Vector3f background{0.16f, 0.17f, 0.19f};  ///< sRGB clear colour, 0..1
+  Box bounds;                          ///< of every object, radii included, m
+  Index culled = 0;                    ///< objects skipped as hidden
+};
+
+/// Axis-aligned bounds of every object of `world`, radii included (a unit box
+/// at the origin when the world is empty).
+Box world_bounds(const World& world);
+
+/// The ground for a scene of `bounds`: a little below its lowest point, a grid
+/// with a round step (1, 2 or 5 times a power of ten) about 1/10 of its size.
+DrawGround ground_for(const Box& bounds);
+
+/// Builds DrawScenes from a world; keeps its scratch buffers between builds,
+/// so building every frame of a run allocates little once warmed up.
+class SceneBuilder {
+ public:
+  /// Fills `out` with what to draw for `world` (only read). The ground is kept
+  /// as it is in `out` when keep_ground is true and out.ground.half_size > 0
+  /// (so it stays put while objects fall); otherwise it is placed by
+  /// ground_for. `info` may be null: no run numbers in the overlay.
+  void build(const World& world, const SceneOptions& options, const OverlayInfo* info,
+             DrawScene& out, bool keep_ground = false);
+
+ private:
+  void cull_hidden(const World& world);
+  void compute_values(const World& world, ColorMode mode);
+  void build_boxes(const World& world, DrawScene& out);
+
+  std::vector<std::uint32_t> m_cover;   // (objects) bit per covered sample direction
+  std::vector<float> m_value;           // (objects) strain or load of the colour mode
+  std::vector<Index> m_group_offset;    // (groups + 1) CSR of rigid-group members
+  std::vector<Index> m_group_members;   // (grouped objects)
+  std::vector<Index> m_group_cursor;    // (groups)
+};
+
+/// The colour a material object is drawn with in kMaterial mode, as linear rgb
+/// 0..255 (what DrawSphere::color holds).
+std::array<std::uint8_t, 3> material_color8(const Material& m);
+
+}  // namespace sculpt

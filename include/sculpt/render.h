@@ -1,0 +1,65 @@
+// Off-screen rendering with OSMesa: a DrawScene seen by a Camera, drawn into
+// an RGBA image in memory (row 0 at the top), ready for write_png.
+//
+// Only src/render/ sees GL and OSMesa; this header does not include them.
+// A Renderer owns one core-profile OpenGL 3.3+ context (llvmpipe here) and
+// must be used from one thread at a time.
+#pragma once
+
+#include <sculpt/camera.h>
+#include <sculpt/draw_scene.h>
+#include <sculpt/image.h>
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+namespace sculpt {
+
+/// Largest width or height of an image, pixels.
+inline constexpr int kMaxImageSize = 8192;
+
+/// The renderer could not start or draw; what() says why.
+class RenderError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// No OpenGL context could be made at all (what a test skips on).
+class NoContextError : public RenderError {
+ public:
+  using RenderError::RenderError;
+};
+
+/// Parses "WxH" (1..kMaxImageSize each). Returns an empty string and sets
+/// width and height, or returns what is wrong.
+std::string parse_image_size(const std::string& text, int& width, int& height);
+
+/// An OSMesa context and the GL programs that draw a DrawScene.
+class Renderer {
+ public:
+  /// Makes the context for width x height images (1..kMaxImageSize). Throws
+  /// NoContextError when no OSMesa core-profile 3.3+ context can be made, and
+  /// RenderError when a shader does not build.
+  Renderer(int width, int height);
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  /// Changes the image size (1..kMaxImageSize each); throws RenderError.
+  void resize(int width, int height);
+  /// Image width, pixels.
+  int width() const;
+  /// Image height, pixels.
+  int height() const;
+  /// Draws `scene` through `camera` and returns the image (valid until the next call).
+  const Image& render(const DrawScene& scene, const Camera& camera);
+  /// "GL_RENDERER, GL_VERSION" of the context, e.g. "llvmpipe (LLVM 15...), 4.5 (Core Profile) Mesa 22.3.6".
+  std::string description() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> m_impl;
+};
+
+}  // namespace sculpt

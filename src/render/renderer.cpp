@@ -1,0 +1,814 @@
+// The OSMesa renderer: one core-profile GL context drawing into a buffer in
+// memory (row 0 at the top), with the programs that draw a DrawScene.
+//
+// Why it is drawn this way (llvmpipe, a software rasteriser on 2 cores, is
+// limited by fill rate, not by triangles):
+// - Spheres are screen-space impostors: one camera-facing quad per sphere,
+//   instanced, that bounds the sphere's perspective outline exactly; the
+//   fragment shader intersects the eye ray with the sphere, shades it and
+//   writes its true depth, so overlapping spheres meet on curves.
+// - Opaque geometry goes first (boxes, then spheres), the ground after it:
+//   the ground's shader does not write depth, so fragments of the ground that
+//   are hidden are rejected before shading. Shadows come last on the ground,
+//   as blob shadows straight down blended with GL_MIN, so overlapping shadows
+//   do not darken twice.
+// - Colours are linear; shaders encode sRGB at the end.
+// - The overlay text uses stb_easy_font (public domain, Debian libstb-dev):
+//   glyphs as quads, no texture.
+#define GL_GLEXT_PROTOTYPES 1
+#include <GL/osmesa.h>
+#include <GL/glext.h>
+
+#include <sculpt/render.h>
+
+#include <stb_easy_font.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+namespace sculpt {
+namespace {
+
+// --- Shaders -----------------------------------------------------------------
+
+const char* const kLighting = R"(
+uniform vec3 u_key_dir;    // view space, towards the light
+uniform vec3 u_fill_dir;
+uniform vec3 u_up_view;    // world +z in view space
+// Display encoding: gamma 2 (a square root; close to sRGB and far cheaper than pow).
+vec3 encode_srgb(vec3 c) { return sqrt(clamp(c, 0.0, 1.0)); }
+vec3 shade(vec3 albedo, vec3 n, vec3 to_eye) {
+  float key = max(dot(n, u_key_dir), 0.0);
+  float fill = max(dot(n, u_fill_dir), 0.0);
+  float hemi = 0.5 + 0.5 * dot(n, u_up_view);
+  vec3 ambient = mix(vec3(0.05, 0.045, 0.04), vec3(0.16, 0.17, 0.20), hemi);
+  vec3 h = normalize(u_key_dir + to_eye);
+  float s = max(dot(n, h), 0.0);
+  float s2 = s * s, s4 = s2 * s2, s8 = s4 * s4, s16 = s8 * s8;
+  float spec = s16 * s16 * s16 * (key > 0.0 ? 1.0 : 0.0);  // s^48
+  return albedo * (ambient + 0.8 * key + 0.18 * fill) + vec3(0.25) * spec;
+}
+)";
+
+const char* const kSphereVs = R"(
+layout(location = 0) in vec4 a_sphere;  // centre xyz (world), radius
+layout(location = 1) in vec4 a_color;   // rgb albedo, a: marker bits / 255
+uniform mat4 u_view;
+uniform mat4 u_proj;
+out vec3 v_pos;
+flat out vec3 v_center;
+flat out float v_radius;
+flat out vec3 v_color;
+flat out float v_fixed;
+void main() {
+  vec3 c = (u_view * vec4(a_sphere.xyz, 1.0)).xyz;
+  float r = a_sphere.w;
+  float d = length(c);
+  v_center = c;
+  v_radius = r;
+  v_color = a_color.rgb;
+  v_fixed = mod(floor(a_color.a * 255.0 + 0.5), 2.0);
+  if (d <= r * 1.001) {  // the eye is inside: draw nothing
+    gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
+    v_pos = vec3(0.0);
+    return;
+  }
+  // A quad through the centre, perpendicular to the eye ray: the cone that
+  // touches the sphere from the eye meets it in a circle of radius r d / sqrt(d^2 - r^2).
+  vec3 w = c / d;
+  vec3 u = normalize(abs(w.y) < 0.99 ? cross(w, vec3(0.0, 1.0, 0.0)) : cross(w, vec3(1.0, 0.0, 0.0)));
+  vec3 v = cross(w, u);
+  float half_size = r * d / sqrt(d * d - r * r);
+  vec2 corner = vec2((gl_VertexID & 1) != 0 ? 1.0 : -1.0, (gl_VertexID & 2) != 0 ? 1.0 : -1.0);
+  vec3 p = c + half_size * (corner.x * u + corner.y * v);
+  v_pos = p;
+  gl_Position = u_proj * vec4(p, 1.0);
+}
+)";
+
+const char* const kSphereFs = R"(
+in vec3 v_pos;
+flat in vec3 v_center;
+flat in float v_radius;
+flat in vec3 v_color;
+flat in float v_fixed;
+uniform mat4 u_proj;
+out vec4 o_color;
+void main() {
+  vec3 dir = normalize(v_pos);
+  float b = dot(dir, v_center);
+  vec3 q = v_center - b * dir;            // centre to the ray's closest point
+  float h = v_radius * v_radius - dot(q, q);
+  if (h < 0.0) discard;
+  float t = b - sqrt(h);
+  vec3 p = t * dir;
+  vec3 n = (p - v_center) / v_radius;
+  vec3 albedo = v_color;
+  if (v_fixed > 0.5) {
+    // Fixed objects: darker, with a dark ring at the outline.
+    float facing = dot(n, -dir);
+    albedo = mix(albedo, vec3(0.05, 0.06, 0.12), facing < 0.55 ? 0.85 : 0.55);
+  }
+  o_color = vec4(encode_srgb(shade(albedo, n, -dir)), 1.0);
+  vec4 clip = u_proj * vec4(p, 1.0);
+  gl_FragDepth = 0.5 * (clip.z / clip.w) + 0.5;
+}
+)";
+
+const char* const kTriVs = R"(
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec3 a_normal;
+layout(location = 2) in vec4 a_color;
+uniform mat4 u_view;
+uniform mat4 u_proj;
+out vec3 v_pos;
+out vec3 v_normal;
+out vec3 v_color;
+void main() {
+  vec4 p = u_view * vec4(a_pos, 1.0);
+  v_pos = p.xyz;
+  v_normal = mat3(u_view) * a_normal;
+  v_color = a_color.rgb;
+  gl_Position = u_proj * p;
+}
+)";
+
+const char* const kTriFs = R"(
+in vec3 v_pos;
+in vec3 v_normal;
+in vec3 v_color;
+out vec4 o_color;
+void main() {
+  vec3 to_eye = normalize(-v_pos);
+  vec3 n = normalize(v_normal);
+  if (dot(n, to_eye) < 0.0) n = -n;  // meshes may be seen from inside
+  o_color = vec4(encode_srgb(shade(v_color, n, to_eye)), 1.0);
+}
+)";
+
+const char* const kGroundCommon = R"(
+uniform vec2 u_ground_center;
+uniform float u_ground_half;
+uniform float u_ground_z;
+uniform float u_grid_step;
+uniform vec3 u_background;   // linear
+uniform sampler2D u_shadow;  // darkening 0..1 over the ground square, seen from above
+vec3 ground_color(vec2 xy) {
+  vec2 g = xy / u_grid_step;
+  vec2 fw = max(fwidth(g), vec2(1e-6));
+  vec2 d = abs(fract(g - 0.5) - 0.5) / fw;
+  float minor = 1.0 - min(min(d.x, d.y), 1.0);
+  vec2 g5 = g / 5.0;
+  vec2 d5 = abs(fract(g5 - 0.5) - 0.5) / max(fwidth(g5), vec2(1e-6));
+  float major = 1.0 - min(min(d5.x, d5.y) * 0.6, 1.0);
+  vec3 base = vec3(0.055, 0.058, 0.062);
+  vec3 col = mix(base, vec3(0.16, 0.17, 0.18), minor * 0.9);
+  col = mix(col, vec3(0.28, 0.29, 0.31), major);
+  float r = length(xy - u_ground_center) / u_ground_half;
+  float fade = 1.0 - smoothstep(0.45, 1.0, r);
+  vec2 uv = (xy - u_ground_center) / (2.0 * u_ground_half) + 0.5;
+  col *= 1.0 - 0.65 * texture(u_shadow, uv).r;
+  return mix(u_background, col, fade);
+}
+)";
+
+const char* const kGroundVs = R"(
+uniform mat4 u_view;
+uniform mat4 u_proj;
+uniform vec2 u_ground_center;
+uniform float u_ground_half;
+uniform float u_ground_z;
+out vec2 v_xy;
+void main() {
+  vec2 corner = vec2((gl_VertexID & 1) != 0 ? 1.0 : -1.0, (gl_VertexID & 2) != 0 ? 1.0 : -1.0);
+  vec2 xy = u_ground_center + u_ground_half * corner;
+  v_xy = xy;
+  gl_Position = u_proj * (u_view * vec4(xy, u_ground_z, 1.0));
+}
+)";
+
+const char* const kGroundFs = R"(
+in vec2 v_xy;
+out vec4 o_color;
+void main() { o_color = vec4(encode_srgb(ground_color(v_xy)), 1.0); }
+)";
+
+// Blob shadows, straight down, drawn from above into the shadow texture that
+// covers the ground square. Discs add up (saturating at 1), so the shadow of
+// a lattice is even where the discs of its spheres overlap.
+const char* const kShadowCommon = R"(
+uniform vec2 u_ground_center;
+uniform float u_ground_half;
+uniform float u_ground_z;
+vec4 ground_square(vec2 xy) { return vec4((xy - u_ground_center) / u_ground_half, 0.0, 1.0); }
+// Lighter for objects high above the ground.
+float strength(float height, float scale) {
+  return mix(1.0, 0.45, clamp(height / scale, 0.0, 1.0));
+}
+)";
+
+const char* const kSphereShadowVs = R"(
+layout(location = 0) in vec4 a_sphere;
+out vec2 v_local;
+flat out float v_strength;
+void main() {
+  vec2 corner = vec2((gl_VertexID & 1) != 0 ? 1.0 : -1.0, (gl_VertexID & 2) != 0 ? 1.0 : -1.0);
+  vec2 xy = a_sphere.xy + 1.6 * a_sphere.w * corner;
+  v_local = corner;
+  float height = a_sphere.z - a_sphere.w - u_ground_z;
+  v_strength = a_sphere.z < u_ground_z ? 0.0 : strength(height, 0.5 * u_ground_half);
+  gl_Position = ground_square(xy);
+}
+)";
+
+const char* const kSphereShadowFs = R"(
+in vec2 v_local;
+flat in float v_strength;
+out vec4 o_color;
+void main() {
+  float d2 = min(dot(v_local, v_local), 1.0);
+  float cover = (1.0 - d2) * (1.0 - d2);
+  o_color = vec4(v_strength * cover, 0.0, 0.0, 1.0);
+}
+)";
+
+// Shadows of boxes and meshes: their triangles flattened onto the ground.
+const char* const kTriShadowVs = R"(
+layout(location = 0) in vec3 a_pos;
+flat out float v_strength;
+void main() {
+  v_strength = a_pos.z < u_ground_z ? 0.0 : strength(a_pos.z - u_ground_z, 0.5 * u_ground_half);
+  gl_Position = ground_square(a_pos.xy);
+}
+)";
+
+const char* const kTriShadowFs = R"(
+flat in float v_strength;
+out vec4 o_color;
+void main() { o_color = vec4(v_strength, 0.0, 0.0, 1.0); }
+)";
+
+const char* const kLineVs = R"(
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec4 a_color;
+uniform mat4 u_view;
+uniform mat4 u_proj;
+out vec3 v_color;
+void main() {
+  v_color = a_color.rgb;
+  gl_Position = u_proj * (u_view * vec4(a_pos, 1.0));
+}
+)";
+
+const char* const kLineFs = R"(
+in vec3 v_color;
+out vec4 o_color;
+void main() { o_color = vec4(encode_srgb(v_color), 1.0); }
+)";
+
+// Overlay: pixel coordinates, y down, colours already sRGB.
+const char* const kOverlayVs = R"(
+layout(location = 0) in vec2 a_pos;
+layout(location = 1) in vec4 a_color;
+uniform vec2 u_size;
+out vec4 v_color;
+void main() {
+  v_color = a_color;
+  gl_Position = vec4(2.0 * a_pos.x / u_size.x - 1.0, 1.0 - 2.0 * a_pos.y / u_size.y, 0.0, 1.0);
+}
+)";
+
+const char* const kOverlayFs = R"(
+in vec4 v_color;
+out vec4 o_color;
+void main() { o_color = v_color; }
+)";
+
+// Texels along each side of the shadow texture over the ground square.
+constexpr int kShadowSize = 512;
+
+// --- GL helpers --------------------------------------------------------------
+
+GLuint compile(GLenum type, const std::string& source, const char* name) {
+  const GLuint s = glCreateShader(type);
+  const char* text = source.c_str();
+  glShaderSource(s, 1, &text, nullptr);
+  glCompileShader(s);
+  GLint ok = 0;
+  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[4096];
+    glGetShaderInfoLog(s, sizeof log, nullptr, log);
+    glDeleteShader(s);
+    throw RenderError(std::string("shader '") + name + "' does not compile: " + log);
+  }
+  return s;
+}
+
+GLuint link_program(const char* name, std::initializer_list<const char*> vs_parts,
+                    std::initializer_list<const char*> fs_parts) {
+  std::string vs = "#version 330 core\n", fs = "#version 330 core\n";
+  for (const char* p : vs_parts) vs += p;
+  for (const char* p : fs_parts) fs += p;
+  const GLuint v = compile(GL_VERTEX_SHADER, vs, name);
+  const GLuint f = compile(GL_FRAGMENT_SHADER, fs, name);
+  const GLuint prog = glCreateProgram();
+  glAttachShader(prog, v);
+  glAttachShader(prog, f);
+  glLinkProgram(prog);
+  glDeleteShader(v);
+  glDeleteShader(f);
+  GLint ok = 0;
+  glGetProgramiv(prog, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char log[4096];
+    glGetProgramInfoLog(prog, sizeof log, nullptr, log);
+    glDeleteProgram(prog);
+    throw RenderError(std::string("program '") + name + "' does not link: " + log);
+  }
+  return prog;
+}
+
+// Uploads `bytes` to the buffer bound at `target`, reallocating its storage
+// only when it grows: a fresh allocation each frame costs page faults.
+void upload(GLenum target, std::size_t& capacity, const void* data, std::size_t bytes) {
+  if (bytes > capacity) {
+    capacity = std::max(bytes, capacity + capacity / 2);
+    glBufferData(target, static_cast<GLsizeiptr>(capacity), nullptr, GL_DYNAMIC_DRAW);
+  }
+  if (bytes > 0) glBufferSubData(target, 0, static_cast<GLsizeiptr>(bytes), data);
+}
+
+void set_mat4(GLuint prog, const char* name, const Eigen::Matrix4f& m) {
+  glUniformMatrix4fv(glGetUniformLocation(prog, name), 1, GL_FALSE, m.data());  // column-major
+}
+void set_vec3(GLuint prog, const char* name, const Eigen::Vector3f& v) {
+  glUniform3f(glGetUniformLocation(prog, name), v.x(), v.y(), v.z());
+}
+void set_float(GLuint prog, const char* name, float v) {
+  glUniform1f(glGetUniformLocation(prog, name), v);
+}
+
+// Vertex of boxes and meshes: 28 bytes.
+struct TriVertex {
+  float pos[3];
+  float normal[3];
+  std::uint8_t color[4];
+};
+
+// Vertex of the overlay: 12 bytes.
+struct OverlayVertex {
+  float pos[2];
+  std::uint8_t color[4];
+};
+
+std::uint8_t to8(float v) {
+  return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f));
+}
+
+void append_box(const DrawBox& box, std::vector<TriVertex>& out) {
+  const std::uint8_t c[4] = {to8(box.color.x()), to8(box.color.y()), to8(box.color.z()), 255};
+  for (int axis = 0; axis < 3; ++axis) {
+    for (int sign = -1; sign <= 1; sign += 2) {
+      const Eigen::Vector3f n = box.axes.col(axis) * static_cast<float>(sign);
+      const Eigen::Vector3f a = box.axes.col((axis + 1) % 3) * box.half_extent[(axis + 1) % 3];
+      const Eigen::Vector3f b = box.axes.col((axis + 2) % 3) * box.half_extent[(axis + 2) % 3];
+      const Eigen::Vector3f mid = box.center + n * box.half_extent[axis];
+      // (a, b, n) is right-handed: corners in this order turn counter-clockwise
+      // seen from outside on the + face; swap for the - face.
+      Eigen::Vector3f q[4] = {mid - a - b, mid + a - b, mid + a + b, mid - a + b};
+      if (sign < 0) std::swap(q[1], q[3]);
+      const int order[6] = {0, 1, 2, 0, 2, 3};
+      for (int k : order) {
+        TriVertex v;
+        std::memcpy(v.pos, q[k].data(), sizeof v.pos);
+        std::memcpy(v.normal, n.data(), sizeof v.normal);
+        std::memcpy(v.color, c, sizeof v.color);
+        out.push_back(v);
+      }
+    }
+  }
+}
+
+void append_mesh(const DrawMesh& mesh, std::vector<TriVertex>& out) {
+  const std::uint8_t c[4] = {to8(mesh.color.x()), to8(mesh.color.y()), to8(mesh.color.z()), 255};
+  for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t i = mesh.indices[t + static_cast<std::size_t>(k)];
+      if (i >= mesh.positions.size()) continue;
+      TriVertex v;
+      std::memcpy(v.pos, mesh.positions[i].data(), sizeof v.pos);
+      const Eigen::Vector3f n = i < mesh.normals.size() ? mesh.normals[i] : Eigen::Vector3f::UnitZ();
+      std::memcpy(v.normal, n.data(), sizeof v.normal);
+      std::memcpy(v.color, c, sizeof v.color);
+      out.push_back(v);
+    }
+  }
+}
+
+void append_rect(float x0, float y0, float x1, float y1, const std::uint8_t c[4],
+                 std::vector<OverlayVertex>& out) {
+  const float p[6][2] = {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y0}, {x1, y1}, {x0, y1}};
+  for (const auto& q : p) {
+    OverlayVertex v{{q[0], q[1]}, {c[0], c[1], c[2], c[3]}};
+    out.push_back(v);
+  }
+}
+
+}  // namespace
+
+std::string parse_image_size(const std::string& text, int& width, int& height) {
+  const std::size_t x = text.find_first_of("xX");
+  const auto all_digits = [](const std::string& s) {
+    return !s.empty() && s.size() <= 9 &&
+           std::all_of(s.begin(), s.end(), [](char ch) { return ch >= '0' && ch <= '9'; });
+  };
+  if (x == std::string::npos || !all_digits(text.substr(0, x)) || !all_digits(text.substr(x + 1))) {
+    return "expected WIDTHxHEIGHT in pixels such as 1280x720, got '" + text + "'";
+  }
+  const long w = std::stol(text.substr(0, x)), h = std::stol(text.substr(x + 1));
+  if (w < 1 || h < 1 || w > kMaxImageSize || h > kMaxImageSize) {
+    return "image size " + text + " is out of range: width and height must be 1.." +
+           std::to_string(kMaxImageSize);
+  }
+  width = static_cast<int>(w);
+  height = static_cast<int>(h);
+  return {};
+}
+
+struct Renderer::Impl {
+  OSMesaContext context = nullptr;
+  Image image;
+  GLuint vao = 0;
+  GLuint sphere_vbo = 0, tri_vbo = 0, line_vbo = 0, overlay_vbo = 0;
+  std::size_t sphere_capacity = 0, tri_capacity = 0, line_capacity = 0, overlay_capacity = 0;
+  GLuint shadow_texture = 0, shadow_fbo = 0;
+  GLuint quad_ibo = 0;               // 6 indices per sphere quad
+  std::size_t quad_ibo_spheres = 0;  // spheres the index buffer holds
+  std::vector<DrawSphere> quads;     // each sphere four times, one per corner
+  std::vector<std::uint32_t> quad_indices;
+  GLuint sphere_prog = 0, tri_prog = 0, ground_prog = 0, sphere_shadow_prog = 0,
+         tri_shadow_prog = 0, line_prog = 0, overlay_prog = 0;
+  std::vector<TriVertex> tris;
+  std::vector<OverlayVertex> overlay;
+  std::vector<char> glyphs;  // stb_easy_font output
+
+  void make_current() {
+    if (!OSMesaMakeCurrent(context, image.rgba.data(), GL_UNSIGNED_BYTE, image.width, image.height)) {
+      throw RenderError("OSMesaMakeCurrent failed for a " + std::to_string(image.width) + "x" +
+                        std::to_string(image.height) + " image");
+    }
+    OSMesaPixelStore(OSMESA_Y_UP, 0);  // row 0 at the top, as PNG wants
+  }
+
+  void build_programs() {
+    sphere_prog = link_program("sphere", {kSphereVs}, {kLighting, kSphereFs});
+    tri_prog = link_program("triangles", {kTriVs}, {kLighting, kTriFs});
+    ground_prog = link_program("ground", {kGroundVs}, {kLighting, kGroundCommon, kGroundFs});
+    sphere_shadow_prog = link_program("sphere shadow", {kShadowCommon, kSphereShadowVs}, {kSphereShadowFs});
+    tri_shadow_prog = link_program("box shadow", {kShadowCommon, kTriShadowVs}, {kTriShadowFs});
+    line_prog = link_program("lines", {kLineVs}, {kLighting, kLineFs});
+    overlay_prog = link_program("overlay", {kOverlayVs}, {kOverlayFs});
+  }
+
+  void draw_overlay(const DrawScene& scene) {
+    if (scene.text.empty()) return;
+    const int scale = std::clamp(static_cast<int>(std::lround(image.height / 400.0)), 1, 6);
+    const float line_h = 10.0f * scale, margin = 6.0f * scale;
+    overlay.clear();
+    float widest = 0.0f;
+    for (const std::string& line : scene.text) {
+      std::vector<char> text(line.begin(), line.end());
+      text.push_back('\0');
+      widest = std::max(widest, static_cast<float>(stb_easy_font_width(text.data())));
+    }
+    const std::uint8_t panel[4] = {0, 0, 0, 140};
+    append_rect(0.0f, 0.0f, margin * 2 + widest * scale,
+                margin * 2 + line_h * static_cast<float>(scene.text.size()) - 3.0f * scale, panel,
+                overlay);
+    const std::uint8_t ink[4] = {235, 235, 230, 255};
+    glyphs.resize(64 * 1024);
+    for (std::size_t l = 0; l < scene.text.size(); ++l) {
+      std::vector<char> text(scene.text[l].begin(), scene.text[l].end());
+      text.push_back('\0');
+      const int quads = stb_easy_font_print(0.0f, 0.0f, text.data(), nullptr, glyphs.data(),
+                                            static_cast<int>(glyphs.size()));
+      const float ox = margin, oy = margin + line_h * static_cast<float>(l);
+      for (int q = 0; q < quads; ++q) {
+        float xy[4][2];
+        for (int k = 0; k < 4; ++k) {
+          std::memcpy(xy[k], glyphs.data() + (4 * q + k) * 16, 2 * sizeof(float));
+        }
+        // Glyph quads are axis-aligned rectangles of whole font pixels.
+        append_rect(ox + xy[0][0] * scale, oy + xy[0][1] * scale, ox + xy[2][0] * scale,
+                    oy + xy[2][1] * scale, ink, overlay);
+      }
+    }
+    glDisable(GL_DEPTH_TEST);
+    glEnable(GL_BLEND);
+    glBlendEquation(GL_FUNC_ADD);
+    glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+    glUseProgram(overlay_prog);
+    glUniform2f(glGetUniformLocation(overlay_prog, "u_size"), static_cast<float>(image.width),
+                static_cast<float>(image.height));
+    glBindBuffer(GL_ARRAY_BUFFER, overlay_vbo);
+    upload(GL_ARRAY_BUFFER, overlay_capacity, overlay.data(), overlay.size() * sizeof(OverlayVertex));
+    glVertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, sizeof(OverlayVertex), nullptr);
+    glVertexAttribPointer(1, 4, GL_UNSIGNED_BYTE, GL_TRUE, sizeof(OverlayVertex),
+                          reinterpret_cast<void*>(offsetof(OverlayVertex, color)));
+    glEnableVertexAttribArray(0);
+    glEnableVertexAttribArray(1);
+    glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(overlay.size()));
+    glDisable(GL_BLEND);
+  }
+};
+
+Renderer::Renderer(int width, int height) : m_impl(std::make_unique<Impl>()) {
+  if (width < 1 || height < 1 || width > kMaxImageSize || height > kMaxImageSize) {
+    throw RenderError("image size " + std::to_string(width) + "x" + std::to_string(height) +
+                      " is out of range 1.." + std::to_string(kMaxImageSize));
+  }
+  const int attribs[] = {OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 24, OSMESA_STENCIL_BITS, 0,
+                         OSMESA_ACCUM_BITS, 0, OSMESA_PROFILE, OSMESA_CORE_PROFILE,
+                         OSMESA_CONTEXT_MAJOR_VERSION, 3, OSMESA_CONTEXT_MINOR_VERSION, 3, 0};
+  m_impl->context = OSMesaCreateContextAttribs(attribs, nullptr);
+  if (m_impl->context == nullptr) {
+    throw NoContextError(
+        "cannot create an OpenGL 3.3 core-profile context with OSMesa (libOSMesa, Mesa's "
+        "off-screen renderer): is libosmesa6 installed, and is Mesa's llvmpipe driver available?");
+  }
+  m_impl->image.resize(width, height);
+  m_impl->make_current();
+  GLint major = 0, minor = 0;
+  glGetIntegerv(GL_MAJOR_VERSION, &major);
+  glGetIntegerv(GL_MINOR_VERSION, &minor);
+  if (major * 10 + minor < 33) {
+    throw NoContextError("OSMesa gave OpenGL " + std::to_string(major) + "." +
+                         std::to_string(minor) + "; the renderer needs 3.3 or later");
+  }
+  GLint max_w = 0, max_h = 0;
+  OSMesaGetIntegerv(OSMESA_MAX_WIDTH, &max_w);
+  OSMesaGetIntegerv(OSMESA_MAX_HEIGHT, &max_h);
+  if ((max_w > 0 && width > max_w) || (max_h > 0 && height > max_h)) {
+    throw RenderError("image size " + std::to_string(width) + "x" + std::to_string(height) +
+                      " is larger than OSMesa's limit " + std::to_string(max_w) + "x" +
+                      std::to_string(max_h));
+  }
+  glGenVertexArrays(1, &m_impl->vao);
+  glBindVertexArray(m_impl->vao);
+  GLuint buffers[5];
+  glGenBuffers(5, buffers);
+  m_impl->quad_ibo = buffers[4];
+  m_impl->sphere_vbo = buffers[0];
+  m_impl->tri_vbo = buffers[1];
+  m_impl->line_vbo = buffers[2];
+  m_impl->overlay_vbo = buffers[3];
+  glGenTextures(1, &m_impl->shadow_texture);
+  glBindTexture(GL_TEXTURE_2D, m_impl->shadow_texture);
+  // RGBA8, not R8: llvmpipe draws and samples R8 on a much slower path.
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, kShadowSize, kShadowSize, 0, GL_RGBA, GL_UNSIGNED_BYTE,
+               nullptr);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glGenFramebuffers(1, &m_impl->shadow_fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, m_impl->shadow_fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, m_impl->shadow_texture, 0);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    throw RenderError("the shadow framebuffer is not complete");
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  m_impl->build_programs();
+}
+
+Renderer::~Renderer() {
+  if (m_impl && m_impl->context) OSMesaDestroyContext(m_impl->context);
+}
+
+void Renderer::resize(int width, int height) {
+  if (width < 1 || height < 1 || width > kMaxImageSize || height > kMaxImageSize) {
+    throw RenderError("image size " + std::to_string(width) + "x" + std::to_string(height) +
+                      " is out of range 1.." + std::to_string(kMaxImageSize));
+  }
+  m_impl->image.resize(width, height);
+  m_impl->make_current();
+}
+
+int Renderer::width() const { return m_impl->image.width; }
+int Renderer::height() const { return m_impl->image.height; }
+
+std::string Renderer::description() const {
+  const auto str = [](GLenum e) {
+    const GLubyte* s = glGetString(e);
+    return s ? std::string(reinterpret_cast<const char*>(s)) : std::string("?");
+  };
+  return str(GL_RENDERER) + ", OpenGL " + str(GL_VERSION);
+}
+
+const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
+  Impl& r = *m_impl;
+  if (OSMesaGetCurrentContext() != r.context) r.make_current();
+  const int w = r.image.width, h = r.image.height;
+  glBindVertexArray(r.vao);
+
+  const Eigen::Matrix4f view = camera.view_matrix().cast<float>();
+  const Eigen::Matrix4f proj = camera.projection_matrix(static_cast<double>(w) / h).cast<float>();
+  const Eigen::Matrix3f view3 = view.block<3, 3>(0, 0);
+  // Key light from the upper left, in front; fill from the right (view space).
+  const Eigen::Vector3f key = Eigen::Vector3f(-0.45f, 0.75f, 0.5f).normalized();
+  const Eigen::Vector3f fill = Eigen::Vector3f(0.7f, -0.1f, 0.45f).normalized();
+  const Eigen::Vector3f up_view = view3 * Eigen::Vector3f::UnitZ();
+  const Eigen::Vector3f background_linear = scene.background.cwiseProduct(scene.background);
+  const DrawGround& g = scene.ground;
+  const auto common = [&](GLuint prog) {
+    glUseProgram(prog);
+    set_mat4(prog, "u_view", view);
+    set_mat4(prog, "u_proj", proj);
+    set_vec3(prog, "u_key_dir", key);
+    set_vec3(prog, "u_fill_dir", fill);
+    set_vec3(prog, "u_up_view", up_view);
+    glUniform2f(glGetUniformLocation(prog, "u_ground_center"), g.center.x(), g.center.y());
+    set_float(prog, "u_ground_half", g.half_size);
+    set_float(prog, "u_ground_z", g.z);
+    set_float(prog, "u_grid_step", g.grid_step);
+    set_vec3(prog, "u_background", background_linear);
+    glUniform1i(glGetUniformLocation(prog, "u_shadow"), 0);
+  };
+
+  // Upload: boxes and meshes as triangles, spheres as instances.
+  r.tris.clear();
+  for (const DrawBox& box : scene.boxes) append_box(box, r.tris);
+  for (const DrawMesh& mesh : scene.meshes) append_mesh(mesh, r.tris);
+  const GLsizei tri_count = static_cast<GLsizei>(r.tris.size());
+  const GLsizei sphere_count = static_cast<GLsizei>(scene.spheres.size());
+  if (tri_count > 0) {
+    glBindBuffer(GL_ARRAY_BUFFER, r.tri_vbo);
+    upload(GL_ARRAY_BUFFER, r.tri_capacity, r.tris.data(), r.tris.size() * sizeof(TriVertex));
+  }
+  if (sphere_count > 0) {
+    // Not instanced: llvmpipe runs its vertex pipeline once per instance,
+    // which for thousands of four-vertex instances costs more than the
+    // pixels. Each sphere is four vertices (gl_VertexID & 3 is the corner)
+    // drawn by one indexed call.
+    r.quads.resize(4 * scene.spheres.size());
+    for (std::size_t i = 0; i < scene.spheres.size(); ++i) {
+      const DrawSphere& sp = scene.spheres[i];
+      r.quads[4 * i] = sp;
+      r.quads[4 * i + 1] = sp;
+      r.quads[4 * i + 2] = sp;
+      r.quads[4 * i + 3] = sp;
+    }
+    glBindBuffer(GL_ARRAY_BUFFER, r.sphere_vbo);
+    upload(GL_ARRAY_BUFFER, r.sphere_capacity, r.quads.data(), r.quads.size() * sizeof(DrawSphere));
+    if (r.quad_ibo_spheres < scene.spheres.size()) {
+      const std::size_t n = std::max(scene.spheres.size(), 2 * r.quad_ibo_spheres);
+      r.quad_indices.resize(6 * n);
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::uint32_t b = static_cast<std::uint32_t>(4 * i);
+        const std::uint32_t q[6] = {b, b + 1, b + 2, b + 2, b + 1, b + 3};
+        std::copy(q, q + 6, r.quad_indices.begin() + static_cast<std::ptrdiff_t>(6 * i));
+      }
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, r.quad_ibo);
+      glBufferData(GL_ELEMENT_ARRAY_BUFFER,
+                   static_cast<GLsizeiptr>(r.quad_indices.size() * sizeof(std::uint32_t)),
+                   r.quad_indices.data(), GL_STATIC_DRAW);
+      r.quad_ibo_spheres = n;
+    }
+  }
+  const auto draw_quads = [&]() {
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, r.quad_ibo);
+    glDrawElements(GL_TRIANGLES, 6 * sphere_count, GL_UNSIGNED_INT, nullptr);
+  };
+  const auto bind_tris = [&]() {
+    glBindBuffer(GL_ARRAY_BUFFER, r.tri_vbo);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(TriVertex), nullptr);
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(TriVertex),
+                          reinterpret_cast<void*>(offsetof(TriVertex, normal)));
+    glVertexAttribPointer(2, 4, GL_UNSIGNED_BYTE, GL_TRUE, sizeof(TriVertex),
+                          reinterpret_cast<void*>(offsetof(TriVertex, color)));
+    for (GLuint a = 0; a < 3; ++a) {
+      glEnableVertexAttribArray(a);
+      glVertexAttribDivisor(a, 0);
+    }
+  };
+  const auto bind_spheres = [&]() {
+    glBindBuffer(GL_ARRAY_BUFFER, r.sphere_vbo);
+    glVertexAttribPointer(0, 4, GL_FLOAT, GL_FALSE, sizeof(DrawSphere), nullptr);
+    glVertexAttribPointer(1, 4, GL_UNSIGNED_BYTE, GL_TRUE, sizeof(DrawSphere),
+                          reinterpret_cast<void*>(offsetof(DrawSphere, color)));
+    glEnableVertexAttribArray(0);
+    glEnableVertexAttribArray(1);
+    glDisableVertexAttribArray(2);
+  };
+  const auto unbind = [&]() {
+    for (GLuint a = 0; a < 3; ++a) {
+      glVertexAttribDivisor(a, 0);
+      glDisableVertexAttribArray(a);
+    }
+  };
+
+  // Shadows: seen from straight above into the shadow texture.
+  const bool draw_ground = g.enabled && camera.eye().z() > g.z;
+  if (draw_ground) {
+    glBindFramebuffer(GL_FRAMEBUFFER, r.shadow_fbo);
+    glViewport(0, 0, kShadowSize, kShadowSize);
+    glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+    glClear(GL_COLOR_BUFFER_BIT);
+    if (g.shadows) {
+      glDisable(GL_DEPTH_TEST);
+      glEnable(GL_BLEND);
+      glBlendEquation(GL_FUNC_ADD);
+      glBlendFunc(GL_ONE, GL_ONE);
+      if (sphere_count > 0) {
+        common(r.sphere_shadow_prog);
+        bind_spheres();
+        glDisableVertexAttribArray(1);
+        draw_quads();
+        unbind();
+      }
+      if (tri_count > 0) {
+        common(r.tri_shadow_prog);
+        bind_tris();
+        glDisableVertexAttribArray(1);
+        glDisableVertexAttribArray(2);
+        glDrawArrays(GL_TRIANGLES, 0, tri_count);
+        unbind();
+      }
+      glBlendEquation(GL_FUNC_ADD);
+      glDisable(GL_BLEND);
+    }
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  }
+
+  glViewport(0, 0, w, h);
+  glClearColor(scene.background.x(), scene.background.y(), scene.background.z(), 1.0f);
+  glClearDepth(1.0);
+  glDepthMask(GL_TRUE);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glDisable(GL_BLEND);
+
+  // Boxes and meshes.
+  if (tri_count > 0) {
+    common(r.tri_prog);
+    bind_tris();
+    glEnable(GL_CULL_FACE);
+    glCullFace(GL_BACK);
+    glDrawArrays(GL_TRIANGLES, 0, tri_count);
+    glDisable(GL_CULL_FACE);
+    unbind();
+  }
+
+  // Spheres (impostors), instanced: four corners each.
+  if (sphere_count > 0) {
+    common(r.sphere_prog);
+    bind_spheres();
+    draw_quads();
+    unbind();
+  }
+
+  // The ground after the opaque objects, so its hidden fragments are rejected
+  // before shading; not drawn from below.
+  if (draw_ground) {
+    common(r.ground_prog);
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_2D, r.shadow_texture);
+    glDrawArrays(GL_TRIANGLE_STRIP, 0, 4);
+  }
+
+  // Connections.
+  if (!scene.lines.empty()) {
+    glBindBuffer(GL_ARRAY_BUFFER, r.line_vbo);
+    upload(GL_ARRAY_BUFFER, r.line_capacity, scene.lines.data(),
+           scene.lines.size() * sizeof(DrawLineVertex));
+    common(r.line_prog);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(DrawLineVertex), nullptr);
+    glVertexAttribPointer(1, 4, GL_UNSIGNED_BYTE, GL_TRUE, sizeof(DrawLineVertex),
+                          reinterpret_cast<void*>(offsetof(DrawLineVertex, color)));
+    glEnableVertexAttribArray(0);
+    glEnableVertexAttribArray(1);
+    glDrawArrays(GL_LINES, 0, static_cast<GLsizei>(scene.lines.size()));
+    unbind();
+  }
+
+  r.draw_overlay(scene);
+  unbind();
+  glFinish();
+  const GLenum err = glGetError();
+  if (err != GL_NO_ERROR) {
+    char code[16];
+    std::snprintf(code, sizeof code, "0x%04x", err);
+    throw RenderError(std::string("OpenGL error ") + code + " while drawing");
+  }
+  return r.image;
+}
+
+}  // namespace sculpt

@@ -1,0 +1,146 @@
+// The parallel pair search finds exactly the pairs of the brute-force
+// reference, for both schedules, both split rules and 1 to 4 threads; the
+// cross-tree search finds exactly the pairs between two sets.
+#include <sculpt/lattice.h>
+#include <sculpt/pair_search.h>
+
+#include <algorithm>
+#include <random>
+
+#include "check.h"
+
+using namespace sculpt;
+
+namespace {
+
+struct Set {
+  std::vector<Vec3> c;
+  std::vector<double> r;
+};
+
+// Scattered rotated bars (the paper's aggregate) plus a uniform cloud.
+Set mixed_set(unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  World w;
+  w.materials.push_back(Material{});
+  for (int b = 0; b < 5; ++b) {
+    BlockDesc d;
+    d.counts = {5, 5, 17};
+    d.spacing = 1.0;
+    d.radius = 0.55;
+    d.connect = false;
+    d.center = Vec3(30 * u01(rng), 30 * u01(rng), 30 * u01(rng));
+    d.rotation_deg = Vec3(360 * u01(rng), 360 * u01(rng), 360 * u01(rng));
+    add_block(w, d);
+  }
+  Set s{w.objects.position, w.objects.radius};
+  for (int i = 0; i < 1500; ++i) {
+    s.c.emplace_back(30 * u01(rng), 30 * u01(rng), 30 * u01(rng));
+    s.r.push_back(0.2 + 0.8 * u01(rng));
+  }
+  return s;
+}
+
+std::vector<SpherePair> brute(const Set& s) {
+  std::vector<SpherePair> p;
+  brute_force_pairs(s.c, s.r, p);
+  std::sort(p.begin(), p.end());
+  return p;
+}
+
+void test_schedules_equal_brute() {
+  const Set s = mixed_set(3);
+  const std::vector<SpherePair> reference = brute(s);
+  CHECK(reference.size() > 3000);
+  for (int threads : {1, 2, 3, 4}) {
+    WorkerPool pool(threads);
+    PairSearch search(pool);
+    for (PairSchedule schedule : {PairSchedule::kBalanced, PairSchedule::kPartitioned}) {
+      for (SplitRule rule : {SplitRule::kHalf, SplitRule::kMedian}) {
+        for (int leaf : {1, 4}) {
+          PairSearchSettings settings;
+          settings.tree = SphereTreeParams{rule, leaf, 64};
+          settings.schedule = schedule;
+          search.set_settings(settings);
+          search.find(s.c, s.r);
+          const bool equal = search.sorted_pairs() == reference;
+          CHECK(equal);
+          CHECK(search.pair_count() == reference.size());
+          if (!equal) {
+            std::fprintf(stderr, "  threads %d schedule %d rule %d leaf %d: %zu pairs, brute %zu\n",
+                         threads, int(schedule), int(rule), leaf, search.pair_count(),
+                         reference.size());
+          }
+        }
+      }
+    }
+    // Repeated searches reuse the buffers and still agree.
+    search.find(s.c, s.r);
+    CHECK(search.sorted_pairs() == reference);
+  }
+}
+
+void test_cross_tree() {
+  // Pairs between two disjoint sets, ids offset as by the partitioned search.
+  const Set s = mixed_set(8);
+  const std::size_t half = s.c.size() / 2;
+  SphereTree a, b;
+  a.build(std::span(s.c).first(half), std::span(s.r).first(half), 0);
+  b.build(std::span(s.c).subspan(half), std::span(s.r).subspan(half), static_cast<Index>(half));
+  std::vector<SpherePair> found;
+  a.find_pairs_with(b, found);
+  std::sort(found.begin(), found.end());
+  std::vector<SpherePair> expected;
+  for (const SpherePair& p : brute(s)) {
+    if (p.first < half && p.second >= half) expected.push_back(p);
+  }
+  CHECK(!expected.empty());
+  CHECK(found == expected);
+}
+
+void test_node_ranges_partition_the_search() {
+  // Any cut of the node list into ranges finds every pair once.
+  const Set s = mixed_set(5);
+  SphereTree tree;
+  tree.build(s.c, s.r);
+  std::vector<std::size_t> bounds;
+  for (std::size_t parts : {1u, 2u, 7u, 40u}) {
+    tree.split_work(parts, bounds);
+    CHECK(bounds.size() == parts + 1);
+    CHECK(bounds.front() == 0 && bounds.back() == tree.node_count());
+    CHECK(std::is_sorted(bounds.begin(), bounds.end()));
+    std::vector<SpherePair> found;
+    for (std::size_t p = 0; p < parts; ++p) tree.find_pairs(found, bounds[p], bounds[p + 1]);
+    std::sort(found.begin(), found.end());
+    CHECK(found == brute(s));
+  }
+}
+
+void test_empty_and_tiny() {
+  for (int threads : {1, 3}) {
+    WorkerPool pool(threads);
+    PairSearch search(pool);
+    for (PairSchedule schedule : {PairSchedule::kBalanced, PairSchedule::kPartitioned}) {
+      PairSearchSettings settings;
+      settings.schedule = schedule;
+      search.set_settings(settings);
+      search.find({}, {});
+      CHECK(search.pair_count() == 0);
+      const std::vector<Vec3> c{Vec3(0, 0, 0), Vec3(0.5, 0, 0)};
+      const std::vector<double> r{0.3, 0.3};
+      search.find(c, r);
+      CHECK(search.pair_count() == 1);
+    }
+  }
+}
+
+}  // namespace
+
+int main() {
+  RUN_TEST(test_schedules_equal_brute);
+  RUN_TEST(test_cross_tree);
+  RUN_TEST(test_node_ranges_partition_the_search);
+  RUN_TEST(test_empty_and_tiny);
+  return check_exit_code();
+}
