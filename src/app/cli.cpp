@@ -5,6 +5,7 @@
 
 #include "bench.h"
 
+#include <sculpt/pair_search.h>
 #include <sculpt/scene.h>
 #include <sculpt/sphere_file.h>
 #include <sculpt/sphere_tree.h>
@@ -74,6 +75,7 @@ struct RunOptions {
   std::optional<std::string> integrator;
   std::optional<std::string> dt;
   std::string state_out;
+  std::string schedule = "balanced";
   std::string frames;               // directory of PNG frames; none when empty
   std::optional<long long> every;   // steps between frames
   std::string size = "1280x720";    // frame size
@@ -84,8 +86,13 @@ struct PairsOptions {
   std::string vicinity = "half";
   int leaf_size = 4;
   int repeat = 5;
+  int threads = 1;
+  std::string schedule = "balanced";
   bool list = false;
 };
+
+const std::map<std::string, PairSchedule> kScheduleNames{
+    {"balanced", PairSchedule::kBalanced}, {"partitioned", PairSchedule::kPartitioned}};
 
 // --- render and frames (sculpt_render) ---------------------------------------
 
@@ -173,7 +180,7 @@ int command_run(const RunOptions& opt) {
   if (opt.integrator) world.settings.integrator = kIntegratorNames.at(*opt.integrator);
   if (opt.dt) world.settings.dt = *opt.dt == "auto" ? 0.0 : std::stod(*opt.dt);
 
-  Stepper stepper(opt.threads);
+  Stepper stepper(opt.threads, kScheduleNames.at(opt.schedule));
   const double dt = stepper.time_step(world);
   long long steps = 0;
   if (opt.steps) {
@@ -270,33 +277,31 @@ int command_run(const RunOptions& opt) {
 int command_pairs(const PairsOptions& opt) {
   const SphereSet set = read_sphere_file(opt.file);
   const VicinityMethod method = kVicinityNames.at(opt.vicinity);
-  SphereTree tree(SphereTreeParams{method == VicinityMethod::kMedian ? SplitRule::kMedian
-                                                                      : SplitRule::kHalf,
-                                   opt.leaf_size, 64});
-  std::vector<SpherePair> pairs;
+  WorkerPool pool(opt.threads);
+  PairSearch search(pool);
+  PairSearchSettings settings;
+  settings.tree = SphereTreeParams{method == VicinityMethod::kMedian ? SplitRule::kMedian : SplitRule::kHalf,
+                                   opt.leaf_size, 64};
+  settings.brute = method == VicinityMethod::kBrute;
+  settings.schedule = kScheduleNames.at(opt.schedule);
+  search.set_settings(settings);
   std::vector<double> times;
   for (int r = 0; r < opt.repeat; ++r) {
-    pairs.clear();
     const Clock::time_point t = Clock::now();
-    if (method == VicinityMethod::kBrute) {
-      brute_force_pairs(set.centers, set.radii, pairs);
-    } else {
-      tree.build(set.centers, set.radii);
-      tree.find_pairs(pairs);
-    }
+    search.find(set.centers, set.radii);
     times.push_back(std::chrono::duration<double>(Clock::now() - t).count());
   }
   std::sort(times.begin(), times.end());
   const double median = times.size() % 2 ? times[times.size() / 2]
                                          : 0.5 * (times[times.size() / 2 - 1] + times[times.size() / 2]);
   std::printf("n: %zu\n", set.centers.size());
-  std::printf("pairs: %zu\n", pairs.size());
-  std::printf("vicinity: %s  leaf size: %d  repeats: %d\n", opt.vicinity.c_str(), opt.leaf_size,
-              opt.repeat);
+  std::printf("pairs: %zu\n", search.pair_count());
+  std::printf("vicinity: %s  leaf size: %d  threads: %d  schedule: %s  repeats: %d\n",
+              opt.vicinity.c_str(), opt.leaf_size, opt.threads, opt.schedule.c_str(), opt.repeat);
   std::printf("median: %.6g s\n", median);
+  std::printf("min: %.6g s\n", times.front());
   if (opt.list) {
-    std::sort(pairs.begin(), pairs.end());
-    for (const SpherePair& p : pairs) std::printf("%u %u\n", p.first, p.second);
+    for (const SpherePair& p : search.sorted_pairs()) std::printf("%u %u\n", p.first, p.second);
   }
   return 0;
 }
@@ -325,6 +330,9 @@ int run_cli(int argc, char** argv) {
   run_cmd->add_option("--integrator", run.integrator, "symplectic (default) or euler")
       ->check(CLI::IsMember({"symplectic", "euler"}));
   run_cmd->add_option("--dt", run.dt, "Time step in seconds, or auto")->check(TimeStepValidator());
+  run_cmd->add_option("--schedule", run.schedule,
+                      "How threads share the contact search: balanced (default) or partitioned")
+      ->check(CLI::IsMember({"balanced", "partitioned"}));
   run_cmd->add_option("--state-out", run.state_out, "Write the final state as CSV (id,x,y,z,vx,vy,vz)");
   CLI::Option* frames_opt =
       run_cmd->add_option("--frames", run.frames, "Write PNG frames DIR/frame_000000.png ... (DIR is created)");
@@ -364,6 +372,11 @@ int run_cli(int argc, char** argv) {
   pairs_cmd->add_option("--leaf-size", pairs.leaf_size, "Spheres per tree leaf")->check(CLI::Range(1, 1 << 20));
   pairs_cmd->add_option("--repeat", pairs.repeat, "Rounds of rebuild + search to time")
       ->check(CLI::Range(1, 1000000));
+  pairs_cmd->add_option("--threads", pairs.threads, "Worker threads sharing the search (default 1)")
+      ->check(CLI::Range(1, 256));
+  pairs_cmd->add_option("--schedule", pairs.schedule,
+                        "How threads share it: balanced (default) or partitioned (the paper's)")
+      ->check(CLI::IsMember({"balanced", "partitioned"}));
   pairs_cmd->add_flag("--list", pairs.list, "Print every pair 'i j' (0-based, i < j), sorted");
 
   BenchCommand bench(app);  // `sculpt bench`: the paper's timing experiment (bench.cpp)
