@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
 #include <sys/wait.h>
@@ -198,102 +199,129 @@ BenchReport run_bench(const BenchOptions& options, std::FILE* progress, bool liv
   BenchReport report;
   report.options = options;
   const Clock::time_point start = Clock::now();
-  const std::size_t total = options.aggregates.size() * options.methods.size();
-  std::size_t done = 0;
 
+  // Every data point keeps its own world and stepper for the whole run.
+  struct Run {
+    BenchPoint point;
+    World world;
+    std::unique_ptr<Stepper> stepper;
+    StepProfile phases;  // summed over the timed steps only
+  };
+  std::vector<std::unique_ptr<Run>> runs;
+  const std::size_t total = options.aggregates.size() * options.methods.size();
+  std::size_t index = 0;
+  const auto take_steps = [](Run& run, int steps, const char* what, int round) {
+    for (int s = 0; s < steps; ++s) {
+      if (run.stepper->step(run.world) != StepStatus::kOk) {
+        throw std::runtime_error("the simulation diverged (" + std::string(vicinity_variant_name(run.point.method)) +
+                                 ", " + std::to_string(run.point.aggregates) + " bars, " + what + " " +
+                                 std::to_string(round + 1) + ", object " +
+                                 std::to_string(run.stepper->diverged_object()) + ")");
+      }
+    }
+  };
+
+  // 1. Build and warm up each point (per point on `progress`).
   for (VicinityMethod method : options.methods) {
-    const BenchPoint* prev = nullptr;
     for (int k : options.aggregates) {
-      ++done;
+      ++index;
       BenchSuiteParams params;
       params.aggregates = k;
       params.seed = options.seed;
       params.speed = options.speed;
-      BenchSuite suite = build_bench_suite(params);
-      World& world = suite.world;
-      if (method == VicinityMethod::kBrute && world.objects.size() > options.brute_max_objects) {
+      auto run = std::make_unique<Run>();
+      run->world = build_bench_suite(params).world;
+      if (method == VicinityMethod::kBrute && run->world.objects.size() > options.brute_max_objects) {
         if (progress) {
           std::fprintf(progress, "[%zu/%zu] %-6s %5d bars: skipped (brute force is O(n^2); it runs up to %u objects)\n",
-                       done, total, vicinity_variant_name(method), k, options.brute_max_objects);
+                       index, total, vicinity_variant_name(method), k, options.brute_max_objects);
         }
         continue;
       }
-      world.settings.vicinity = method;
-      Stepper stepper(options.threads);
-      report.threads = stepper.thread_count();
-
-      BenchPoint p;
+      run->world.settings.vicinity = method;
+      run->stepper = std::make_unique<Stepper>(options.threads);
+      report.threads = run->stepper->thread_count();
+      BenchPoint& p = run->point;
       p.method = method;
       p.aggregates = k;
-      p.objects = world.objects.size();
-      p.connections = world.connections.size();
-      p.dt = stepper.time_step(world);
-
-      const auto take_steps = [&](int round, const char* what) {
-        for (int s = 0; s < options.steps; ++s) {
-          if (stepper.step(world) != StepStatus::kOk) {
-            throw std::runtime_error("the simulation diverged (" + std::string(vicinity_variant_name(method)) +
-                                     ", " + std::to_string(k) + " bars, " + what + " round " +
-                                     std::to_string(round + 1) + ", object " +
-                                     std::to_string(stepper.diverged_object()) + ")");
-          }
-        }
-      };
-      for (int w = 0; w < options.warmup; ++w) take_steps(w, "warm-up");
-
-      const StepProfile before = stepper.profile();
+      p.objects = run->world.objects.size();
+      p.connections = run->world.connections.size();
+      p.dt = run->stepper->time_step(run->world);
       p.times.reserve(static_cast<std::size_t>(options.repeats));
-      Clock::time_point last_live = Clock::now();
-      for (int r = 0; r < options.repeats; ++r) {
-        const Clock::time_point t = Clock::now();
-        take_steps(r, "timing");
-        p.times.push_back(seconds_since(t));
-        if (progress && live && seconds_since(last_live) > 0.25) {
-          std::fprintf(progress, "\r[%zu/%zu] %-6s %5d bars %7u objects: timing %d/%d", done, total,
-                       vicinity_variant_name(method), k, p.objects, r + 1, options.repeats);
-          std::fflush(progress);
-          last_live = Clock::now();
-        }
-      }
-      const StepProfile& after = stepper.profile();
-
-      const double n = static_cast<double>(p.times.size());
-      double sum = 0.0;
-      for (double t : p.times) sum += t;
-      p.mean = sum / n;
-      double ss = 0.0;
-      for (double t : p.times) ss += (t - p.mean) * (t - p.mean);
-      p.std_error = std::sqrt(ss / (n - 1.0) / n);
-      p.median = median_of(p.times);
-      std::vector<double> deviation;
-      for (double t : p.times) deviation.push_back(std::fabs(t - p.median));
-      // Normal-equivalent: sigma = 1.4826 MAD; the median's error is 1.2533 sigma / sqrt(n).
-      p.median_error = 1.2533 * 1.4826 * median_of(deviation) / std::sqrt(n);
-      p.sim_real_ratio = options.steps * p.dt / p.median;
-      p.update_rate = 1.0 / p.median;
-      p.vicinity = (after.vicinity - before.vicinity) / n;
-      p.forces = (after.forces - before.forces) / n;
-      p.integrate = (after.integrate - before.integrate) / n;
-      p.created = stepper.counters().created;
-      p.broken = stepper.counters().broken;
-      p.final_connections = world.connections.size();
-      p.growth = p.growth_error = p.growth_mean = p.growth_mean_error = kNaN;
-      if (prev) set_growth(*prev, p);
-      report.points.push_back(std::move(p));
-      prev = &report.points.back();
-
+      for (int w = 0; w < options.warmup; ++w) take_steps(*run, options.steps, "warm-up round", w);
       if (progress) {
-        const BenchPoint& q = report.points.back();
-        std::fprintf(progress,
-                     "%s[%zu/%zu] %-6s %5d bars %7u objects: %d x %d steps, mean %.4g ms +- %.2g, median %.4g ms; "
-                     "%llu contacts made, %llu broken (%.0f s so far)\n",
-                     live ? "\r" : "", done, total, vicinity_variant_name(method), k, q.objects, options.repeats,
-                     options.steps, 1e3 * q.mean, 1e3 * q.std_error, 1e3 * q.median,
-                     static_cast<unsigned long long>(q.created), static_cast<unsigned long long>(q.broken),
-                     seconds_since(start));
+        std::fprintf(progress, "[%zu/%zu] %-6s %5d bars %7u objects %8u connections: built, %d warm-up steps (%.0f s)\n",
+                     index, total, vicinity_variant_name(method), k, p.objects, p.connections,
+                     options.warmup * options.steps, seconds_since(start));
         std::fflush(progress);
       }
+      runs.push_back(std::move(run));
     }
+  }
+
+  // 2. Timing rounds, each over every point in turn, so that a busy spell of
+  // other processes falls on all points alike. One untimed step before each
+  // timing brings that world back into the cache.
+  for (int r = 0; r < options.repeats; ++r) {
+    for (const std::unique_ptr<Run>& run : runs) {
+      take_steps(*run, 1, "cache step of round", r);
+      const StepProfile before = run->stepper->profile();
+      const Clock::time_point t = Clock::now();
+      take_steps(*run, options.steps, "timing round", r);
+      run->point.times.push_back(seconds_since(t));
+      const StepProfile& after = run->stepper->profile();
+      run->phases.vicinity += after.vicinity - before.vicinity;
+      run->phases.forces += after.forces - before.forces;
+      run->phases.integrate += after.integrate - before.integrate;
+    }
+    if (progress && (live || r + 1 == options.repeats || (r + 1) % 10 == 0)) {
+      std::fprintf(progress, "%stiming round %d/%d over %zu points (%.0f s)%s", live ? "\r" : "", r + 1,
+                   options.repeats, runs.size(), seconds_since(start), live && r + 1 < options.repeats ? "" : "\n");
+      std::fflush(progress);
+    }
+  }
+
+  // 3. Statistics; growth against the previous point of the same variant.
+  report.points.reserve(runs.size());  // `prev` points into it
+  const BenchPoint* prev = nullptr;
+  for (const std::unique_ptr<Run>& run : runs) {
+    BenchPoint p = std::move(run->point);
+    const double n = static_cast<double>(p.times.size());
+    double sum = 0.0;
+    for (double t : p.times) sum += t;
+    p.mean = sum / n;
+    double ss = 0.0;
+    for (double t : p.times) ss += (t - p.mean) * (t - p.mean);
+    p.std_error = std::sqrt(ss / (n - 1.0) / n);
+    p.median = median_of(p.times);
+    std::vector<double> deviation;
+    for (double t : p.times) deviation.push_back(std::fabs(t - p.median));
+    // Normal-equivalent: sigma = 1.4826 MAD; the median's error is 1.2533 sigma / sqrt(n).
+    p.median_error = 1.2533 * 1.4826 * median_of(deviation) / std::sqrt(n);
+    p.sim_real_ratio = options.steps * p.dt / p.median;
+    p.update_rate = 1.0 / p.median;
+    p.vicinity = run->phases.vicinity / n;
+    p.forces = run->phases.forces / n;
+    p.integrate = run->phases.integrate / n;
+    p.created = run->stepper->counters().created;
+    p.broken = run->stepper->counters().broken;
+    p.final_connections = run->world.connections.size();
+    p.growth = p.growth_error = p.growth_mean = p.growth_mean_error = kNaN;
+    if (prev && prev->method == p.method) set_growth(*prev, p);
+    report.points.push_back(std::move(p));
+    prev = &report.points.back();
+  }
+  if (progress) {
+    for (std::size_t i = 0; i < report.points.size(); ++i) {
+      const BenchPoint& q = report.points[i];
+      std::fprintf(progress,
+                   "[%zu/%zu] %-6s %5d bars %7u objects: median %.4g ms +- %.2g, mean %.4g ms +- %.2g; "
+                   "%llu contacts made, %llu broken\n",
+                   i + 1, report.points.size(), vicinity_variant_name(q.method), q.aggregates, q.objects,
+                   1e3 * q.median, 1e3 * q.median_error, 1e3 * q.mean, 1e3 * q.std_error,
+                   static_cast<unsigned long long>(q.created), static_cast<unsigned long long>(q.broken));
+    }
+    std::fflush(progress);
   }
   return report;
 }

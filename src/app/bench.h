@@ -2,14 +2,16 @@
 // repeated on this machine.
 //
 // For each vicinity variant and each number of bars K, the suite of
-// bench_suite.h is built from the seed, stepped through a few untimed warm-up
-// rounds, and then timed `repeats` times over `steps` steps of the continuing
-// simulation (the whole step, as the paper timed the whole system without its
-// visualization). The report gives the mean, its standard error and the
-// median per point, the growth f(2n)/f(n) between consecutive points, the
-// ratio of simulated to real time and the update rate (1 / time of `steps`
-// steps, the paper's definition). It is written as CSV, and Figure 6 as a
-// gnuplot script, which is run when gnuplot is on PATH.
+// bench_suite.h is built from the seed and stepped through a few untimed
+// warm-up rounds. Then come `repeats` timing rounds; each round times
+// `steps` steps of every point's continuing simulation in turn (the whole
+// step, as the paper timed the whole system without its visualization), so
+// that other processes on a shared machine disturb all points alike. The
+// report gives the median and mean per point with their standard errors, the
+// growth f(2n)/f(n) between consecutive points, the ratio of simulated to
+// real time and the update rate (1 / time of `steps` steps, the paper's
+// definition). It is written as CSV, and Figure 6 as a gnuplot script, which
+// is run when gnuplot is on PATH.
 #pragma once
 
 #include <sculpt/stepper.h>
@@ -49,7 +51,7 @@ struct BenchOptions {
   std::vector<int> aggregates{1, 2, 4, 8, 16, 32, 64, 128};  ///< bars per data point, ascending, >= 1
   int repeats = 30;                   ///< timings per data point, >= 2
   int steps = 10;                     ///< steps per timing (the paper's 10 Euler iterations), >= 1
-  int warmup = 3;                     ///< untimed rounds of `steps` steps before the timings, >= 0
+  int warmup = 3;                     ///< untimed rounds of `steps` steps per point before the timings, >= 0
   int threads = 1;                    ///< worker threads, >= 1
   std::vector<VicinityMethod> methods{VicinityMethod::kHalf, VicinityMethod::kMedian};  ///< variants
   std::uint64_t seed = 1;             ///< seed of the suite
@@ -109,9 +111,9 @@ std::vector<VicinityMethod> parse_vicinity_list(const std::string& text);
 /// Short name of a variant: half, median, brute.
 const char* vicinity_variant_name(VicinityMethod method);
 
-/// Runs the experiment; one line per data point goes to `progress` (null: none),
-/// with in-place updates while timing when `live` is set. Throws
-/// std::runtime_error when the simulation diverges.
+/// Runs the experiment; one line per data point (built, then measured) and per
+/// tenth timing round goes to `progress` (null: none), every round in place
+/// when `live` is set. Throws std::runtime_error when the simulation diverges.
 BenchReport run_bench(const BenchOptions& options, std::FILE* progress, bool live = false);
 
 /// The paper's fit of the reference curves to `report`.
