@@ -118,12 +118,15 @@ void test_node_ranges_partition_the_search() {
 }
 
 void test_empty_and_tiny() {
+  // Tiny sets, with the balanced search split even for them (split_minimum
+  // 0): empty sides and a spanning set of all spheres must work.
   for (int threads : {1, 3}) {
     WorkerPool pool(threads);
     PairSearch search(pool);
     for (PairSchedule schedule : {PairSchedule::kBalanced, PairSchedule::kPartitioned}) {
       PairSearchSettings settings;
       settings.schedule = schedule;
+      settings.split_minimum = 0;
       search.set_settings(settings);
       search.find({}, {});
       CHECK(search.pair_count() == 0);
@@ -131,6 +134,16 @@ void test_empty_and_tiny() {
       const std::vector<double> r{0.3, 0.3};
       search.find(c, r);
       CHECK(search.pair_count() == 1);
+      const std::vector<Vec3> same(50, Vec3(1, 1, 1));
+      const std::vector<double> rs(50, 0.1);
+      search.find(same, rs);
+      CHECK(search.pair_count() == 50u * 49u / 2u);
+      const Set s = mixed_set(21);
+      search.find(std::span(s.c).first(300), std::span(s.r).first(300));
+      std::vector<SpherePair> ref;
+      brute_force_pairs(std::span(s.c).first(300), std::span(s.r).first(300), ref);
+      std::sort(ref.begin(), ref.end());
+      CHECK(search.sorted_pairs() == ref);
     }
   }
 }

@@ -1,9 +1,12 @@
 // All intersecting pairs of a set of spheres, the work shared by a worker pool.
 //
 // Two schedules:
-//  - balanced (default): one sphere tree, built on the calling thread; the
-//    search is cut into node ranges of about equal estimated work, taken by
-//    the workers a range at a time.
+//  - balanced (default): the spheres are split by one plane, as the root of
+//    a tree would split them, into a left, a right and a spanning set; their
+//    three trees are built in parallel, and the search (each tree's own
+//    pairs, cut into node ranges of about equal estimated work, and the
+//    spanning set against the two sides) is taken by the workers a piece at
+//    a time. Left and right spheres never touch, so every pair is found once.
 //  - partitioned (the paper's): the spheres are cut into p index ranges
 //    S_1..S_p with one tree T_i each, built in parallel; task i finds the
 //    pairs inside T_i and those of S_i against T_{i+1}..T_p. Task 1 searches
@@ -31,6 +34,7 @@ struct PairSearchSettings {
   SphereTreeParams tree;                         ///< split rule, leaf size
   bool brute = false;                            ///< O(n^2) reference instead of trees
   PairSchedule schedule = PairSchedule::kBalanced;
+  std::size_t split_minimum = 2048;  ///< balanced: fewer spheres use one tree on one thread
 };
 
 class PairSearch {
@@ -61,10 +65,13 @@ class PairSearch {
 
   WorkerPool& m_pool;
   PairSearchSettings m_settings;
-  SphereTree m_tree;                                 // balanced schedule
+  SphereTree m_tree;                                 // one thread, or few spheres
+  SphereTree m_side[3];                              // balanced: left, right, spanning
+  std::vector<Index> m_side_ids[3];                  // (n) members of each side
+  std::vector<double> m_coords;                      // (n) median selection scratch
   std::vector<SphereTree> m_trees;                   // (workers) partitioned schedule
   std::vector<std::vector<SpherePair>> m_worker_pairs;  // (workers) found pairs
-  std::vector<std::size_t> m_bounds;                 // node ranges of the balanced search
+  std::vector<std::size_t> m_bounds[2];              // node ranges of the two sides' searches
 };
 
 }  // namespace sculpt

@@ -56,6 +56,10 @@ inline bool spheres_intersect(const Vec3& pa, double ra, const Vec3& pb, double 
 /// The BSP sphere tree.
 class SphereTree {
  public:
+  /// Rounding allowance of the plane and box tests, relative to the scene's
+  /// coordinate scale: a sphere this close to a plane counts as spanning it.
+  static constexpr double kRelativeSlack = 1e-12;
+
   explicit SphereTree(SphereTreeParams params = {}) : m_params(params) {}
 
   /// Parameters in use.
@@ -66,6 +70,11 @@ class SphereTree {
   /// Rebuilds the tree over spheres i = 0..n-1 (centres in metres, radii >= 0);
   /// pairs report sphere i as first_id + i.
   void build(std::span<const Vec3> centers, std::span<const double> radii, Index first_id = 0);
+
+  /// Rebuilds the tree over the spheres listed in `subset` (indices into
+  /// centers and radii, which pairs then report).
+  void build(std::span<const Vec3> centers, std::span<const double> radii,
+             std::span<const Index> subset);
 
   /// Appends every intersecting pair (i < j) to `pairs`, each exactly once, in
   /// an order fixed by the input (not sorted).
@@ -114,6 +123,8 @@ class SphereTree {
   };
   struct Search;             // the pair search (find_pairs), in the .cpp
 
+  void prepare_buffers(std::size_t n);
+  void build_from_work(const Vec3* centers, const double* radii, std::size_t n);
   Index build_node(int buf, Index lo, Index hi, Index fin, int depth, const Bounds& bounds);
   void finish_own(Node& node, int split_axis);
 

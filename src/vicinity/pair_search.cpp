@@ -9,13 +9,14 @@ namespace {
 // The balanced search is cut into this many node ranges per worker, so that
 // a worker that finishes early takes another range.
 constexpr int kRangesPerWorker = 8;
+
 }  // namespace
 
 PairSearch::PairSearch(WorkerPool& pool)
     : m_pool(pool),
       m_trees(static_cast<std::size_t>(pool.thread_count())),
       m_worker_pairs(static_cast<std::size_t>(pool.thread_count())) {
-  m_bounds.reserve(static_cast<std::size_t>(pool.thread_count() * kRangesPerWorker + 1));
+  for (auto& b : m_bounds) b.reserve(static_cast<std::size_t>(pool.thread_count() * kRangesPerWorker + 1));
 }
 
 std::size_t PairSearch::pair_count() const {
@@ -49,17 +50,71 @@ void PairSearch::find(std::span<const Vec3> centers, std::span<const double> rad
 }
 
 void PairSearch::find_balanced(std::span<const Vec3> centers, std::span<const double> radii) {
-  m_tree.set_params(m_settings.tree);
-  m_tree.build(centers, radii);
   const int workers = m_pool.thread_count();
-  if (workers == 1) {
+  const std::size_t n = centers.size();
+  if (workers == 1 || n < std::max<std::size_t>(m_settings.split_minimum, 1)) {
+    m_tree.set_params(m_settings.tree);
+    m_tree.build(centers, radii);
     m_tree.find_pairs(m_worker_pairs[0]);
     return;
   }
-  m_tree.split_work(static_cast<std::size_t>(workers * kRangesPerWorker), m_bounds);
-  m_pool.run(workers * kRangesPerWorker, [&](int range, int worker) {
-    m_tree.find_pairs(m_worker_pairs[static_cast<std::size_t>(worker)], m_bounds[range],
-                      m_bounds[range + 1]);
+
+  // The root split: the widest axis of the centres' box, at its midpoint
+  // (half) or at the median centre (median), with the tree's rounding slack.
+  double lo[3] = {centers[0].x(), centers[0].y(), centers[0].z()}, hi[3] = {lo[0], lo[1], lo[2]};
+  double rmax = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], centers[i](a));
+      hi[a] = std::max(hi[a], centers[i](a));
+    }
+    rmax = std::max(rmax, radii[i]);
+  }
+  int axis = 0;
+  double scale = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    if (hi[a] - lo[a] > hi[axis] - lo[axis]) axis = a;
+    scale = std::max({scale, std::abs(lo[a]), std::abs(hi[a])});
+  }
+  const double slack = SphereTree::kRelativeSlack * (scale + rmax);
+  double split = 0.5 * (lo[axis] + hi[axis]);
+  if (m_settings.tree.split == SplitRule::kMedian) {
+    m_coords.resize(n);
+    for (std::size_t i = 0; i < n; ++i) m_coords[i] = centers[i](axis);
+    std::nth_element(m_coords.begin(), m_coords.begin() + static_cast<std::ptrdiff_t>(n / 2), m_coords.end());
+    split = m_coords[n / 2];
+  }
+  for (auto& ids : m_side_ids) {
+    if (ids.capacity() < n) ids.reserve(n);
+    ids.clear();
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const double c = centers[i](axis), r = radii[i];
+    const int side = c + r <= split - slack ? 0 : (c - r >= split + slack ? 1 : 2);
+    m_side_ids[side].push_back(static_cast<Index>(i));
+  }
+
+  // The three trees, in parallel.
+  m_pool.run(3, [&](int side) {
+    SphereTree& tree = m_side[side];
+    tree.set_params(m_settings.tree);
+    tree.build(centers, radii, m_side_ids[side]);
+    if (side < 2) tree.split_work(static_cast<std::size_t>(workers * kRangesPerWorker), m_bounds[side]);
+  });
+
+  // The search pieces: node ranges of the left and right trees, then the
+  // spanning set's own pairs and its pairs with each side.
+  const int ranges = workers * kRangesPerWorker;
+  m_pool.run(2 * ranges + 3, [&](int piece, int worker) {
+    auto& out = m_worker_pairs[static_cast<std::size_t>(worker)];
+    if (piece < 2 * ranges) {
+      const int side = piece / ranges, range = piece % ranges;
+      m_side[side].find_pairs(out, m_bounds[side][range], m_bounds[side][range + 1]);
+    } else if (piece == 2 * ranges) {
+      m_side[2].find_pairs(out);
+    } else {
+      m_side[2].find_pairs_with(m_side[piece - 2 * ranges - 1], out);
+    }
   });
 }
 

@@ -55,7 +55,7 @@ constexpr Index kFlatSize = 16;
 // by as much, so that no filter drops a pair that the exact test
 // (distance^2 < (ra + rb)^2 in doubles) would accept. ~4500 ulps: far above
 // the few ulps of rounding, far below any sphere size that matters.
-constexpr double kSlack = 1e-12;
+constexpr double kSlack = SphereTree::kRelativeSlack;
 
 // Pairs are collected on the stack as tree positions and appended to the
 // caller's vector in bulk, translated to the caller's indices and ordered
@@ -217,6 +217,23 @@ void SphereTree::build(std::span<const Vec3> centers, std::span<const double> ra
   assert(centers.size() == radii.size());
   m_first_id = first_id;
   const std::size_t n = centers.size();
+  prepare_buffers(n);
+  Index* ids = m_work[0].data();
+  for (std::size_t i = 0; i < n; ++i) ids[i] = static_cast<Index>(i);
+  build_from_work(centers.data(), radii.data(), n);
+}
+
+void SphereTree::build(std::span<const Vec3> centers, std::span<const double> radii,
+                       std::span<const Index> subset) {
+  assert(centers.size() == radii.size());
+  m_first_id = 0;
+  const std::size_t n = subset.size();
+  prepare_buffers(n);
+  std::copy(subset.begin(), subset.end(), m_work[0].begin());
+  build_from_work(centers.data(), radii.data(), n);
+}
+
+void SphereTree::prepare_buffers(std::size_t n) {
   // Grow only: resize() down and up again would rewrite every element.
   auto grow = [n](auto& v) {
     if (v.size() < n) v.resize(n);
@@ -228,14 +245,15 @@ void SphereTree::build(std::span<const Vec3> centers, std::span<const double> ra
   m_count = n;
   m_nodes.clear();
   m_depth = 0;
-  if (n == 0) return;
+}
 
+void SphereTree::build_from_work(const Vec3* centers, const double* radii, std::size_t n) {
+  if (n == 0) return;
   // The partition moves 4-byte indices and reads the caller's arrays; the
   // packed spheres are written once, when a node's own set is final.
-  m_in_centers = centers.data();
-  m_in_radii = radii.data();
-  Index* ids = m_work[0].data();
-  for (std::size_t i = 0; i < n; ++i) ids[i] = static_cast<Index>(i);
+  m_in_centers = centers;
+  m_in_radii = radii;
+  const Index* ids = m_work[0].data();
   Bounds bounds;
   gather_bounds(m_in_centers, m_in_radii, ids, static_cast<Index>(n), bounds);
   double scale = 0.0;
