@@ -2,6 +2,7 @@
 #include <sculpt/lattice.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 
 namespace sculpt {
@@ -27,8 +28,15 @@ BlockRange add_block(World& world, const BlockDesc& desc) {
     return first + static_cast<Index>((z * ny + y) * nx + x);
   };
 
+  // Room grows geometrically: a scene of many blocks must not copy the
+  // stores once per block.
+  const auto grow = [](auto& store, std::size_t capacity, std::size_t need) {
+    if (capacity < need) store.reserve(std::max(need, 2 * capacity));
+  };
+  const std::size_t count = static_cast<std::size_t>(nx) * ny * nz;
+  grow(world.objects, world.objects.position.capacity(), first + count);
+
   // Objects, x fastest.
-  world.objects.reserve(first + static_cast<std::size_t>(nx) * ny * nz);
   for (int z = 0; z < nz; ++z) {
     for (int y = 0; y < ny; ++y) {
       for (int x = 0; x < nx; ++x) {
@@ -53,8 +61,8 @@ BlockRange add_block(World& world, const BlockDesc& desc) {
   // the 26-neighbour links is made once; rest length = the lattice distance.
   if (desc.connect) {
     const std::size_t per_object = 13;
-    world.connections.reserve(world.connections.size() +
-                              per_object * static_cast<std::size_t>(nx) * ny * nz);
+    grow(world.connections, world.connections.a.capacity(),
+         world.connections.size() + per_object * count);
     for (int z = 0; z < nz; ++z) {
       for (int y = 0; y < ny; ++y) {
         for (int x = 0; x < nx; ++x) {
