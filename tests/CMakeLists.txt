@@ -31,3 +31,10 @@ target_include_directories(bench_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
 target_link_libraries(bench_test PRIVATE CLI11::CLI11)
 target_compile_definitions(bench_test PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>")
 add_dependencies(bench_test sculpt)
+
+# Rendering (OSMesa) and PNG files, on the pixels; skipped (77) without an OSMesa context.
+sculpt_add_test(render_test)
+target_link_libraries(render_test PRIVATE sculpt_render)
+target_compile_definitions(render_test PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>"
+                                               SCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(render_test sculpt)

@@ -12,10 +12,11 @@
 
 namespace sculpt {
 
-/// Default orbit angles of a fitted view, radians: from the front (-y), a
-/// little from the free (+x) end, and above.
-inline constexpr double kDefaultAzimuth = -1.05;   ///< about -60 degrees from +x
-inline constexpr double kDefaultElevation = 0.61;  ///< about 35 degrees above the horizon
+/// Default orbit angles of a fitted view, radians: in the default scene, from
+/// the front of the bar on the manipulators' side (+y), from its free (+x)
+/// end, and above, so the bar, the wall and all three manipulators show.
+inline constexpr double kDefaultAzimuth = 1.0472;    ///< 60 degrees about +z from +x
+inline constexpr double kDefaultElevation = 0.4887;  ///< 28 degrees above the horizon
 
 /// A point projected to the image.
 struct PixelPoint {

@@ -219,7 +219,7 @@ out vec2 v_local;
 flat out float v_strength;
 void main() {
   vec2 corner = vec2((gl_VertexID & 1) != 0 ? 1.0 : -1.0, (gl_VertexID & 2) != 0 ? 1.0 : -1.0);
-  vec2 xy = a_sphere.xy + 1.6 * a_sphere.w * corner;
+  vec2 xy = a_sphere.xy + 1.8 * a_sphere.w * corner;
   v_local = corner;
   float height = a_sphere.z - a_sphere.w - u_ground_z;
   v_strength = a_sphere.z < u_ground_z ? 0.0 : strength(height, 0.5 * u_ground_half);

@@ -1,0 +1,623 @@
+// Rendering: PNG files, the camera, scene building and the OSMesa renderer,
+// checked on the pixels. The default scene is drawn, written as a PNG, read
+// back with libpng, and the pixels where the camera projects the bar, the
+// wall and the manipulators are checked; moving an object moves its pixels; a
+// broken bar shows a gap. Also the command line: `sculpt render` and
+// `sculpt run --frames`.
+//
+// Skipped (exit 77) only when no OSMesa context can be made at all.
+#include <sculpt/camera.h>
+#include <sculpt/draw_scene.h>
+#include <sculpt/png_file.h>
+#include <sculpt/render.h>
+#include <sculpt/scene.h>
+
+#include <sys/wait.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "check.h"
+
+namespace {
+
+using namespace sculpt;
+
+constexpr int kWidth = 800;
+constexpr int kHeight = 450;
+
+Renderer* g_renderer = nullptr;
+
+// --- colours -----------------------------------------------------------------
+
+int brightness(const Rgba8& p) { return (p[0] + p[1] + p[2]) / 3; }
+
+// The clay of the default scene (0.85, 0.55, 0.35): red well above blue.
+bool is_clay(const Rgba8& p) { return p[0] > 45 && p[0] * 10 > p[2] * 13 && p[0] > p[1]; }
+
+// The steel (0.55, 0.6, 0.68): blue at least red, brighter than the background.
+bool is_steel(const Rgba8& p) { return p[2] >= p[0] && brightness(p) > 70 && !is_clay(p); }
+
+// --- helpers -----------------------------------------------------------------
+
+struct Frame {
+  World world;
+  SceneBuilder builder;
+  DrawScene scene;
+  Camera camera;
+  Image image;
+};
+
+// Renders `f.world` with f.camera (fitted and the ground placed at the first call).
+void render(Frame& f, bool first, const SceneOptions& options = SceneOptions{}) {
+  f.builder.build(f.world, options, nullptr, f.scene, /*keep_ground=*/!first);
+  if (first) f.camera = fit_camera(f.scene.bounds, static_cast<double>(kWidth) / kHeight);
+  f.image = g_renderer->render(f.scene, f.camera);
+}
+
+Frame default_frame() {
+  Frame f;
+  f.world = load_default_scene();
+  render(f, true);
+  return f;
+}
+
+// The pixel where world point p lands, or false when it is off the image.
+bool pixel_at(const Frame& f, const Vec3& p, Rgba8& out) {
+  const auto q = f.camera.project(p, f.image.width, f.image.height);
+  if (!q) return false;
+  const int x = static_cast<int>(std::floor(q->x)), y = static_cast<int>(std::floor(q->y));
+  if (!f.image.contains(x, y)) return false;
+  out = f.image.at(x, y);
+  return true;
+}
+
+std::vector<Index> objects_of_group(const World& w, const std::string& name) {
+  std::vector<Index> out;
+  Index g = kNoIndex;
+  for (Index i = 0; i < w.group_names.size(); ++i) {
+    if (w.group_names[i] == name) g = i;
+  }
+  for (Index i = 0; i < w.objects.size(); ++i) {
+    if (g != kNoIndex && w.objects.group[i] == g) out.push_back(i);
+  }
+  return out;
+}
+
+std::vector<Index> bar_objects(const World& w, bool fixed) {
+  const Index clay = w.find_material("clay");
+  std::vector<Index> out;
+  for (Index i = 0; i < w.objects.size(); ++i) {
+    if (w.objects.material[i] == clay && (w.objects.fixed[i] != 0) == fixed) out.push_back(i);
+  }
+  return out;
+}
+
+// Fraction of the objects whose projected centre pixel satisfies `test`.
+template <class Test>
+double fraction_at_objects(const Frame& f, const std::vector<Index>& ids, Test test) {
+  int hits = 0, seen = 0;
+  for (Index i : ids) {
+    Rgba8 p;
+    if (!pixel_at(f, f.world.objects.position[i], p)) continue;
+    ++seen;
+    hits += test(p) ? 1 : 0;
+  }
+  return seen == 0 ? 0.0 : static_cast<double>(hits) / seen;
+}
+
+// --- PNG ---------------------------------------------------------------------
+
+void test_png_round_trip() {
+  Image img;
+  img.resize(37, 21);
+  for (std::size_t i = 0; i < img.rgba.size(); ++i) img.rgba[i] = static_cast<std::uint8_t>(i * 7 + i / 13);
+  for (int level : {0, 1, 6, 9}) {
+    write_png("render_round_trip.png", img, level);
+    const Image back = read_png("render_round_trip.png");
+    CHECK(back.width == 37 && back.height == 21);
+    CHECK(back.rgba == img.rgba);
+  }
+  bool threw = false;
+  try {
+    read_png("render_test_no_such_file.png");
+  } catch (const InputError& e) {
+    threw = std::string(e.what()).find("render_test_no_such_file.png") != std::string::npos;
+  }
+  CHECK(threw);
+  std::ofstream("render_not_a_png.png") << "this is not a PNG file";
+  threw = false;
+  try {
+    read_png("render_not_a_png.png");
+  } catch (const InputError&) {
+    threw = true;
+  }
+  CHECK(threw);
+  threw = false;
+  try {
+    write_png("/proc/no/such/dir/x.png", img);
+  } catch (const InputError& e) {
+    threw = std::string(e.what()).find("/proc/no/such/dir/x.png") != std::string::npos;
+  }
+  CHECK(threw);
+}
+
+// --- camera ------------------------------------------------------------------
+
+void test_camera() {
+  Camera cam;
+  cam.target = Vec3(1.0, 2.0, 3.0);
+  cam.distance = 4.0;
+  const auto c = cam.project(cam.target, 640, 480);
+  CHECK(c.has_value());
+  CHECK_NEAR(c->x, 320.0, 1e-9);
+  CHECK_NEAR(c->y, 240.0, 1e-9);
+  CHECK_NEAR((cam.eye() - cam.target).norm(), 4.0, 1e-12);
+  // z is up: a point above the target is higher in the image (smaller row).
+  CHECK(cam.project(cam.target + Vec3(0, 0, 0.1), 640, 480)->y < 240.0);
+  CHECK(cam.project(cam.target + 0.1 * cam.right(), 640, 480)->x > 320.0);
+  CHECK(!cam.project(cam.eye() - cam.forward(), 640, 480).has_value());  // behind the eye
+
+  const Vec3 eye0 = cam.eye();
+  cam.orbit(0.3, 0.1);
+  CHECK((cam.eye() - eye0).norm() > 0.1);
+  CHECK_NEAR((cam.eye() - cam.target).norm(), 4.0, 1e-12);
+  cam.orbit(0.0, 10.0);  // elevation stays below the pole
+  CHECK(cam.elevation < 1.56 && cam.up().z() > 0.0);
+  cam.zoom(2.0);
+  CHECK_NEAR(cam.distance, 2.0, 1e-12);
+  const Vec3 t0 = cam.target;
+  cam.pan(0.25, 0.0);
+  CHECK((cam.target - t0).dot(cam.right()) > 0.0);
+  CHECK_NEAR((cam.target - t0).norm(), 0.25 * 2.0 * 2.0 * std::tan(0.5 * cam.fov_y), 1e-9);
+
+  // A fitted view holds every corner of the box, and fills it along one side.
+  const Box box{Vec3(-0.3, -0.1, 0.0), Vec3(0.5, 0.2, 0.4)};
+  const Camera fit = fit_camera(box, 16.0 / 9.0);
+  double x_lo = 1e9, x_hi = -1e9, y_lo = 1e9, y_hi = -1e9;
+  for (int i = 0; i < 8; ++i) {
+    const Vec3 p(i & 1 ? box.max.x() : box.min.x(), i & 2 ? box.max.y() : box.min.y(),
+                 i & 4 ? box.max.z() : box.min.z());
+    const auto q = fit.project(p, 1600, 900);
+    CHECK(q.has_value());
+    x_lo = std::min(x_lo, q->x);
+    x_hi = std::max(x_hi, q->x);
+    y_lo = std::min(y_lo, q->y);
+    y_hi = std::max(y_hi, q->y);
+  }
+  CHECK(x_lo >= -1.0 && x_hi <= 1601.0 && y_lo >= -1.0 && y_hi <= 901.0);
+  CHECK(x_hi - x_lo > 0.6 * 1600 || y_hi - y_lo > 0.6 * 900);
+  // From above, on the +y side and the +x end, z up.
+  CHECK(fit.eye().z() > box.max.z() && fit.eye().y() > box.max.y() && fit.eye().x() > box.max.x());
+}
+
+// --- scene building ----------------------------------------------------------
+
+void test_scene_building() {
+  const World w = load_default_scene();
+  SceneBuilder builder;
+  DrawScene scene;
+  builder.build(w, SceneOptions{}, nullptr, scene);
+  // The bar is 17 x 5 x 5: its 15 x 3 x 3 interior is hidden.
+  CHECK(scene.culled == 135);
+  CHECK(scene.spheres.size() == 425 - 135);
+  // The wall and the three manipulators are boxes, axis-aligned, around their spheres.
+  CHECK(scene.boxes.size() == 4);
+  for (const DrawBox& b : scene.boxes) {
+    CHECK((b.axes - Eigen::Matrix3f::Identity()).norm() < 1e-5f);
+    CHECK(b.group < w.group_names.size());
+  }
+  for (const DrawBox& b : scene.boxes) {
+    if (w.group_names[b.group] == "manipulator-1") {
+      CHECK_NEAR(b.center.x(), 0.13, 1e-6);
+      CHECK_NEAR(b.center.z(), 0.15, 1e-6);
+      CHECK_NEAR(b.half_extent.x(), 0.01 + 0.0055, 1e-6);
+    }
+    if (w.group_names[b.group] == "wall") CHECK_NEAR(b.half_extent.x(), 0.0055, 1e-6);
+  }
+  // Fixed objects are marked.
+  int fixed_marked = 0;
+  for (const DrawSphere& s : scene.spheres) fixed_marked += (s.color[3] & kSphereFixed) ? 1 : 0;
+  CHECK(fixed_marked == 25);
+  CHECK(scene.ground.z < scene.bounds.min.z());
+  CHECK(scene.text.size() >= 2);
+  CHECK(scene.lines.empty());
+
+  // Connections as lines: every connection not inside a box; spheres shrink, none hidden.
+  SceneOptions lines;
+  lines.connections = true;
+  builder.build(w, lines, nullptr, scene);
+  CHECK(scene.culled == 0);
+  std::size_t outside_boxes = 0;
+  for (Index c = 0; c < w.connections.size(); ++c) {
+    outside_boxes += w.objects.group[w.connections.a[c]] == kNoGroup ||
+                     w.objects.group[w.connections.b[c]] == kNoGroup;
+  }
+  CHECK(outside_boxes > 2000);
+  CHECK(scene.lines.size() == 2 * outside_boxes);
+  CHECK(scene.spheres[0].radius < 0.5f * 0.0055f);
+
+  // A rotated lattice block: its interior is still found hidden.
+  const World rotated = load_scene_text(R"(
+[[material]]
+name = "m"
+[[block]]
+material = "m"
+counts = [5, 5, 7]
+spacing = 0.01
+radius = 0.0055
+center = [0.0, 0.0, 0.0]
+rotation = [31.0, 47.0, 12.0]
+)", "rotated.toml");
+  builder.build(rotated, SceneOptions{}, nullptr, scene);
+  CHECK(scene.culled == 3 * 3 * 5);
+
+  // Colour by strain: a stretched bar turns red, a compressed one blue.
+  World stretched = w;
+  const Index clay = stretched.find_material("clay");
+  for (Index i = 0; i < stretched.objects.size(); ++i) {
+    if (stretched.objects.material[i] == clay) stretched.objects.position[i].x() *= 1.04;
+  }
+  SceneOptions strain;
+  strain.color_mode = ColorMode::kStrain;
+  builder.build(stretched, strain, nullptr, scene);
+  int red = 0;
+  for (const DrawSphere& s : scene.spheres) red += s.color[0] > 150 && s.color[2] < 100 ? 1 : 0;
+  CHECK(red > 200);
+  SceneOptions load;
+  load.color_mode = ColorMode::kLoad;
+  builder.build(stretched, load, nullptr, scene);  // 4% of 1 cm at 5000 N/m is 2 N: half of tolerance 4 N
+  int yellowish = 0;
+  for (const DrawSphere& s : scene.spheres) yellowish += s.color[0] > 150 && s.color[1] > 100 ? 1 : 0;
+  CHECK(yellowish > 200);
+}
+
+// --- the renderer --------------------------------------------------------------
+
+void test_default_scene_pixels() {
+  Frame f = default_frame();
+  CHECK(f.image.width == kWidth && f.image.height == kHeight);
+  write_png("render_default.png", f.image);
+  const Image back = read_png("render_default.png");
+  CHECK(back.width == kWidth && back.height == kHeight);
+  CHECK(back.rgba == f.image.rgba);
+
+  // Not blank: many colours, much of the frame differs from the background.
+  std::set<std::uint32_t> colours;
+  const Rgba8 bg = back.at(kWidth - 1, 0);  // top right: background
+  int differing = 0;
+  for (int y = 0; y < kHeight; ++y) {
+    for (int x = 0; x < kWidth; ++x) {
+      const Rgba8 p = back.at(x, y);
+      colours.insert(p[0] | p[1] << 8 | p[2] << 16);
+      differing += std::abs(p[0] - bg[0]) + std::abs(p[1] - bg[1]) + std::abs(p[2] - bg[2]) > 30;
+    }
+  }
+  CHECK(colours.size() > 500);
+  CHECK(differing > kWidth * kHeight / 5);
+
+  // The bar's pixels lie where the camera projects its objects.
+  const std::vector<Index> bar = bar_objects(f.world, false);
+  const double clay_at_bar = fraction_at_objects(f, bar, is_clay);
+  std::printf("  bar objects on clay pixels: %.3f\n", clay_at_bar);
+  CHECK(clay_at_bar > 0.8);
+  // The rest are behind manipulator-2, which stands in front of the bar's middle.
+  const double clay_or_steel =
+      fraction_at_objects(f, bar, [](const Rgba8& p) { return is_clay(p) || is_steel(p); });
+  CHECK(clay_or_steel > 0.97);
+  // Fixed objects are marked: the bar drawn as if all of it were fixed is darker.
+  {
+    Frame pinned;
+    pinned.world = f.world;
+    pinned.camera = f.camera;
+    pinned.scene.ground = f.scene.ground;
+    for (Index i : bar) pinned.world.objects.set_fixed(i, true);
+    render(pinned, false);
+    double free_light = 0, fixed_light = 0;
+    int n = 0;
+    for (Index i : bar) {
+      Rgba8 a, b;
+      if (!pixel_at(f, f.world.objects.position[i], a)) continue;
+      pixel_at(pinned, f.world.objects.position[i], b);
+      free_light += brightness(a);
+      fixed_light += brightness(b);
+      ++n;
+    }
+    CHECK(n > 100);
+    CHECK(fixed_light < 0.75 * free_light);
+  }
+
+  // The wall and each manipulator: steel pixels at their objects' centres, and
+  // those pixels change when the group is taken out of the scene.
+  for (const char* name : {"wall", "manipulator-1", "manipulator-2", "manipulator-3"}) {
+    const std::vector<Index> ids = objects_of_group(f.world, name);
+    CHECK(!ids.empty());
+    const double steel = fraction_at_objects(f, ids, is_steel);
+    std::printf("  %s objects on steel pixels: %.3f\n", name, steel);
+    CHECK(steel > 0.4);
+    Frame without;
+    without.world = f.world;
+    without.camera = f.camera;
+    without.scene.ground = f.scene.ground;
+    for (Index i : ids) without.world.objects.position[i].z() -= 100.0;
+    render(without, false);
+    int changed = 0, seen = 0;
+    for (Index i : ids) {
+      Rgba8 a, b;
+      if (!pixel_at(f, f.world.objects.position[i], a)) continue;
+      pixel_at(without, f.world.objects.position[i], b);
+      ++seen;
+      changed += std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]) > 30;
+    }
+    std::printf("  %s: %d of %d centre pixels change without it\n", name, changed, seen);
+    CHECK(seen > 0 && changed > seen / 2);
+  }
+}
+
+void test_moved_object_moves_its_pixels() {
+  Frame f = default_frame();
+  const Image before = f.image;
+  // The top front corner of the free end, moved 4 cm further out along +x.
+  Index corner = kNoIndex;
+  const Index clay = f.world.find_material("clay");
+  for (Index i = 0; i < f.world.objects.size(); ++i) {
+    if (f.world.objects.material[i] != clay) continue;
+    const Vec3& p = f.world.objects.position[i];
+    if (corner == kNoIndex || p.x() > f.world.objects.position[corner].x() + 1e-9 ||
+        (std::abs(p.x() - f.world.objects.position[corner].x()) < 1e-9 &&
+         p.z() - p.y() > f.world.objects.position[corner].z() - f.world.objects.position[corner].y())) {
+      corner = i;
+    }
+  }
+  CHECK(corner != kNoIndex);
+  const Vec3 to = f.world.objects.position[corner] + Vec3(0.04, 0.0, 0.0);
+  Rgba8 p;
+  CHECK(pixel_at(f, to, p));
+  CHECK(!is_clay(p));  // empty space before
+  f.world.objects.position[corner] = to;
+  render(f, false);
+  CHECK(pixel_at(f, to, p));
+  CHECK(is_clay(p));  // the object is there now
+  int changed = 0;
+  for (std::size_t i = 0; i < before.rgba.size(); ++i) changed += before.rgba[i] != f.image.rgba[i];
+  CHECK(changed > 100);
+}
+
+void test_broken_bar_shows_a_gap() {
+  Frame f = default_frame();
+  World& w = f.world;
+  const Index clay = w.find_material("clay");
+  // Break the bar between its columns at x = 0.10 and 0.11 (the connections
+  // across are removed), and move the free part 6 cm further out.
+  const double split = 0.105, shift = 0.06;
+  const auto in_far_part = [&](Index i) {
+    return w.objects.material[i] == clay && w.objects.position[i].x() > split;
+  };
+  // Around the bar's axis, halfway between the two faces of the break to be.
+  const double gap_mid = 0.5 * ((0.10 + 0.0055) + (0.11 + shift - 0.0055));
+  const auto clay_in_gap = [&](int& samples) {
+    int clay_pixels = 0;
+    samples = 0;
+    for (double y = -0.01; y <= 0.0101; y += 0.005) {
+      for (double z = 0.09; z <= 0.1101; z += 0.005) {
+        Rgba8 p;
+        if (!pixel_at(f, Vec3(gap_mid, y, z), p)) continue;
+        ++samples;
+        clay_pixels += is_clay(p) ? 1 : 0;
+      }
+    }
+    return clay_pixels;
+  };
+  int samples = 0;
+  const int clay_before = clay_in_gap(samples);
+  CHECK(samples == 25);
+  CHECK(clay_before >= 20);  // the whole bar is there
+
+  std::vector<std::uint8_t> keep(w.connections.size(), 1);
+  for (Index c = 0; c < w.connections.size(); ++c) {
+    keep[c] = in_far_part(w.connections.a[c]) == in_far_part(w.connections.b[c]);
+  }
+  w.connections.compact(keep);
+  std::vector<Index> far;
+  for (Index i = 0; i < w.objects.size(); ++i) {
+    if (in_far_part(i)) far.push_back(i);
+  }
+  for (Index i : far) w.objects.position[i].x() += shift;
+  render(f, false);
+  write_png("render_broken.png", f.image);
+
+  const int clay_after = clay_in_gap(samples);
+  std::printf("  clay pixels in the gap: %d of %d before the break, %d after\n", clay_before,
+              samples, clay_after);
+  CHECK(clay_after == 0);
+  // Both parts are still drawn where they are.
+  std::vector<Index> near_free;
+  for (Index i : bar_objects(w, false)) {
+    if (!in_far_part(i)) near_free.push_back(i);
+  }
+  CHECK(fraction_at_objects(f, near_free, is_clay) > 0.8);
+  CHECK(fraction_at_objects(f, far, is_clay) > 0.8);
+  // The faces at the break are no longer inside: fewer hidden objects.
+  CHECK(f.scene.culled < 135);
+}
+
+void test_mesh_is_drawn() {
+  Frame f = default_frame();
+  // A green triangle in front of the bar, facing the camera.
+  DrawMesh mesh;
+  const Vec3 c = f.camera.target - 0.3 * f.camera.distance * f.camera.forward();
+  const Vec3 r = 0.05 * f.camera.distance * f.camera.right(), u = 0.05 * f.camera.distance * f.camera.up();
+  for (const Vec3& p : {Vec3(c - r - u), Vec3(c + r - u), Vec3(c + u)}) {
+    mesh.positions.push_back(p.cast<float>());
+    mesh.normals.push_back((-f.camera.forward()).cast<float>());
+  }
+  mesh.indices = {0, 1, 2};
+  mesh.color = Eigen::Vector3f(0.1f, 0.8f, 0.1f);
+  f.scene.meshes.push_back(mesh);
+  f.image = g_renderer->render(f.scene, f.camera);
+  Rgba8 p;
+  CHECK(pixel_at(f, c, p));
+  CHECK(p[1] > p[0] + 60 && p[1] > p[2] + 60);
+}
+
+void test_resize_and_overlay() {
+  Frame f = default_frame();
+  // The overlay is in the top left: bright text on a dark panel.
+  int bright = 0;
+  for (int y = 0; y < 40; ++y) {
+    for (int x = 0; x < 200; ++x) bright += brightness(f.image.at(x, y)) > 200;
+  }
+  CHECK(bright > 100);
+  SceneOptions bare;
+  bare.overlay = false;
+  render(f, false, bare);
+  int bright_without = 0;
+  for (int y = 0; y < 40; ++y) {
+    for (int x = 0; x < 200; ++x) bright_without += brightness(f.image.at(x, y)) > 200;
+  }
+  CHECK(bright_without < bright / 10);
+  g_renderer->resize(320, 200);
+  f.image = g_renderer->render(f.scene, f.camera);
+  CHECK(f.image.width == 320 && f.image.height == 200 && f.image.rgba.size() == 320u * 200u * 4u);
+  g_renderer->resize(kWidth, kHeight);
+  bool threw = false;
+  try {
+    g_renderer->resize(0, 10);
+  } catch (const RenderError&) {
+    threw = true;
+  }
+  CHECK(threw);
+}
+
+void test_parse_image_size() {
+  int w = 0, h = 0;
+  CHECK(parse_image_size("1280x720", w, h).empty() && w == 1280 && h == 720);
+  CHECK(parse_image_size("1x8192", w, h).empty() && w == 1 && h == 8192);
+  for (const char* bad : {"0x10", "10x0", "-5x10", "9000x100", "100x8193", "abc", "100x", "x100",
+                          "100x100x3", "1e3x5", " 10x10", "99999999999x1"}) {
+    CHECK(!parse_image_size(bad, w, h).empty());
+  }
+}
+
+// --- the command line --------------------------------------------------------
+
+struct Result {
+  int status = -1;
+  std::string out;
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = std::string(SCULPT_BINARY) + " " + args + " 2>&1";
+  Result r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  char buf[4096];
+  std::size_t got;
+  while ((got = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.out.append(buf, got);
+  const int raw = pclose(pipe);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
+  return r;
+}
+
+bool contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+void test_cli_render() {
+  std::filesystem::remove("cli_render.png");
+  Result r = run("render --out cli_render.png --size 320x180 --repeat 3");
+  CHECK(r.status == 0);
+  CHECK(contains(r.out, "frame ms (median of 3)"));
+  const Image img = read_png("cli_render.png");
+  CHECK(img.width == 320 && img.height == 180);
+  r = run(std::string("render ") + SCULPT_SOURCE_DIR +
+          "/assets/scenes/default.toml --out cli_render_strain.png --size 200x100 --color-by strain "
+          "--connections --azimuth 30 --elevation 20 --zoom 1.5");
+  CHECK(r.status == 0);
+  CHECK(read_png("cli_render_strain.png").width == 200);
+  for (const char* bad : {"0x100", "-3x100", "9000x100", "100x9000", "abc", "100x", "12x34x56"}) {
+    r = run(std::string("render --out bad.png --size ") + bad);
+    CHECK(r.status == 2);
+    CHECK(contains(r.out, "--size"));
+    if (r.status != 2) std::fprintf(stderr, "  --size %s gave %d: %s\n", bad, r.status, r.out.c_str());
+  }
+  r = run("render --size 100x100");  // no --out
+  CHECK(r.status == 2);
+  CHECK(contains(r.out, "--out"));
+  r = run("render --out /proc/no/such/dir/x.png --size 64x64");
+  CHECK(r.status == 1);
+  CHECK(contains(r.out, "cannot write"));
+}
+
+void test_cli_frames() {
+  std::filesystem::remove_all("cli_frames");
+  Result r = run("run --steps 30 --every 10 --frames cli_frames/sub --size 160x90 --threads 1");
+  CHECK(r.status == 0);
+  CHECK(contains(r.out, "frames: 4 written to cli_frames/sub"));
+  for (int n = 0; n < 4; ++n) {
+    char name[64];
+    std::snprintf(name, sizeof name, "cli_frames/sub/frame_%06d.png", n);
+    CHECK(std::filesystem::exists(name));
+    if (std::filesystem::exists(name)) {
+      const Image img = read_png(name);
+      CHECK(img.width == 160 && img.height == 90);
+    }
+  }
+  CHECK(!std::filesystem::exists("cli_frames/sub/frame_000004.png"));
+  // The default: about 30 frames per simulated second.
+  std::filesystem::remove_all("cli_frames");
+  r = run("run --duration 0.1 --frames cli_frames --size 64x36 --threads 1");
+  CHECK(r.status == 0);
+  int count = 0;
+  for (const auto& e : std::filesystem::directory_iterator("cli_frames")) count += e.is_regular_file();
+  CHECK(count >= 3 && count <= 5);
+  // Bad frame directories and options.
+  std::ofstream("cli_frames_file") << "x";
+  r = run("run --steps 5 --frames cli_frames_file --size 64x36");
+  CHECK(r.status == 1);
+  CHECK(contains(r.out, "not a directory"));
+  r = run("run --steps 5 --frames /proc/no_such_dir/frames --size 64x36");
+  CHECK(r.status == 1);
+  CHECK(contains(r.out, "cannot create the frames directory"));
+  r = run("run --steps 5 --every 2");  // --every needs --frames
+  CHECK(r.status == 2);
+  r = run("run --steps 5 --frames cli_frames --size 0x5");
+  CHECK(r.status == 2);
+  CHECK(contains(r.out, "--size"));
+  r = run("run --steps 5 --frames cli_frames --every 0");
+  CHECK(r.status == 2);
+}
+
+}  // namespace
+
+int main() {
+  std::unique_ptr<Renderer> renderer;
+  try {
+    renderer = std::make_unique<Renderer>(kWidth, kHeight);
+  } catch (const NoContextError& e) {
+    std::printf("skipped: %s\n", e.what());
+    return 77;
+  }
+  g_renderer = renderer.get();
+  std::printf("renderer: %s\n", renderer->description().c_str());
+  RUN_TEST(test_png_round_trip);
+  RUN_TEST(test_camera);
+  RUN_TEST(test_parse_image_size);
+  RUN_TEST(test_scene_building);
+  RUN_TEST(test_default_scene_pixels);
+  RUN_TEST(test_moved_object_moves_its_pixels);
+  RUN_TEST(test_broken_bar_shows_a_gap);
+  RUN_TEST(test_mesh_is_drawn);
+  RUN_TEST(test_resize_and_overlay);
+  RUN_TEST(test_cli_render);
+  RUN_TEST(test_cli_frames);
+  return check_exit_code();
+}
