@@ -118,10 +118,13 @@ void Stepper::rebuild_adjacency(const World& world) {
 }
 
 bool Stepper::connected(Index i, Index j) const {
-  for (Index k = m_adj_offset[i]; k < m_adj_offset[i + 1]; ++k) {
-    if (m_adj_other[k] == j) return true;
-  }
-  return false;
+  // Every entry is compared, without an early exit: the loop vectorizes and
+  // has no branch to mispredict (an object has ~26 connections).
+  const Index* other = m_adj_other.data() + m_adj_offset[i];
+  const Index count = m_adj_offset[i + 1] - m_adj_offset[i];
+  unsigned hit = 0;
+  for (Index k = 0; k < count; ++k) hit |= static_cast<unsigned>(other[k] == j);
+  return hit != 0;
 }
 
 void Stepper::vicinity_phase(World& world) {
