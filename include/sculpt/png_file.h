@@ -7,8 +7,8 @@
 
 namespace sculpt {
 
-/// zlib level for frames: fast (about 20-40 ms for a 1280x720 frame here);
-/// level 6 takes two to three times as long for files 20-30% smaller.
+/// zlib level for frames: fast (about 15 ms for a 1280x720 render here, with
+/// no row filter); level 6 takes about four times as long for files up to 20% smaller.
 inline constexpr int kPngFrameCompression = 1;
 
 /// Writes `image` as an 8-bit RGBA PNG at `path`, with zlib `compression_level`

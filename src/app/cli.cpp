@@ -79,6 +79,7 @@ struct RunOptions {
   std::string frames;               // directory of PNG frames; none when empty
   std::optional<long long> every;   // steps between frames
   std::string size = "1280x720";    // frame size
+  std::string color_by = "material";  // frame colouring
 };
 
 struct PairsOptions {
@@ -220,6 +221,7 @@ int command_run(const RunOptions& opt) {
   if (!opt.frames.empty()) {
     FrameRecorderOptions fo;
     fo.directory = opt.frames;
+    fo.scene.color_mode = kColorModeNames.at(opt.color_by);
     parse_image_size(opt.size, fo.width, fo.height);
     recorder = std::make_unique<FrameRecorder>(fo);
     every = opt.every ? *opt.every : std::max<long long>(1, std::llround(1.0 / (30.0 * dt)));
@@ -241,6 +243,7 @@ int command_run(const RunOptions& opt) {
       const Clock::time_point now = Clock::now();
       if (std::chrono::duration<double>(now - last_report).count() > 0.5) {
         std::fprintf(stderr, "\rstep %lld / %lld (%.0f%%)", s + 1, steps, 100.0 * (s + 1) / steps);
+        if (recorder) std::fprintf(stderr, "  frames: %lld", recorder->frames());
         last_report = now;
       }
     }
@@ -341,6 +344,9 @@ int run_cli(int argc, char** argv) {
       ->needs(frames_opt);
   run_cmd->add_option("--size", run.size, "Frame size in pixels (default 1280x720)")
       ->check(ImageSizeValidator())
+      ->needs(frames_opt);
+  run_cmd->add_option("--color-by", run.color_by, "Frames coloured by material (default), strain or load")
+      ->check(CLI::IsMember({"material", "strain", "load"}))
       ->needs(frames_opt);
 
   RenderCommandOptions render;

@@ -1,9 +1,10 @@
 // PNG writing and reading with libpng.
 //
 // Writing uses libpng's full API so the zlib level and the row filter can be
-// chosen: frames are written at level 1 with the "sub" filter, which on this
-// machine is close to the speed of no filter and compresses rendered frames
-// (flat background, smooth shading) much better. libpng reports errors by
+// chosen. Frames are written at level 1 with no row filter: on a 1280x720
+// render here that takes about 15 ms for 380-490 KB, against 16-20 ms with
+// the "sub" filter (no smaller for these frames), 32-36 ms with adaptive
+// filters and 65 ms at level 6 (300-540 KB). libpng reports errors by
 // longjmp; the jump only crosses libpng's own C frames, back into
 // write_rows(), which owns no C++ objects. Reading uses libpng's simplified
 // API (png_image), which converts any PNG to 8-bit RGBA and needs no setjmp.
@@ -52,7 +53,7 @@ bool write_rows(std::FILE* file, const Image& image, int level, png_bytep* rows,
   }
   png_init_io(png, file);
   png_set_compression_level(png, level);
-  png_set_filter(png, PNG_FILTER_TYPE_BASE, level <= 2 ? PNG_FILTER_SUB : PNG_ALL_FILTERS);
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, level <= 2 ? PNG_FILTER_NONE : PNG_ALL_FILTERS);
   png_set_IHDR(png, info, static_cast<png_uint_32>(image.width),
                static_cast<png_uint_32>(image.height), 8, PNG_COLOR_TYPE_RGB_ALPHA,
                PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_BASE, PNG_FILTER_TYPE_BASE);
