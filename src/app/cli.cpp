@@ -362,9 +362,9 @@ int run_cli(int argc, char** argv) {
   render_cmd->add_option("--color-by", render.color_by, "material (default), strain or load (tension/tolerance)")
       ->check(CLI::IsMember({"material", "strain", "load"}));
   render_cmd->add_flag("--connections", render.connections, "Draw the connections as lines (smaller spheres)");
-  render_cmd->add_option("--azimuth", render.azimuth, "Camera angle about +z from +x, degrees")
+  render_cmd->add_option("--azimuth", render.azimuth, "Camera angle about +z from +x, degrees (default 60)")
       ->check(CLI::Range(-360.0, 360.0));
-  render_cmd->add_option("--elevation", render.elevation, "Camera angle above the horizon, degrees")
+  render_cmd->add_option("--elevation", render.elevation, "Camera angle above the horizon, degrees (default 28)")
       ->check(CLI::Range(-89.0, 89.0));
   render_cmd->add_option("--zoom", render.zoom, "Zoom factor on the fitted view (> 1 closer)")
       ->check(CLI::Range(0.01, 100.0));
