@@ -260,6 +260,35 @@ rotation = [31.0, 47.0, 12.0]
   builder.build(rotated, SceneOptions{}, nullptr, scene);
   CHECK(scene.culled == 3 * 3 * 5);
 
+  // A rotated rigid group: its box turns with it (not the larger axis-aligned box).
+  const World turned = load_scene_text(R"(
+[[material]]
+name = "m"
+[[block]]
+material = "m"
+counts = [3, 3, 3]
+spacing = 0.01
+radius = 0.0055
+center = [0.1, 0.2, 0.3]
+rotation = [20.0, 0.0, 35.0]
+fixed = true
+group = "g"
+)", "turned.toml");
+  builder.build(turned, SceneOptions{}, nullptr, scene);
+  CHECK(scene.boxes.size() == 1 && scene.spheres.empty());
+  if (scene.boxes.size() == 1) {
+    const DrawBox& b = scene.boxes[0];
+    CHECK((b.axes.transpose() * b.axes - Eigen::Matrix3f::Identity()).norm() < 1e-5f);
+    CHECK(b.axes.determinant() > 0.99f);
+    for (int k = 0; k < 3; ++k) CHECK_NEAR(b.half_extent[k], 0.0155, 1e-5);
+    CHECK((b.center - Eigen::Vector3f(0.1f, 0.2f, 0.3f)).norm() < 1e-5f);
+    CHECK((b.axes - Eigen::Matrix3f::Identity()).norm() > 0.3f);
+    for (Index i = 0; i < turned.objects.size(); ++i) {
+      const Eigen::Vector3f local = b.axes.transpose() * (turned.objects.position[i].cast<float>() - b.center);
+      CHECK((local.cwiseAbs() - b.half_extent).maxCoeff() < -0.0055f + 1e-5f);
+    }
+  }
+
   // Colour by strain: a stretched bar turns red, a compressed one blue.
   World stretched = w;
   const Index clay = stretched.find_material("clay");
