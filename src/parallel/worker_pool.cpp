@@ -18,6 +18,8 @@ namespace {
 // How long an idle worker spins before it sleeps (a step of a small scene
 // takes a few tens of microseconds; waking from sleep takes about as long).
 constexpr auto kSpinTime = std::chrono::microseconds(200);
+// Pause instructions the caller spins for its workers before it yields.
+constexpr int kWaitSpins = 2000;
 
 std::uint32_t generation_of(std::uint64_t state) { return static_cast<std::uint32_t>(state >> 32); }
 }  // namespace
@@ -59,8 +61,15 @@ void WorkerPool::run_erased(int task_count, TaskFn fn, const void* context) {
     if (m_sleepers > 0) m_wake.notify_all();
   }
   work_on(generation, 0);
-  // Wait for the tasks other threads took.
-  while (m_unfinished.load(std::memory_order_acquire) != 0) SCULPT_PAUSE();
+  // Wait for the tasks other threads took: spin briefly, then yield the core
+  // (on a busy machine the worker we wait for may need it).
+  for (int k = 0; m_unfinished.load(std::memory_order_acquire) != 0; ++k) {
+    if (k < kWaitSpins) {
+      SCULPT_PAUSE();
+    } else {
+      std::this_thread::yield();
+    }
+  }
 }
 
 void WorkerPool::work_on(std::uint32_t generation, int worker) {
@@ -96,6 +105,7 @@ void WorkerPool::worker_main(int worker) {
         --m_sleepers;
       }
       for (int k = 0; k < 64; ++k) SCULPT_PAUSE();
+      std::this_thread::yield();
       generation = generation_of(m_state.load(std::memory_order_acquire));
     }
     if (m_stop.load()) return;
