@@ -16,6 +16,7 @@ find_package(Eigen3 3.4 CONFIG REQUIRED)
 find_package(Threads REQUIRED)
 find_package(tomlplusplus 3 CONFIG REQUIRED)
 find_package(CLI11 2 CONFIG REQUIRED)
+find_package(assimp CONFIG REQUIRED)  # mesh import and export: only src/io/mesh_*.cpp see it
 
 # The embedded default scene: assets/scenes/default.toml compiled into the binary.
 set(SCULPT_DEFAULT_SCENE ${CMAKE_CURRENT_SOURCE_DIR}/assets/scenes/default.toml)
@@ -28,16 +29,22 @@ add_library(sculpt_core STATIC
   src/core/lattice.cpp
   src/core/stepper.cpp
   src/core/bench_suite.cpp
+  src/core/mesh.cpp
+  src/core/mesh_fill.cpp
+  src/core/surface_binding.cpp
   src/vicinity/sphere_tree.cpp
   src/vicinity/pair_search.cpp
   src/parallel/worker_pool.cpp
   src/io/scene_loader.cpp
   src/io/sphere_file.cpp
   src/io/text_file.cpp
+  src/io/mesh_import.cpp
+  src/io/mesh_export.cpp
+  src/io/state_file.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_scene.cpp
 )
 target_include_directories(sculpt_core PUBLIC include)
-target_link_libraries(sculpt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE tomlplusplus::tomlplusplus)
+target_link_libraries(sculpt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE tomlplusplus::tomlplusplus assimp::assimp)
 target_compile_definitions(sculpt_core PUBLIC SCULPT_VERSION="${PROJECT_VERSION}")
 
 # Rendering: the only code that sees GL (OSMesa, linked alone: never -lGL,

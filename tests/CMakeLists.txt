@@ -38,3 +38,6 @@ target_link_libraries(render_test PRIVATE sculpt_render)
 target_compile_definitions(render_test PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>"
                                                SCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(render_test sculpt)
+
+# Meshes: import (assimp, through sculpt_core), fill, surface, export.
+sculpt_add_test(mesh_test)

@@ -1,0 +1,274 @@
+// Mesh import through assimp, in a child process with bounded memory.
+//
+// assimp trusts the counts in a file's header: an OFF file claiming 10^9
+// faces made it allocate 16 GB before failing. The importer therefore runs in
+// a fork()ed child under RLIMIT_AS (the parent's current address space plus
+// MeshImportLimits::max_memory_bytes) and RLIMIT_CPU; the child sends the
+// triangles back through a pipe, or assimp's message, and exits. A child that
+// dies (out of memory, out of time, a crash inside assimp) becomes an
+// InputError naming the file; the parent's session is untouched.
+#include <sculpt/mesh_import.h>
+#include <sculpt/scene.h>
+
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <new>
+
+namespace sculpt {
+namespace {
+
+constexpr unsigned kImportFlags =
+    aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_ValidateDataStructure;
+
+// ---- child side ---------------------------------------------------------
+
+bool write_all(int fd, const void* data, std::size_t n) {
+  const char* p = static_cast<const char*>(data);
+  while (n > 0) {
+    const ssize_t w = ::write(fd, p, n);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    p += w;
+    n -= static_cast<std::size_t>(w);
+  }
+  return true;
+}
+
+void collect(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent, TriangleMesh& out) {
+  const aiMatrix4x4 m = parent * node->mTransformation;
+  for (unsigned k = 0; k < node->mNumMeshes; ++k) {
+    const aiMesh* mesh = scene->mMeshes[node->mMeshes[k]];
+    const Index base = static_cast<Index>(out.positions.size());
+    for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
+      const aiVector3D p = m * mesh->mVertices[v];
+      out.positions.emplace_back(p.x, p.y, p.z);
+    }
+    for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
+      const aiFace& face = mesh->mFaces[f];
+      if (face.mNumIndices != 3) continue;  // points and lines
+      out.triangles.push_back({base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]});
+    }
+  }
+  for (unsigned c = 0; c < node->mNumChildren; ++c) collect(scene, node->mChildren[c], m, out);
+}
+
+[[noreturn]] void child_import(const std::string& path, const MeshImportLimits& limits, int fd) {
+  const auto send_error = [&](const std::string& message) {
+    const char tag = 'E';
+    write_all(fd, &tag, 1);
+    write_all(fd, message.data(), message.size());
+    ::close(fd);
+    ::_exit(0);
+  };
+  // The address space already in use (shared libraries, the parent's heap and
+  // thread stacks) plus the allowance.
+  long pages = 0;
+  if (FILE* f = std::fopen("/proc/self/statm", "r")) {
+    if (std::fscanf(f, "%ld", &pages) != 1) pages = 0;
+    std::fclose(f);
+  }
+  const rlim_t used = static_cast<rlim_t>(pages) * static_cast<rlim_t>(::sysconf(_SC_PAGESIZE));
+  rlimit as{used + limits.max_memory_bytes, used + limits.max_memory_bytes};
+  ::setrlimit(RLIMIT_AS, &as);
+  rlimit cpu{static_cast<rlim_t>(limits.max_cpu_seconds), static_cast<rlim_t>(limits.max_cpu_seconds) + 1};
+  ::setrlimit(RLIMIT_CPU, &cpu);
+  try {
+    TriangleMesh mesh;
+    {
+      Assimp::Importer importer;
+      const aiScene* scene = importer.ReadFile(path, kImportFlags);
+      if (scene == nullptr || scene->mRootNode == nullptr) {
+        const char* reason = importer.GetErrorString();
+        send_error(reason != nullptr && *reason ? reason : "assimp could not read it");
+      }
+      collect(scene, scene->mRootNode, aiMatrix4x4(), mesh);
+    }
+    const char tag = 'O';
+    const std::uint64_t nv = mesh.positions.size(), nt = mesh.triangles.size();
+    bool ok = write_all(fd, &tag, 1) && write_all(fd, &nv, sizeof nv) && write_all(fd, &nt, sizeof nt);
+    ok = ok && write_all(fd, mesh.positions.data(), nv * sizeof(Vec3));
+    ok = ok && write_all(fd, mesh.triangles.data(), nt * sizeof(std::array<Index, 3>));
+    ::close(fd);
+    ::_exit(ok ? 0 : 3);
+  } catch (const std::bad_alloc&) {
+    send_error("out of memory while importing (more than " +
+               std::to_string(limits.max_memory_bytes >> 20) +
+               " MiB): the file claims more data than it can hold, or is too large");
+  } catch (const std::exception& e) {
+    send_error(e.what());
+  } catch (...) {
+    send_error("assimp failed with an unknown error");
+  }
+  ::_exit(4);
+}
+
+// ---- parent side --------------------------------------------------------
+
+std::string extension_of(const std::string& path) {
+  const std::size_t slash = path.find_last_of('/');
+  const std::size_t dot = path.find_last_of('.');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return {};
+  std::string ext = path.substr(dot + 1);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext;
+}
+
+}  // namespace
+
+bool is_mesh_file(const std::string& path) {
+  const std::string ext = extension_of(path);
+  if (ext.empty() || ext == "toml") return false;
+  Assimp::Importer importer;
+  return importer.IsExtensionSupported("." + ext);
+}
+
+TriangleMesh import_mesh(const std::string& path, const MeshImportLimits& limits) {
+  const std::string where = "mesh file '" + path + "'";
+  struct stat st{};
+  if (::stat(path.c_str(), &st) != 0) {
+    throw InputError("cannot open " + where + ": " + std::strerror(errno));
+  }
+  if (!S_ISREG(st.st_mode)) throw InputError("cannot open " + where + ": not a regular file");
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) throw InputError("cannot open " + where + ": " + std::strerror(errno));
+  }
+  if (st.st_size == 0) throw InputError(where + ": the file is empty");
+  if (static_cast<std::size_t>(st.st_size) > limits.max_file_bytes) {
+    throw InputError(where + ": " + std::to_string(st.st_size >> 20) + " MiB is larger than the " +
+                     std::to_string(limits.max_file_bytes >> 20) + " MiB limit");
+  }
+
+  int fds[2];
+  if (::pipe(fds) != 0) throw InputError("cannot import " + where + ": pipe: " + std::strerror(errno));
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    throw InputError("cannot import " + where + ": fork: " + std::strerror(errno));
+  }
+  if (pid == 0) {
+    ::close(fds[0]);
+    child_import(path, limits, fds[1]);
+  }
+  ::close(fds[1]);
+  std::string data;
+  char buf[1 << 16];
+  for (;;) {
+    const ssize_t r = ::read(fds[0], buf, sizeof buf);
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) break;
+    data.append(buf, static_cast<std::size_t>(r));
+  }
+  ::close(fds[0]);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    std::string why = sig == SIGXCPU || sig == SIGKILL
+                          ? "the importer ran out of time (" + std::to_string(limits.max_cpu_seconds) + " s CPU)"
+                          : std::string("the importer crashed (") + strsignal(sig) + ")";
+    throw InputError("cannot import " + where + ": " + why);
+  }
+  if (data.empty()) throw InputError("cannot import " + where + ": the importer stopped without an answer");
+  if (data[0] == 'E') {
+    std::string reason = data.substr(1);
+    if (reason.find("bad_alloc") != std::string::npos) {
+      reason = "out of memory while importing (over the " + std::to_string(limits.max_memory_bytes >> 20) +
+               " MiB bound): the file claims more data than it holds, or is too large";
+    }
+    throw InputError("cannot import " + where + ": " + reason);
+  }
+  TriangleMesh mesh;
+  std::uint64_t nv = 0, nt = 0;
+  const std::size_t head = 1 + 2 * sizeof(std::uint64_t);
+  if (data[0] != 'O' || data.size() < head) throw InputError("cannot import " + where + ": a garbled answer");
+  std::memcpy(&nv, data.data() + 1, sizeof nv);
+  std::memcpy(&nt, data.data() + 1 + sizeof nv, sizeof nt);
+  if (data.size() != head + nv * sizeof(Vec3) + nt * sizeof(std::array<Index, 3>)) {
+    throw InputError("cannot import " + where + ": a truncated answer from the importer");
+  }
+  mesh.positions.resize(nv);
+  mesh.triangles.resize(nt);
+  std::memcpy(static_cast<void*>(mesh.positions.data()), data.data() + head, nv * sizeof(Vec3));
+  std::memcpy(mesh.triangles.data(), data.data() + head + nv * sizeof(Vec3), nt * sizeof(std::array<Index, 3>));
+  for (const Vec3& p : mesh.positions) {
+    if (!p.allFinite()) throw InputError(where + ": a vertex is not a finite number");
+  }
+  if (mesh.triangles.empty()) {
+    throw InputError(where + ": no triangles (a point cloud, lines, or an empty scene)");
+  }
+  // Weld at a tiny fraction of the size, so STL's per-triangle vertices and
+  // vertices split by normals or UVs become one.
+  const Box b = mesh_bounds(mesh);
+  const double diag = (b.max - b.min).norm();
+  return weld_by_position(mesh, diag * 1e-9);
+}
+
+Surface add_mesh_material(World& world, const std::string& path, const MeshMaterialOptions& options) {
+  TriangleMesh mesh = import_mesh(path);
+  place_mesh(mesh, options.placement);
+  MeshFill fill;
+  try {
+    fill = fill_mesh(world, mesh, options.fill);
+  } catch (const MeshError& e) {
+    throw InputError("mesh file '" + path + "': " + e.what());
+  }
+  if (!options.fix_side.empty()) {
+    const int axis = options.fix_side[0] - 'x';
+    const bool max_side = options.fix_side.size() > 1 && options.fix_side[1] == '+';
+    if (axis < 0 || axis > 2) throw InputError("fix side '" + options.fix_side + "': expected x-, x+, y-, y+, z- or z+");
+    double extreme = max_side ? -INFINITY : INFINITY;
+    for (Index i = fill.first; i < fill.first + fill.count; ++i) {
+      const double c = world.objects.position[i][axis];
+      extreme = max_side ? std::max(extreme, c) : std::min(extreme, c);
+    }
+    for (Index i = fill.first; i < fill.first + fill.count; ++i) {
+      if (std::fabs(world.objects.position[i][axis] - extreme) < 0.5 * fill.spacing) {
+        world.objects.set_fixed(i, true);
+      }
+    }
+  }
+  return bind_surface(world, mesh, fill);
+}
+
+World world_from_mesh(const std::string& path, const MeshMaterialOptions& options, Surface& surface) {
+  World world;
+  world.settings.gravity = Vec3(0.0, 0.0, -9.81);
+  world.settings.dt_safety = 0.8;
+  Material clay;
+  clay.name = "mesh";
+  clay.density = 1000.0;
+  clay.stiffness = 5000.0;
+  clay.bond_damping = 0.3;
+  clay.drag = 0.001;
+  clay.friction = 0.3;
+  clay.tolerance = 4.0;
+  clay.color = Eigen::Vector3f(0.85f, 0.55f, 0.35f);
+  world.materials.push_back(clay);
+  MeshMaterialOptions o = options;
+  o.fill.material = 0;
+  surface = add_mesh_material(world, path, o);
+  surface.color = clay.color;
+  return world;
+}
+
+}  // namespace sculpt

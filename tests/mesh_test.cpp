@@ -1,0 +1,285 @@
+// Meshes to material: import through assimp (OBJ, STL, PLY written here),
+// the winding-number fill (counts, the torus hole, separate parts, a small
+// hole), bad files, the bound surface, export round trips and a bend.
+#include <sculpt/mesh_export.h>
+#include <sculpt/mesh_fill.h>
+#include <sculpt/mesh_import.h>
+#include <sculpt/scene.h>
+#include <sculpt/stepper.h>
+#include <sculpt/surface_binding.h>
+
+#include <chrono>
+#include <cmath>
+#include <string>
+
+#include "check.h"
+#include "test_meshes.h"
+
+using namespace sculpt;
+using namespace test_meshes;
+
+namespace {
+
+World empty_world() {
+  World w;
+  Material m;
+  m.name = "clay";
+  m.stiffness = 5000.0;
+  m.bond_damping = 0.3;
+  m.tolerance = std::numeric_limits<double>::infinity();
+  w.materials.push_back(m);
+  return w;
+}
+
+// Imports `path` and fills it at `spacing`; returns the object count.
+MeshFill fill_file(World& w, const std::string& path, double spacing) {
+  const TriangleMesh mesh = import_mesh(path);
+  MeshFillOptions o;
+  o.spacing = spacing;
+  return fill_mesh(w, mesh, o);
+}
+
+std::string error_of(const std::string& path) {
+  try {
+    World w = empty_world();
+    fill_file(w, path, 0.01);
+  } catch (const InputError& e) {
+    return e.what();
+  } catch (const MeshError& e) {
+    return std::string("MeshError: ") + e.what();
+  }
+  return "no error";
+}
+
+void cube_in_three_formats() {
+  const TriangleMesh cube = box(Vec3(0, 0, 0), Vec3(0.1, 0.1, 0.1));
+  CHECK(write_obj(cube, "cube.obj"));
+  CHECK(write_stl(cube, "cube.stl"));
+  CHECK(write_ply(cube, "cube.ply"));
+  for (const char* path : {"cube.obj", "cube.stl", "cube.ply"}) {
+    const TriangleMesh m = import_mesh(path);
+    CHECK(m.positions.size() == 8);  // STL's 36 corners welded
+    CHECK(m.triangles.size() == 12);
+    CHECK_NEAR(mesh_volume(m), 1e-3, 1e-9);
+    World w = empty_world();
+    const MeshFill f = fill_file(w, path, 0.01);
+    CHECK(f.count == 1000);  // volume / spacing^3 exactly: faces midway between points
+    CHECK(w.connections.size() == 3 * 9 * 10 * 10 + 6 * 9 * 9 * 10 + 4 * 9 * 9 * 9);
+    CHECK(count_components(w) == 1);
+    // Rest length = lattice distance.
+    bool rest_ok = true;
+    for (Index c = 0; c < w.connections.size(); ++c) {
+      const double d = (w.objects.position[w.connections.a[c]] - w.objects.position[w.connections.b[c]]).norm();
+      rest_ok = rest_ok && std::fabs(d - w.connections.rest_length[c]) < 1e-12;
+    }
+    CHECK(rest_ok);
+  }
+  // A spacing that does not divide the side: still within 5% of volume / s^3
+  // when the side is many spacings (the count per axis is an integer).
+  World w = empty_world();
+  const MeshFill f = fill_file(w, "cube.obj", 0.1 / 20.0);
+  CHECK_NEAR(f.count / (1e-3 / std::pow(0.005, 3)), 1.0, 0.05);
+}
+
+void torus_keeps_its_hole() {
+  const TriangleMesh t = torus(0.1, 0.04, 96, 32);
+  CHECK(write_stl(t, "torus.stl"));
+  const TriangleMesh m = import_mesh("torus.stl");
+  CHECK(m.positions.size() == t.positions.size());
+  World w = empty_world();
+  const double s = 0.007;
+  const auto t0 = std::chrono::steady_clock::now();
+  const MeshFill f = fill_file(w, "torus.stl", s);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("torus: %u objects from %zu triangles in %.2f s\n", f.count, m.triangles.size(), secs);
+  CHECK_NEAR(f.count / (mesh_volume(m) / (s * s * s)), 1.0, 0.05);
+  Index in_hole = 0, outside_tube = 0;
+  for (Index i = f.first; i < f.first + f.count; ++i) {
+    const Vec3& p = w.objects.position[i];
+    const double rho = std::hypot(p.x(), p.y());
+    if (rho < 0.1 - 0.04) ++in_hole;
+    if (std::hypot(rho - 0.1, p.z()) > 0.04 + 1e-9) ++outside_tube;
+  }
+  CHECK(in_hole == 0);
+  CHECK(outside_tube == 0);
+  CHECK(count_components(w) == 1);
+}
+
+void two_boxes_two_components() {
+  TriangleMesh two;
+  add_box(two, Vec3(0, 0, 0), Vec3(0.05, 0.05, 0.05));
+  add_box(two, Vec3(0.08, 0, 0), Vec3(0.13, 0.04, 0.03));
+  orient_outward(two);
+  CHECK(write_ply(two, "two_boxes.ply"));
+  World w = empty_world();
+  const MeshFill f = fill_file(w, "two_boxes.ply", 0.01);
+  CHECK(f.count == 125 + 5 * 4 * 3);
+  CHECK(count_components(w) == 2);
+}
+
+void box_with_small_hole() {
+  TriangleMesh holed;
+  add_box(holed, Vec3(0, 0, 0), Vec3(0.1, 0.1, 0.1), 10, 4, 5);  // one 1 cm quad of the top missing
+  CHECK(holed.triangles.size() == 6 * 200 - 2);
+  CHECK(write_obj(holed, "holed_box.obj"));
+  World w = empty_world();
+  const MeshFill f = fill_file(w, "holed_box.obj", 0.01);
+  std::printf("box with a hole: %u objects (closed: 1000)\n", f.count);
+  CHECK_NEAR(f.count / 1000.0, 1.0, 0.05);
+  CHECK(count_components(w) == 1);
+}
+
+void winding_number_matches_exact() {
+  const TriangleMesh t = torus(0.1, 0.04, 48, 16);
+  const WindingNumber wn(t);
+  double worst = 0.0;
+  for (int i = 0; i < 200; ++i) {
+    const Vec3 p(-0.16 + 0.0016 * i, 0.3 * std::sin(i * 0.1) * 0.1, 0.05 * std::cos(i * 0.37));
+    worst = std::max(worst, std::fabs(wn.at(p) - wn.exact(p)));
+  }
+  std::printf("winding number: worst |approximate - exact| = %.3g\n", worst);
+  CHECK(worst < 0.02);
+  CHECK_NEAR(wn.exact(Vec3(0.1, 0, 0)), 1.0, 1e-9);
+  CHECK_NEAR(wn.exact(Vec3(0, 0, 0)), 0.0, 1e-9);
+}
+
+void bad_files_are_refused() {
+  CHECK(message_has_all(error_of("no_such_file.obj"), {"no_such_file.obj", "cannot open", "No such file"}));
+  write_text("empty.stl", "");
+  CHECK(message_has_all(error_of("empty.stl"), {"empty.stl", "empty"}));
+  write_text("corrupt.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1 2\nxyz\n");
+  CHECK(message_has_all(error_of("corrupt.ply"), {"corrupt.ply", "cannot import"}));
+  write_text("mesh.unknownformat", "hello\n");
+  CHECK(message_has_all(error_of("mesh.unknownformat"), {"mesh.unknownformat", "cannot import"}));
+  write_text("points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+  CHECK(message_has_all(error_of("points.obj"), {"points.obj"}));
+  write_text("triangle.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  CHECK(message_has_all(error_of("triangle.obj"), {"no volume"}));
+  // A header that claims two billion faces: refused quickly under the memory bound.
+  write_text("hostile.off", "OFF\n3 2000000000 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string hostile = error_of("hostile.off");
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("hostile OFF: %.2f s: %s\n", secs, hostile.c_str());
+  CHECK(message_has_all(hostile, {"hostile.off"}));
+  CHECK(secs < 5.0);
+}
+
+// The bar of the default scene as a mesh: 0.17 x 0.05 x 0.05 m.
+World bar_world(Surface& surface) {
+  const TriangleMesh bar = box(Vec3(0, -0.025, -0.025), Vec3(0.17, 0.025, 0.025), 4);
+  write_obj(bar, "bar.obj");
+  MeshMaterialOptions o;
+  o.fill.spacing = 0.01;
+  o.fix_side = "x-";
+  World w = world_from_mesh("bar.obj", o, surface);
+  return w;
+}
+
+void surface_follows_and_round_trips() {
+  Surface surface;
+  World w = bar_world(surface);
+  CHECK(w.objects.size() == 17 * 5 * 5);
+  Index fixed = 0;
+  for (auto f : w.objects.fixed) fixed += f;
+  CHECK(fixed == 25);
+  // At rest the bound surface is the mesh.
+  const TriangleMesh rest = deformed_mesh(w, surface);
+  double worst = 0.0;
+  for (std::size_t v = 0; v < rest.positions.size(); ++v) {
+    worst = std::max(worst, (rest.positions[v] - surface.rest.positions[v]).norm());
+  }
+  CHECK(worst < 1e-6);
+
+  for (const char* out : {"bar_out.obj", "bar_out.stl", "bar_out.ply", "bar_out.glb"}) {
+    export_surface(w, surface, out);
+    const TriangleMesh back = import_mesh(out);
+    CHECK(back.positions.size() == surface.rest.positions.size());
+    CHECK(back.triangles.size() == surface.rest.triangles.size());
+  }
+
+  // Bend under gravity with the -x end fixed.
+  Stepper stepper(1);
+  for (int s = 0; s < 1500; ++s) CHECK(stepper.step(w) == StepStatus::kOk || s < 0);
+  export_surface(w, surface, "bar_bent.obj");
+  const TriangleMesh bent = import_mesh("bar_bent.obj");
+  CHECK(bent.positions.size() == surface.rest.positions.size());
+  // The free end's vertices went down with the objects there; the fixed end's stayed.
+  const Box rb = mesh_bounds(surface.rest);
+  double tip_vert = 0.0, root_vert = 0.0, tip_objects = 0.0;
+  int n_tip = 0, n_root = 0, n_tip_objects = 0;
+  for (std::size_t v = 0; v < bent.positions.size(); ++v) {
+    // import_mesh welds in first-use order, as the bound mesh was: same order.
+    const Vec3& r = surface.rest.positions[v];
+    const double dz = bent.positions[v].z() - r.z();
+    if (r.x() > rb.max.x() - 1e-6) { tip_vert += dz; ++n_tip; }
+    if (r.x() < rb.min.x() + 1e-6) { root_vert += dz; ++n_root; }
+  }
+  tip_vert /= n_tip;
+  root_vert /= n_root;
+  // Objects of the free end (x fastest, 17 along x: index % 17 == 16), from rest z = 0.
+  for (Index i = 0; i < w.objects.size(); ++i) {
+    if (i % 17 == 16) { tip_objects += w.objects.position[i].z(); ++n_tip_objects; }
+  }
+  tip_objects /= n_tip_objects;
+  std::printf("bend: tip vertices dz %.4f m, tip objects z %.4f m, root vertices dz %.5f m\n", tip_vert,
+              tip_objects, root_vert);
+  CHECK(tip_vert < -0.003);
+  CHECK_NEAR(tip_vert, tip_objects, 0.3 * std::fabs(tip_objects));
+  CHECK(std::fabs(root_vert) < 0.001);
+}
+
+void fracture_splits_the_surface() {
+  // Two halves of a bar (centred on x = 0): cut every connection across x = 0 and pull the
+  // +x half away: each vertex follows its own half.
+  Surface surface;
+  World w = bar_world(surface);
+  std::vector<std::uint8_t> keep(w.connections.size(), 1);
+  for (Index c = 0; c < w.connections.size(); ++c) {
+    const double xa = w.objects.position[w.connections.a[c]].x(), xb = w.objects.position[w.connections.b[c]].x();
+    if ((xa < 0.0) != (xb < 0.0)) keep[c] = 0;
+  }
+  w.connections.compact(keep);
+  for (Index i = 0; i < w.objects.size(); ++i) {
+    if (w.objects.position[i].x() > 0.0) w.objects.position[i].x() += 0.05;
+  }
+  SurfaceDeformer d;
+  d.update(w, surface);
+  double worst = 0.0;
+  for (std::size_t v = 0; v < surface.rest.positions.size(); ++v) {
+    const Vec3& r = surface.rest.positions[v];
+    const Vec3 expect = r + Vec3(r.x() > 0.0 ? 0.05 : 0.0, 0, 0);
+    if (std::fabs(r.x()) < 0.001) continue;  // on the cut itself
+    worst = std::max(worst, (d.positions()[v] - expect).norm());
+  }
+  std::printf("fracture: worst vertex error %.3g m\n", worst);
+  CHECK(worst < 1e-5);
+}
+
+void ten_thousand_triangles_convert_fast() {
+  const TriangleMesh t = torus(0.1, 0.04, 200, 50);  // 20,000 triangles
+  World w = empty_world();
+  MeshFillOptions o;
+  o.target_objects = 20000;
+  const auto t0 = std::chrono::steady_clock::now();
+  const MeshFill f = fill_mesh(w, t, o);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("20k-triangle torus, target 20000 objects: %u objects, spacing %.4g m, %.2f s\n", f.count, f.spacing, secs);
+  CHECK_NEAR(f.count / 20000.0, 1.0, 0.05);
+  CHECK(secs < 4.0);
+}
+
+}  // namespace
+
+int main() {
+  RUN_TEST(cube_in_three_formats);
+  RUN_TEST(torus_keeps_its_hole);
+  RUN_TEST(two_boxes_two_components);
+  RUN_TEST(box_with_small_hole);
+  RUN_TEST(winding_number_matches_exact);
+  RUN_TEST(bad_files_are_refused);
+  RUN_TEST(surface_follows_and_round_trips);
+  RUN_TEST(fracture_splits_the_surface);
+  RUN_TEST(ten_thousand_triangles_convert_fast);
+  return check_exit_code();
+}
