@@ -169,6 +169,33 @@ void test_bad_suite_parameters() {
   CHECK(throws_invalid([&] { sculpt::build_bench_suite(p); }));
 }
 
+void test_time_scale_slows_the_same_motion() {
+  // With stiffness / s^2, damping / s and speeds / s, the auto step is s
+  // times longer and every step moves the objects as the unscaled suite's
+  // step does (up to rounding and the unscaled friction slip velocity).
+  BenchSuiteParams p;
+  p.aggregates = 4;
+  BenchSuite fast = sculpt::build_bench_suite(p);
+  p.time_scale = 87.4;
+  BenchSuite slow = sculpt::build_bench_suite(p);
+  sculpt::Stepper a(1), b(1);
+  CHECK_NEAR(b.time_step(slow.world) / a.time_step(fast.world), 87.4, 1e-9);
+  for (int k = 0; k < 300; ++k) {
+    a.step(fast.world);
+    b.step(slow.world);
+  }
+  CHECK(a.counters().created > 0);  // the bars met: the scaled contacts were exercised too
+  double worst = 0.0;
+  const double spacing = 0.01;
+  for (sculpt::Index i = 0; i < fast.world.objects.size(); ++i) {
+    worst = std::max(worst, (fast.world.objects.position[i] - slow.world.objects.position[i]).norm());
+  }
+  CHECK(worst < 1e-6 * spacing);
+  std::printf("  largest position difference after 300 steps: %.3g m\n", worst);
+  p.time_scale = 0.0;
+  CHECK(throws_invalid([&] { sculpt::build_bench_suite(p); }));
+}
+
 void test_option_lists() {
   CHECK((sculpt::parse_aggregate_list("4,1,2,2") == std::vector<int>{1, 2, 4}));
   CHECK((sculpt::parse_aggregate_list(" 8 , 16") == std::vector<int>{8, 16}));
@@ -321,6 +348,7 @@ int main() {
   RUN_TEST(test_bars_do_not_touch_at_the_start);
   RUN_TEST(test_velocities_differ_and_spin_is_rigid);
   RUN_TEST(test_bad_suite_parameters);
+  RUN_TEST(test_time_scale_slows_the_same_motion);
   RUN_TEST(test_option_lists);
   RUN_TEST(test_tiny_run_writes_csv_and_script);
   RUN_TEST(test_brute_force_is_capped);

@@ -35,6 +35,12 @@ struct BenchSuiteParams {
   double aim = 0.85;                    ///< weight of "towards the nearest bar" in the direction, [0, 1]
   double spin = 0.5;                    ///< spin tip speed as a fraction of the bar's speed, >= 0
   int max_attempts = 200000;            ///< placement tries per bar before giving up
+  /// Slows the whole suite down in time by this factor, > 0: stiffness and
+  /// tolerance / s^2, damping, drag and the friction slip velocity / s,
+  /// speeds / s. The motion is the
+  /// same, s times slower, and the stable time step s times longer; 1 is the
+  /// clay of the default scene.
+  double time_scale = 1.0;
 };
 
 /// One placed bar.

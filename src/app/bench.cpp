@@ -229,6 +229,7 @@ BenchReport run_bench(const BenchOptions& options, std::FILE* progress, bool liv
       params.aggregates = k;
       params.seed = options.seed;
       params.speed = options.speed;
+      params.time_scale = options.time_scale;
       auto run = std::make_unique<Run>();
       run->world = build_bench_suite(params).world;
       if (method == VicinityMethod::kBrute && run->world.objects.size() > options.brute_max_objects) {
@@ -634,6 +635,10 @@ BenchCommand::BenchCommand(CLI::App& app) {
       ->check(list_check(parse_vicinity_list, "LIST"));
   m_command->add_option("--out", m_out, "Folder for bench.csv, timings.csv, figure6.gp and figure6.png")
       ->capture_default_str();
+  m_command->add_option("--time-scale", m_options.time_scale,
+                        "Run the suite this many times slower: stiffness / s^2, damping / s, speeds / s; "
+                        "the stable step grows s times (87.4 gives the paper's 3.4 ms)")
+      ->check(CLI::PositiveNumber);
   m_command->add_option("--speed", m_options.speed, "Mean speed of a bar, m/s (each draws 0.5 to 1.5 times it)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 100.0));

@@ -56,6 +56,7 @@ struct BenchOptions {
   std::vector<VicinityMethod> methods{VicinityMethod::kHalf, VicinityMethod::kMedian};  ///< variants
   std::uint64_t seed = 1;             ///< seed of the suite
   double speed = 2.0;                 ///< mean bar speed, m/s (bench_suite.h)
+  double time_scale = 1.0;            ///< suite slowed down in time by this factor (bench_suite.h)
   Index brute_max_objects = 7000;     ///< brute force is skipped above this many objects
 };
 

@@ -59,6 +59,7 @@ void check_params(const BenchSuiteParams& p) {
   if (!(p.speed >= 0.0) || !(p.spin >= 0.0)) fail("speed and spin must be >= 0");
   if (!(p.aim >= 0.0 && p.aim <= 1.0)) fail("aim must be in [0, 1]");
   if (p.max_attempts < 1) fail("max_attempts must be >= 1");
+  if (!(p.time_scale > 0.0) || !std::isfinite(p.time_scale)) fail("time_scale must be a finite number > 0");
 }
 
 }  // namespace
@@ -156,7 +157,7 @@ BenchSuite build_bench_suite(const BenchSuiteParams& params) {
     }
     Vec3 direction = params.aim * toward + (1.0 - params.aim) * rng.unit_vector();
     if (direction.squaredNorm() < 1e-12) direction = rng.unit_vector();
-    const double speed = params.speed * rng.uniform(0.5, 1.5);
+    const double speed = params.speed * rng.uniform(0.5, 1.5) / params.time_scale;
     bar.velocity = speed * direction.normalized();
     bar.angular_velocity = (tip > 0.0 ? params.spin * speed / tip : 0.0) * rng.unit_vector();
   }
@@ -166,7 +167,14 @@ BenchSuite build_bench_suite(const BenchSuiteParams& params) {
   world.settings.gravity = Vec3::Zero();
   world.settings.dt = 0.0;
   world.settings.duration = 0.0;
-  world.materials.push_back(bench_clay());
+  Material clay = bench_clay();
+  const double s = params.time_scale;
+  clay.stiffness /= s * s;
+  clay.tolerance /= s * s;
+  clay.bond_damping /= s;
+  clay.drag /= s;
+  world.materials.push_back(clay);
+  world.settings.slip_velocity /= s;
   const std::size_t per_bar = static_cast<std::size_t>(params.counts[0]) * params.counts[1] * params.counts[2];
   world.objects.reserve(per_bar * static_cast<std::size_t>(k));
   world.connections.reserve(13 * per_bar * static_cast<std::size_t>(k));
