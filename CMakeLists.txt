@@ -63,7 +63,7 @@ add_library(sculpt_render STATIC
 target_include_directories(sculpt_render SYSTEM PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(sculpt_render PUBLIC sculpt_core PRIVATE PkgConfig::OSMESA PNG::PNG)
 
-add_executable(sculpt src/app/main.cpp src/app/cli.cpp src/app/bench.cpp)
+add_executable(sculpt src/app/main.cpp src/app/cli.cpp src/app/bench.cpp src/app/mesh_cli.cpp)
 target_link_libraries(sculpt PRIVATE sculpt_core sculpt_render CLI11::CLI11)
 
 include(CTest)

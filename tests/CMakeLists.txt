@@ -41,3 +41,4 @@ add_dependencies(render_test sculpt)
 
 # Meshes: import (assimp, through sculpt_core), fill, surface, export.
 sculpt_add_test(mesh_test)
+sculpt_add_test(state_test)

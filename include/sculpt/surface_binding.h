@@ -33,6 +33,7 @@ struct Surface {
   TriangleMesh rest;                     ///< the placed mesh at rest, m
   std::vector<VertexBinding> binding;    ///< one per rest.positions entry
   Eigen::Vector3f color{0.8f, 0.8f, 0.8f};  ///< display colour, linear RGB
+  double spacing = 0.0;                  ///< spacing of the lattice it is bound to, m
 };
 
 /// Binds every vertex of `mesh` (placed, m) to the objects `fill` made.

@@ -4,6 +4,7 @@
 #include "cli.h"
 
 #include "bench.h"
+#include "mesh_cli.h"
 
 #include <sculpt/pair_search.h>
 #include <sculpt/scene.h>
@@ -80,6 +81,7 @@ struct RunOptions {
   std::optional<long long> every;   // steps between frames
   std::string size = "1280x720";    // frame size
   std::string color_by = "material";  // frame colouring
+  MeshCliOptions mesh;              // --mesh, --export, --save, --load (mesh_cli.cpp)
 };
 
 struct PairsOptions {
@@ -87,7 +89,7 @@ struct PairsOptions {
   std::string vicinity = "half";
   int leaf_size = 4;
   int repeat = 5;
-  int threads = WorkerPool::hardware_threads();
+  int threads = 1;
   std::string schedule = "balanced";
   bool list = false;
 };
@@ -175,8 +177,9 @@ int command_render(const RenderCommandOptions& opt) {
 bool stderr_is_terminal() { return isatty(STDERR_FILENO) != 0; }
 
 int command_run(const RunOptions& opt) {
-  World world = opt.scene.empty() ? load_default_scene() : load_scene_file(opt.scene);
-  const std::string scene_name = opt.scene.empty() ? "<default scene>" : opt.scene;
+  std::vector<Surface> surfaces;  // of imported meshes (mesh_cli.cpp)
+  std::string scene_name;
+  World world = load_run_world(opt.scene, opt.mesh, surfaces, scene_name);
   if (opt.vicinity) world.settings.vicinity = kVicinityNames.at(*opt.vicinity);
   if (opt.integrator) world.settings.integrator = kIntegratorNames.at(*opt.integrator);
   if (opt.dt) world.settings.dt = *opt.dt == "auto" ? 0.0 : std::stod(*opt.dt);
@@ -270,6 +273,7 @@ int command_run(const RunOptions& opt) {
     std::printf("frames: %lld written to %s (every %lld steps, %s)\n", recorder->frames(),
                 opt.frames.c_str(), every, opt.size.c_str());
   }
+  finish_run(world, opt.mesh, surfaces, dt);
   if (!opt.state_out.empty()) {
     write_state_csv(world, opt.state_out);
     std::printf("state written to %s\n", opt.state_out.c_str());
@@ -318,7 +322,7 @@ int run_cli(int argc, char** argv) {
 
   RunOptions run;
   CLI::App* run_cmd = app.add_subcommand("run", "Simulate a scene without a window and print a summary");
-  run_cmd->add_option("scene", run.scene, "Scene file (TOML); the embedded default scene when omitted")
+  run_cmd->add_option("scene", run.scene, "Scene file (TOML) or mesh file (.obj, .stl, ...); the embedded default scene when omitted")
       ->check(CLI::ExistingFile);
   CLI::Option* steps_opt = run_cmd->add_option("--steps", run.steps, "Number of steps")
                                ->check(CLI::Range(1LL, 1000000000000LL));
@@ -378,12 +382,14 @@ int run_cli(int argc, char** argv) {
   pairs_cmd->add_option("--leaf-size", pairs.leaf_size, "Spheres per tree leaf")->check(CLI::Range(1, 1 << 20));
   pairs_cmd->add_option("--repeat", pairs.repeat, "Rounds of rebuild + search to time")
       ->check(CLI::Range(1, 1000000));
-  pairs_cmd->add_option("--threads", pairs.threads, "Worker threads sharing the search (default: hardware threads)")
+  pairs_cmd->add_option("--threads", pairs.threads, "Worker threads sharing the search (default 1)")
       ->check(CLI::Range(1, 256));
   pairs_cmd->add_option("--schedule", pairs.schedule,
                         "How threads share it: balanced (default) or partitioned (the paper's)")
       ->check(CLI::IsMember({"balanced", "partitioned"}));
   pairs_cmd->add_flag("--list", pairs.list, "Print every pair 'i j' (0-based, i < j), sorted");
+
+  add_mesh_options(*run_cmd, run.mesh);  // mesh_cli.cpp
 
   BenchCommand bench(app);  // `sculpt bench`: the paper's timing experiment (bench.cpp)
 

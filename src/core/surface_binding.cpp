@@ -51,6 +51,7 @@ Index nearest_object(const World& world, const MeshFill& fill, const Vec3& p, st
 Surface bind_surface(const World& world, const TriangleMesh& mesh, const MeshFill& fill) {
   Surface s;
   s.rest = mesh;
+  s.spacing = fill.spacing;
   s.binding.reserve(mesh.positions.size());
   for (const Vec3& p : mesh.positions) {
     VertexBinding b = empty_binding();

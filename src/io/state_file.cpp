@@ -175,6 +175,7 @@ void save_state(const std::string& path, const World& world, const std::vector<S
       for (int k = 0; k < 3; ++k) w.put(b.offset[k]);
     }
     for (int k = 0; k < 3; ++k) w.put(sf.color[k]);
+    w.put(sf.spacing);
   }
 
   const std::string& payload = w.data();
@@ -337,6 +338,7 @@ SimulationState load_state(const std::string& path) {
       if (b.primary != kNoIndex && b.primary >= n) r.fail("surface binding: object index out of range");
     }
     for (int k = 0; k < 3; ++k) sf.color[k] = r.get<float>("surface colour");
+    sf.spacing = r.get<double>("surface spacing");
     state.surfaces.push_back(std::move(sf));
   }
   if (r.left() != 0) r.fail("corrupt: " + std::to_string(r.left()) + " bytes left after the last section");

@@ -1,0 +1,116 @@
+// `sculpt run` with meshes and state files (mesh_cli.h).
+#include "mesh_cli.h"
+
+#include <sculpt/mesh_export.h>
+#include <sculpt/mesh_import.h>
+#include <sculpt/scene.h>
+#include <sculpt/state_file.h>
+
+#include <chrono>
+#include <cstdio>
+#include <unistd.h>
+
+namespace sculpt {
+
+void add_mesh_options(CLI::App& run, MeshCliOptions& o) {
+  CLI::Option* mesh = run.add_option("--mesh", o.mesh, "Mesh file to fill with material (OBJ, STL, PLY, glTF, 3DS, FBX, OFF, ...)");
+  CLI::Option* size = run.add_option("--mesh-size", o.mesh_size, "Scale the mesh so its largest extent is this, m")
+                          ->check(CLI::PositiveNumber);
+  CLI::Option* scale = run.add_option("--mesh-scale", o.mesh_scale, "Scale the mesh's coordinates by this factor (e.g. 0.001 for mm)")
+                           ->check(CLI::PositiveNumber);
+  size->excludes(scale);
+  CLI::Option* spacing = run.add_option("--spacing", o.spacing, "Lattice spacing of the fill, m")->check(CLI::PositiveNumber);
+  CLI::Option* objects = run.add_option("--objects", o.objects, "Target object count of the fill (default 4000)")
+                             ->check(CLI::Range(1LL, 5000000LL));
+  spacing->excludes(objects);
+  run.add_option("--mesh-fix", o.fix_side, "Fix the mesh's first lattice layer on this side: x-, x+, y-, y+, z-, z+")
+      ->check(CLI::IsMember({"x-", "x+", "y-", "y+", "z-", "z+"}));
+  run.add_option("--export", o.export_surface, "Write the deformed mesh surface at the end: OUT.obj, .stl, .ply, .glb or .gltf");
+  run.add_option("--export-points", o.export_points, "Write the objects as a PLY point cloud (x y z radius) at the end");
+  run.add_option("--save", o.save, "Save the whole simulation state at the end (docs/state-format.md)");
+  CLI::Option* load = run.add_option("--load", o.load, "Continue from a saved state file")->check(CLI::ExistingFile);
+  load->excludes(mesh);
+}
+
+namespace {
+
+struct Progress {
+  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  bool shown = false;
+  bool tty = isatty(STDERR_FILENO) != 0;
+  void operator()(double fraction) {
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (secs < 1.0) return;
+    if (tty) {
+      std::fprintf(stderr, "\rconverting mesh: %3.0f%%", 100.0 * fraction);
+    } else if (!shown || fraction >= 1.0) {
+      std::fprintf(stderr, "converting mesh: %.0f%% after %.1f s\n", 100.0 * fraction, secs);
+    }
+    shown = true;
+  }
+};
+
+}  // namespace
+
+World load_run_world(const std::string& scene, const MeshCliOptions& o, std::vector<Surface>& surfaces,
+                     std::string& name) {
+  if (!o.load.empty()) {
+    if (!scene.empty()) throw InputError("--load " + o.load + " continues a saved state; do not name a scene too");
+    SimulationState state = load_state(o.load);
+    // Continue with the step that was in use: an auto step would be derived
+    // again from the current (deformed) state and differ.
+    if (state.world.settings.dt == 0.0 && state.time_step > 0.0) state.world.settings.dt = state.time_step;
+    surfaces = std::move(state.surfaces);
+    name = o.load + " (saved state at t = " + std::to_string(state.world.time) + " s, step " +
+           std::to_string(state.world.step_count) + ")";
+    return std::move(state.world);
+  }
+  std::string mesh = o.mesh;
+  if (mesh.empty() && !scene.empty() && is_mesh_file(scene)) mesh = scene;
+  if (mesh.empty()) {
+    name = scene.empty() ? "<default scene>" : scene;
+    return scene.empty() ? load_default_scene() : load_scene_file(scene);
+  }
+  if (!o.mesh.empty() && !scene.empty()) throw InputError("--mesh " + o.mesh + " and the scene " + scene + ": give one");
+  MeshMaterialOptions mo;
+  if (o.mesh_size) mo.placement.size = *o.mesh_size;
+  if (o.mesh_scale) mo.placement.scale = *o.mesh_scale;
+  if (o.spacing) mo.fill.spacing = *o.spacing;
+  if (o.objects) mo.fill.target_objects = *o.objects;
+  mo.fix_side = o.fix_side;
+  Progress progress;
+  mo.fill.progress = [&progress](double f) { progress(f); };
+  Surface surface;
+  World world = world_from_mesh(mesh, mo, surface);
+  if (progress.shown && progress.tty) std::fprintf(stderr, "\r%30s\r", "");
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - progress.start).count();
+  const Box b = mesh_bounds(surface.rest);
+  std::printf("mesh: %s: %zu vertices, %zu triangles, %.4g x %.4g x %.4g m -> %u objects at spacing %.4g m (%.2f s)\n",
+              mesh.c_str(), surface.rest.positions.size(), surface.rest.triangles.size(), b.max.x() - b.min.x(),
+              b.max.y() - b.min.y(), b.max.z() - b.min.z(), world.objects.size(), surface.spacing, secs);
+  surfaces.push_back(std::move(surface));
+  name = mesh;
+  return world;
+}
+
+void finish_run(const World& world, const MeshCliOptions& o, const std::vector<Surface>& surfaces, double time_step) {
+  if (!o.export_surface.empty()) {
+    if (surfaces.empty()) {
+      throw InputError("--export " + o.export_surface + ": this run has no mesh surface (run a mesh, or use --export-points)");
+    }
+    export_surface(world, surfaces.front(), o.export_surface);
+    std::printf("surface written to %s (%zu vertices, %zu triangles)\n", o.export_surface.c_str(),
+                surfaces.front().rest.positions.size(), surfaces.front().rest.triangles.size());
+  }
+  if (!o.export_points.empty()) {
+    export_point_cloud(world, o.export_points);
+    std::printf("points written to %s (%u objects)\n", o.export_points.c_str(), world.objects.size());
+  }
+  if (!o.save.empty()) {
+    save_state(o.save, world, surfaces, time_step);
+    std::printf("state saved to %s (t = %.6g s, step %llu)\n", o.save.c_str(), world.time,
+                static_cast<unsigned long long>(world.step_count));
+  }
+}
+
+}  // namespace sculpt

@@ -1,0 +1,46 @@
+// The mesh, export and state options of `sculpt run` (kept apart from cli.cpp
+// so the run command gains them with a few lines): a mesh file to fill with
+// material, the surface and point-cloud export, and save / load of the state.
+#pragma once
+
+#include <sculpt/surface_binding.h>
+#include <sculpt/world.h>
+
+#include <CLI/CLI.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace sculpt {
+
+/// Options of the mesh and state path of `sculpt run`.
+struct MeshCliOptions {
+  std::string mesh;                   ///< mesh file to fill (also a positional FILE.obj)
+  std::optional<double> mesh_size;    ///< largest extent after scaling, m
+  std::optional<double> mesh_scale;   ///< factor on the file's coordinates
+  std::optional<double> spacing;      ///< lattice spacing, m
+  std::optional<long long> objects;   ///< target object count
+  std::string fix_side;               ///< x-, x+, y-, y+, z-, z+
+  std::string export_surface;         ///< OUT.obj|stl|ply|glb|gltf at the end of the run
+  std::string export_points;          ///< OUT.ply point cloud at the end of the run
+  std::string save;                   ///< state file written at the end of the run
+  std::string load;                   ///< state file to continue from
+};
+
+/// Adds --mesh, --mesh-size, --mesh-scale, --spacing, --objects, --mesh-fix,
+/// --export, --export-points, --save and --load to `run`.
+void add_mesh_options(CLI::App& run, MeshCliOptions& options);
+
+/// The world `sculpt run` starts from: a state file (--load), a mesh (--mesh
+/// or a positional mesh file), or the scene file (`scene`, empty: default
+/// scene). Surfaces of meshes go to `surfaces`; `name` names the source.
+/// Prints the conversion summary (and its progress when it takes over a second).
+World load_run_world(const std::string& scene, const MeshCliOptions& options,
+                     std::vector<Surface>& surfaces, std::string& name);
+
+/// Writes what the options ask for at the end of a run: the deformed surface,
+/// the point cloud, the state (with `time_step`, the step in use, s).
+void finish_run(const World& world, const MeshCliOptions& options, const std::vector<Surface>& surfaces,
+                double time_step);
+
+}  // namespace sculpt
