@@ -89,7 +89,7 @@ struct PairsOptions {
   std::string vicinity = "half";
   int leaf_size = 4;
   int repeat = 5;
-  int threads = 1;
+  int threads = WorkerPool::hardware_threads();
   std::string schedule = "balanced";
   bool list = false;
 };
@@ -382,7 +382,7 @@ int run_cli(int argc, char** argv) {
   pairs_cmd->add_option("--leaf-size", pairs.leaf_size, "Spheres per tree leaf")->check(CLI::Range(1, 1 << 20));
   pairs_cmd->add_option("--repeat", pairs.repeat, "Rounds of rebuild + search to time")
       ->check(CLI::Range(1, 1000000));
-  pairs_cmd->add_option("--threads", pairs.threads, "Worker threads sharing the search (default 1)")
+  pairs_cmd->add_option("--threads", pairs.threads, "Worker threads sharing the search (default: hardware threads)")
       ->check(CLI::Range(1, 256));
   pairs_cmd->add_option("--schedule", pairs.schedule,
                         "How threads share it: balanced (default) or partitioned (the paper's)")
