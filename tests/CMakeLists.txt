@@ -42,3 +42,6 @@ add_dependencies(render_test sculpt)
 # Meshes: import (assimp, through sculpt_core), fill, surface, export.
 sculpt_add_test(mesh_test)
 sculpt_add_test(state_test)
+sculpt_add_test(mesh_cli_test)
+target_compile_definitions(mesh_cli_test PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>")
+add_dependencies(mesh_cli_test sculpt)

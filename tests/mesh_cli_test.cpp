@@ -1,0 +1,113 @@
+// `sculpt run` with meshes and state files, run as a user would run it:
+// a mesh file to material, exports, save / load / continue, bad files.
+// SCULPT_BINARY is the path of the built executable.
+#include <sculpt/mesh_import.h>
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <string>
+
+#include "check.h"
+#include "test_meshes.h"
+
+using namespace sculpt;
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string out;  // stdout and stderr together
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = std::string(SCULPT_BINARY) + " " + args + " 2>&1";
+  Result r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  char buf[4096];
+  std::size_t got;
+  while ((got = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.out.append(buf, got);
+  const int raw = pclose(pipe);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
+  return r;
+}
+
+std::string read_all(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+void mesh_runs_and_exports() {
+  test_meshes::write_obj(test_meshes::box(Vec3(0, 0, 0), Vec3(0.1, 0.03, 0.03), 3), "cli_bar.obj");
+  const Result r = run("run cli_bar.obj --spacing 0.01 --mesh-fix x- --steps 300 --threads 1 --export cli_bar_out.stl "
+                       "--export-points cli_points.ply --save cli_bar.state");
+  CHECK(r.status == 0);
+  CHECK(message_has_all(r.out, {"mesh: cli_bar.obj", "-> 90 objects at spacing 0.01 m", "objects: 90 (81 free, 9 fixed)",
+                                "surface written to cli_bar_out.stl", "points written to cli_points.ply (90 objects)",
+                                "state saved to cli_bar.state"}));
+  const TriangleMesh out = import_mesh("cli_bar_out.stl");
+  const TriangleMesh in = import_mesh("cli_bar.obj");
+  CHECK(out.positions.size() == in.positions.size());
+  CHECK(out.triangles.size() == in.triangles.size());
+  const std::string ply = read_all("cli_points.ply");
+  CHECK(message_has_all(ply, {"ply\n", "element vertex 90\n", "end_header\n"}));
+  // The same with --mesh and a target count.
+  const Result c = run("run --mesh cli_bar.obj --objects 500 --steps 2 --threads 1");
+  CHECK(c.status == 0);
+  CHECK(message_has_all(c.out, {"mesh: cli_bar.obj"}));
+  // The saved mesh state continues and exports again.
+  const Result l = run("run --load cli_bar.state --steps 10 --threads 1 --export cli_bar_again.obj");
+  CHECK(l.status == 0);
+  CHECK(message_has_all(l.out, {"saved state at t =", "surface written to cli_bar_again.obj"}));
+}
+
+void save_load_continue_matches() {
+  const Result full = run("run --steps 400 --threads 1 --state-out cli_full.csv");
+  const Result first = run("run --steps 200 --threads 1 --save cli_half.state");
+  const Result second = run("run --load cli_half.state --steps 200 --threads 1 --state-out cli_resumed.csv");
+  CHECK(full.status == 0);
+  CHECK(first.status == 0);
+  CHECK(second.status == 0);
+  const std::string a = read_all("cli_full.csv"), b = read_all("cli_resumed.csv");
+  CHECK(!a.empty());
+  CHECK(a == b);
+}
+
+void bad_input_is_refused() {
+  Result r = run("run --mesh no_such_mesh.obj --steps 1");
+  CHECK(r.status == 1);
+  CHECK(message_has_all(r.out, {"no_such_mesh.obj", "cannot open"}));
+  test_meshes::write_text("cli_corrupt.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n");
+  r = run("run cli_corrupt.ply --steps 1");
+  CHECK(r.status == 1);
+  CHECK(message_has_all(r.out, {"error: ", "cli_corrupt.ply"}));
+  test_meshes::write_text("cli_empty.stl", "");
+  r = run("run --mesh cli_empty.stl --steps 1");
+  CHECK(r.status == 1);
+  CHECK(message_has_all(r.out, {"cli_empty.stl", "empty"}));
+  test_meshes::write_text("cli_flat.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  r = run("run --mesh cli_flat.obj --steps 1");
+  CHECK(r.status == 1);
+  CHECK(message_has_all(r.out, {"cli_flat.obj", "no volume"}));
+  r = run("run --steps 1 --export nothing.obj");
+  CHECK(r.status == 1);
+  CHECK(message_has_all(r.out, {"no mesh surface"}));
+  // A truncated save.
+  const std::string good = read_all("cli_half.state");
+  std::ofstream("cli_truncated.state", std::ios::binary).write(good.data(), static_cast<std::streamsize>(good.size() / 3));
+  r = run("run --load cli_truncated.state --steps 1");
+  CHECK(r.status == 1);
+  CHECK(message_has_all(r.out, {"cli_truncated.state", "truncated"}));
+}
+
+}  // namespace
+
+int main() {
+  RUN_TEST(mesh_runs_and_exports);
+  RUN_TEST(save_load_continue_matches);
+  RUN_TEST(bad_input_is_refused);
+  return check_exit_code();
+}
