@@ -32,6 +32,7 @@ add_library(sculpt_core STATIC
   src/core/mesh.cpp
   src/core/mesh_fill.cpp
   src/core/surface_binding.cpp
+  src/core/manipulator.cpp
   src/vicinity/sphere_tree.cpp
   src/vicinity/pair_search.cpp
   src/parallel/worker_pool.cpp
@@ -41,6 +42,7 @@ add_library(sculpt_core STATIC
   src/io/mesh_import.cpp
   src/io/mesh_export.cpp
   src/io/state_file.cpp
+  src/io/key_script.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_scene.cpp
 )
 target_include_directories(sculpt_core PUBLIC include)
@@ -63,8 +65,15 @@ add_library(sculpt_render STATIC
 target_include_directories(sculpt_render SYSTEM PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(sculpt_render PUBLIC sculpt_core PRIVATE PkgConfig::OSMESA PNG::PNG)
 
-add_executable(sculpt src/app/main.cpp src/app/cli.cpp src/app/bench.cpp src/app/mesh_cli.cpp)
-target_link_libraries(sculpt PRIVATE sculpt_core sculpt_render CLI11::CLI11)
+# Sessions: the keyboard, the pacing, the simulation thread and the SDL
+# window (window.cpp is the only file that sees SDL).
+find_package(SDL2 CONFIG REQUIRED)
+add_library(sculpt_session STATIC src/app/session.cpp src/app/window.cpp)
+target_include_directories(sculpt_session PUBLIC src/app)
+target_link_libraries(sculpt_session PUBLIC sculpt_render PRIVATE SDL2::SDL2)
+
+add_executable(sculpt src/app/main.cpp src/app/cli.cpp src/app/bench.cpp src/app/mesh_cli.cpp src/app/session_cli.cpp)
+target_link_libraries(sculpt PRIVATE sculpt_core sculpt_render sculpt_session CLI11::CLI11)
 
 include(CTest)
 if(BUILD_TESTING)

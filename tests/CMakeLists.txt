@@ -45,3 +45,12 @@ sculpt_add_test(state_test)
 sculpt_add_test(mesh_cli_test)
 target_compile_definitions(mesh_cli_test PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>")
 add_dependencies(mesh_cli_test sculpt)
+
+# Sessions: manipulators on scripted keys, record and replay, key scripts, the clock.
+sculpt_add_test(session_test)
+target_link_libraries(session_test PRIVATE sculpt_session)
+target_compile_definitions(session_test PRIVATE SCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The window: keys injected into a live SDL session (Xvfb or SDL's offscreen driver); 77 without one.
+sculpt_add_test(window_test)
+target_link_libraries(window_test PRIVATE sculpt_session)

@@ -5,6 +5,7 @@
 
 #include "bench.h"
 #include "mesh_cli.h"
+#include "session_cli.h"
 
 #include <sculpt/pair_search.h>
 #include <sculpt/scene.h>
@@ -176,13 +177,17 @@ int command_render(const RenderCommandOptions& opt) {
 
 bool stderr_is_terminal() { return isatty(STDERR_FILENO) != 0; }
 
-int command_run(const RunOptions& opt) {
+int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool threads_given = true) {
   std::vector<Surface> surfaces;  // of imported meshes (mesh_cli.cpp)
   std::string scene_name;
   World world = load_run_world(opt.scene, opt.mesh, surfaces, scene_name);
   if (opt.vicinity) world.settings.vicinity = kVicinityNames.at(*opt.vicinity);
   if (opt.integrator) world.settings.integrator = kIntegratorNames.at(*opt.integrator);
   if (opt.dt) world.settings.dt = *opt.dt == "auto" ? 0.0 : std::stod(*opt.dt);
+  if (session) {  // a keyboard session (session_cli.cpp): one stepper thread unless told
+    return command_session(std::move(world), *session, false, threads_given ? opt.threads : 1,
+                           opt.duration, opt.state_out);
+  }
 
   Stepper stepper(opt.threads, kScheduleNames.at(opt.schedule));
   const double dt = stepper.time_step(world);
@@ -393,6 +398,12 @@ int run_cli(int argc, char** argv) {
 
   BenchCommand bench(app);  // `sculpt bench`: the paper's timing experiment (bench.cpp)
 
+  // Sessions (session_cli.cpp): bare `sculpt` opens the window on the
+  // default scene; `run` takes --script/--record/--window/--ratio/--headless.
+  SessionCli top_session, run_session_cli;
+  add_session_options(app, top_session, true);
+  add_session_options(*run_cmd, run_session_cli, false);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -404,7 +415,13 @@ int run_cli(int argc, char** argv) {
     if (*pairs_cmd) return command_pairs(pairs);
     if (*render_cmd) return command_render(render);
     if (bench.selected()) return bench.run();
-    return command_run(run);  // `sculpt run`, or no command at all
+    if (!*run_cmd) {
+      return command_session(load_default_scene(), top_session, true, 1, std::nullopt, std::string());
+    }
+    if (session_requested(run_session_cli)) {
+      return command_run(run, &run_session_cli, run_cmd->count("--threads") > 0);
+    }
+    return command_run(run);  // `sculpt run`
   } catch (const InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;

@@ -1,0 +1,40 @@
+// Command-line options of sessions: `sculpt` with no command (the window on
+// the default scene) and `sculpt run SCENE --script/--record/--window/--ratio`.
+#pragma once
+
+#include <sculpt/world.h>
+
+#include <optional>
+#include <string>
+
+namespace CLI {
+class App;
+}
+
+namespace sculpt {
+
+/// Session options as given on the command line.
+struct SessionCli {
+  std::string script;                ///< --script KEYS.txt
+  std::string record;                ///< --record KEYS.txt
+  std::string shots = "sculpt-shot"; ///< --shots PREFIX (P writes PREFIX-NNN.png)
+  std::optional<double> ratio;       ///< --ratio R
+  bool headless = false;             ///< --headless
+  bool window = false;               ///< --window
+  std::string size = "1280x720";     ///< --window-size WxH
+  bool quiet = false;                ///< --quiet
+};
+
+/// Adds the session options to `cmd`; `top_level` for the bare `sculpt` (a window by default).
+void add_session_options(CLI::App& cmd, SessionCli& options, bool top_level);
+
+/// True when a `run` command asked for a session (script, record, window, ratio, headless).
+bool session_requested(const SessionCli& options);
+
+/// Runs the session; `window_default`: open a window unless --headless.
+/// threads: stepper workers; duration: simulated seconds (none: the script's
+/// end, or the scene's duration when headless). Returns the exit status.
+int command_session(World world, const SessionCli& options, bool window_default, int threads,
+                    std::optional<double> duration, const std::string& state_out);
+
+}  // namespace sculpt

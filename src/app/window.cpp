@@ -1,0 +1,174 @@
+// The SDL2 window (src/app/window.h). The only file that sees SDL.
+#include "window.h"
+
+#include <SDL.h>
+
+#include <atomic>
+
+namespace sculpt {
+namespace {
+
+std::atomic<bool> g_open{false};
+
+// SDL keycodes of the session keys; Shift is either Shift key.
+struct KeyCode {
+  SDL_Keycode code;
+  Key key;
+};
+constexpr KeyCode kKeyCodes[] = {
+    {SDLK_1, Key::k1},         {SDLK_2, Key::k2},          {SDLK_3, Key::k3},
+    {SDLK_KP_1, Key::k1},      {SDLK_KP_2, Key::k2},       {SDLK_KP_3, Key::k3},
+    {SDLK_LEFT, Key::kLeft},   {SDLK_RIGHT, Key::kRight},  {SDLK_UP, Key::kUp},
+    {SDLK_DOWN, Key::kDown},   {SDLK_PAGEUP, Key::kPageUp}, {SDLK_PAGEDOWN, Key::kPageDown},
+    {SDLK_LSHIFT, Key::kShift}, {SDLK_RSHIFT, Key::kShift}, {SDLK_r, Key::kR},
+    {SDLK_f, Key::kF},         {SDLK_g, Key::kG},          {SDLK_SPACE, Key::kSpace},
+    {SDLK_p, Key::kP},         {SDLK_h, Key::kH},          {SDLK_ESCAPE, Key::kEscape},
+    {SDLK_a, Key::kA},         {SDLK_d, Key::kD},          {SDLK_w, Key::kW},
+    {SDLK_s, Key::kS},         {SDLK_EQUALS, Key::kPlus},  {SDLK_PLUS, Key::kPlus},
+    {SDLK_KP_PLUS, Key::kPlus}, {SDLK_MINUS, Key::kMinus}, {SDLK_KP_MINUS, Key::kMinus},
+    {SDLK_c, Key::kC},
+};
+
+bool key_of(SDL_Keycode code, Key& key) {
+  for (const KeyCode& k : kKeyCodes) {
+    if (k.code == code) {
+      key = k.key;
+      return true;
+    }
+  }
+  return false;
+}
+
+SDL_Keycode code_of(Key key) {
+  for (const KeyCode& k : kKeyCodes) {
+    if (k.key == key) return k.code;
+  }
+  return SDLK_UNKNOWN;
+}
+
+}  // namespace
+
+struct Window::Impl {
+  SDL_Window* window = nullptr;
+  SDL_Renderer* renderer = nullptr;
+  SDL_Texture* texture = nullptr;
+  int texture_w = 0, texture_h = 0;
+  bool dragging = false;
+};
+
+Window::Window(int width, int height, const std::string& title) : m_impl(std::make_unique<Impl>()) {
+  // No GL context from SDL: it would take OSMesa's place on this thread.
+  SDL_SetHint(SDL_HINT_FRAMEBUFFER_ACCELERATION, "0");
+  SDL_SetHint(SDL_HINT_RENDER_DRIVER, "software");
+  if (SDL_Init(SDL_INIT_VIDEO | SDL_INIT_EVENTS) != 0) {
+    throw WindowError(std::string("cannot start SDL video: ") + SDL_GetError());
+  }
+  m_impl->window = SDL_CreateWindow(title.c_str(), SDL_WINDOWPOS_CENTERED, SDL_WINDOWPOS_CENTERED,
+                                    width, height, SDL_WINDOW_SHOWN | SDL_WINDOW_RESIZABLE);
+  if (!m_impl->window) {
+    const std::string why = SDL_GetError();
+    SDL_Quit();
+    throw WindowError("cannot open a window: " + why);
+  }
+  m_impl->renderer = SDL_CreateRenderer(m_impl->window, -1, SDL_RENDERER_SOFTWARE);
+  if (!m_impl->renderer) {
+    const std::string why = SDL_GetError();
+    SDL_DestroyWindow(m_impl->window);
+    SDL_Quit();
+    throw WindowError("cannot make an SDL software renderer: " + why);
+  }
+  g_open = true;
+}
+
+Window::~Window() {
+  g_open = false;
+  if (m_impl->texture) SDL_DestroyTexture(m_impl->texture);
+  if (m_impl->renderer) SDL_DestroyRenderer(m_impl->renderer);
+  if (m_impl->window) SDL_DestroyWindow(m_impl->window);
+  SDL_Quit();
+}
+
+void Window::poll(std::vector<WindowEvent>& out) {
+  SDL_Event e;
+  while (SDL_PollEvent(&e)) {
+    WindowEvent w;
+    switch (e.type) {
+      case SDL_QUIT:
+        w.type = WindowEvent::Type::kQuit;
+        out.push_back(w);
+        break;
+      case SDL_KEYDOWN:
+      case SDL_KEYUP:
+        if (e.key.repeat) break;
+        if (!key_of(e.key.keysym.sym, w.key)) break;
+        w.type = WindowEvent::Type::kKey;
+        w.down = e.type == SDL_KEYDOWN;
+        out.push_back(w);
+        break;
+      case SDL_MOUSEBUTTONDOWN:
+        if (e.button.button == SDL_BUTTON_LEFT) m_impl->dragging = true;
+        break;
+      case SDL_MOUSEBUTTONUP:
+        if (e.button.button == SDL_BUTTON_LEFT) m_impl->dragging = false;
+        break;
+      case SDL_MOUSEMOTION:
+        if (!m_impl->dragging) break;
+        w.type = WindowEvent::Type::kDrag;
+        w.dx = e.motion.xrel;
+        w.dy = e.motion.yrel;
+        out.push_back(w);
+        break;
+      case SDL_MOUSEWHEEL:
+        w.type = WindowEvent::Type::kWheel;
+        w.dx = e.wheel.direction == SDL_MOUSEWHEEL_FLIPPED ? -e.wheel.y : e.wheel.y;
+        out.push_back(w);
+        break;
+      case SDL_WINDOWEVENT:
+        if (e.window.event == SDL_WINDOWEVENT_SIZE_CHANGED) {
+          w.type = WindowEvent::Type::kResize;
+          w.width = e.window.data1;
+          w.height = e.window.data2;
+          out.push_back(w);
+        }
+        break;
+      default:
+        break;
+    }
+  }
+}
+
+void Window::present(const Image& image) {
+  Impl& m = *m_impl;
+  if (!m.texture || m.texture_w != image.width || m.texture_h != image.height) {
+    if (m.texture) SDL_DestroyTexture(m.texture);
+    // RGBA32 is R, G, B, A in memory on either endianness: GL_RGBA bytes.
+    m.texture = SDL_CreateTexture(m.renderer, SDL_PIXELFORMAT_RGBA32, SDL_TEXTUREACCESS_STREAMING,
+                                  image.width, image.height);
+    m.texture_w = image.width;
+    m.texture_h = image.height;
+    if (!m.texture) return;
+  }
+  SDL_UpdateTexture(m.texture, nullptr, image.rgba.data(), image.width * 4);
+  SDL_RenderClear(m.renderer);
+  SDL_RenderCopy(m.renderer, m.texture, nullptr, nullptr);
+  SDL_RenderPresent(m.renderer);
+}
+
+std::string Window::driver() const {
+  const char* d = SDL_GetCurrentVideoDriver();
+  return d ? d : "?";
+}
+
+bool Window::inject_key(Key key, bool down) {
+  if (!g_open) return false;
+  SDL_Event e{};
+  e.type = down ? SDL_KEYDOWN : SDL_KEYUP;
+  e.key.state = down ? SDL_PRESSED : SDL_RELEASED;
+  e.key.keysym.sym = code_of(key);
+  e.key.keysym.scancode = SDL_GetScancodeFromKey(e.key.keysym.sym);
+  return SDL_PushEvent(&e) == 1;
+}
+
+bool Window::is_open() { return g_open; }
+
+}  // namespace sculpt

@@ -1,0 +1,65 @@
+// The SDL2 window of a live session: shows RGBA frames and turns keyboard and
+// mouse input into session events. window.cpp is the only file that sees SDL.
+//
+// SDL and OSMesa share Mesa's per-thread current GL context: an SDL GL
+// context would capture the renderer's calls (black frames, no error). The
+// window therefore uses SDL's software renderer with framebuffer
+// acceleration off, so SDL makes no GL context, and streams each frame into
+// an RGBA32 texture (docs/sessions.md).
+#pragma once
+
+#include <sculpt/image.h>
+#include <sculpt/key_script.h>
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace sculpt {
+
+/// No window could be opened (no display, no video driver); what() says why.
+class WindowError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// An input event of the window.
+struct WindowEvent {
+  enum class Type { kKey, kDrag, kWheel, kQuit, kResize };
+  Type type = Type::kQuit;
+  Key key = Key::k1;   ///< kKey: which key
+  bool down = true;    ///< kKey: pressed (true) or released
+  double dx = 0.0;     ///< kDrag: pixels right; kWheel: clicks (> 0 away from the user)
+  double dy = 0.0;     ///< kDrag: pixels down
+  int width = 0;       ///< kResize: new size, pixels
+  int height = 0;
+};
+
+/// A window with a streaming texture the size of the frames.
+class Window {
+ public:
+  /// Opens a width x height window; throws WindowError.
+  Window(int width, int height, const std::string& title);
+  ~Window();
+  Window(const Window&) = delete;
+  Window& operator=(const Window&) = delete;
+
+  /// Appends the pending input events to `out` (key repeats are dropped).
+  void poll(std::vector<WindowEvent>& out);
+  /// Shows `image` (any size: it is scaled to the window).
+  void present(const Image& image);
+  /// The SDL video driver in use ("x11", "offscreen", ...).
+  std::string driver() const;
+  /// Queues a key event as if typed into the window (SDL_PushEvent; any
+  /// thread, once a window is open). Returns false when SDL refused it.
+  static bool inject_key(Key key, bool down);
+  /// True while a Window is open (for injectors waiting for it).
+  static bool is_open();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> m_impl;
+};
+
+}  // namespace sculpt

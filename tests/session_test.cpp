@@ -1,0 +1,232 @@
+// Sessions without a window: the manipulators on scripted keys (bending,
+// clamping until the bar severs, adhesion, re-normalization), record then
+// replay, the key script format and its errors, the frame clock.
+#include "check.h"
+
+#include <sculpt/key_script.h>
+#include <sculpt/manipulator.h>
+#include <sculpt/scene.h>
+
+#include "session.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <numeric>
+#include <sstream>
+#include <string>
+
+using namespace sculpt;
+
+namespace {
+
+const std::string kDemos = std::string(SCULPT_SOURCE_DIR) + "/assets/demos/";
+
+World play(World world, const std::string& keys, const std::string& record = "") {
+  SessionOptions o;
+  o.window = false;
+  o.ratio = 0.0;
+  o.threads = 2;
+  o.quiet = true;
+  o.script = read_key_script(keys);
+  o.record_path = record;
+  o.shot_prefix = "session_test_shot";
+  // No P during tests: strip it by playing the script's other events only.
+  std::vector<KeyEvent> kept;
+  for (const KeyEvent& e : o.script->events)
+    if (e.key != Key::kP) kept.push_back(e);
+  o.script->events = kept;
+  World out;
+  CHECK(run_session(std::move(world), o, &out) == 0);
+  return out;
+}
+
+// Sizes of the connected components over non-fixed objects, largest first.
+std::vector<std::size_t> component_sizes(const World& w) {
+  const Index n = w.objects.size();
+  std::vector<Index> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  const auto find = [&](Index i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  for (Index c = 0; c < w.connections.size(); ++c) {
+    const Index a = w.connections.a[c], b = w.connections.b[c];
+    if (w.objects.fixed[a] || w.objects.fixed[b]) continue;
+    parent[find(a)] = find(b);
+  }
+  std::vector<std::size_t> size(n, 0);
+  for (Index i = 0; i < n; ++i)
+    if (!w.objects.fixed[i]) ++size[find(i)];
+  std::vector<std::size_t> out;
+  for (std::size_t s : size)
+    if (s) out.push_back(s);
+  std::sort(out.rbegin(), out.rend());
+  return out;
+}
+
+// The bar of the default and cut scenes: objects 0..424, 17 along x.
+double mean_z_of_layer(const World& w, int x) {
+  double z = 0;
+  for (int i = x; i < 425; i += 17) z += w.objects.position[static_cast<std::size_t>(i)].z();
+  return z / 25.0;
+}
+
+void test_manipulators_found_and_kinematic() {
+  World w = load_default_scene();
+  std::vector<Manipulator> m = find_manipulators(w);
+  CHECK(m.size() == 3);
+  CHECK(m[0].name() == "manipulator-1" && m[2].name() == "manipulator-3");
+  CHECK(m[1].members().size() == 27);
+  const Vec3 before = w.objects.position[m[1].members()[0]];
+  m[1].set_velocity(w, Vec3(0.1, 0, 0));
+  Stepper s(1);
+  for (int i = 0; i < 100; ++i) s.step(w);
+  const Vec3 moved = w.objects.position[m[1].members()[0]] - before;
+  CHECK_NEAR(moved.x(), 0.1 * w.time, 1e-12);
+  CHECK_NEAR(moved.y(), 0.0, 1e-15);
+}
+
+void test_fix_and_free_inside() {
+  World w = load_default_scene();
+  std::vector<Manipulator> m = find_manipulators(w);
+  // Manipulator 3 sits under the middle of the bar; raised 2.5 cm, its box
+  // (grown by one diameter) reaches the bar's bottom layer.
+  for (Index i : m[2].members()) w.objects.position[i].z() += 0.025;
+  const Index fixed = m[2].toggle_fix(w);
+  CHECK(fixed > 0);
+  for (Index i : m[2].held()) CHECK(w.objects.fixed[i] && w.objects.group[i] == kNoGroup);
+  CHECK(m[2].toggle_fix(w) == fixed);
+  CHECK(m[2].held().empty());
+  for (Index i = 0; i < 425; ++i)
+    if (i % 17 != 0) CHECK(!w.objects.fixed[i]);
+}
+
+void test_scripted_bending() {
+  const World start = load_default_scene();
+  const World w = play(start, kDemos + "bend.keys");
+  const double length = 0.17;
+  const double free_end = mean_z_of_layer(start, 16) - mean_z_of_layer(w, 16);
+  std::printf("bending: free end down %.4f m (%.0f%% of the bar)\n", free_end, 100 * free_end / length);
+  CHECK(free_end > 0.15 * length);
+  for (int i = 0; i < 425; i += 17) {  // the fixed end (x layer 0) has not moved
+    CHECK((w.objects.position[static_cast<std::size_t>(i)] - start.objects.position[static_cast<std::size_t>(i)]).norm() == 0.0);
+  }
+}
+
+void test_scripted_clamping_severs() {
+  const World start = load_scene_file(kDemos + "cut.toml");
+  CHECK(count_components(start) == 1);
+  const World w = play(start, kDemos + "cut.keys");
+  const std::vector<std::size_t> sizes = component_sizes(w);
+  std::printf("clamping: %zu components, largest %zu and %zu objects\n", sizes.size(), sizes[0],
+              sizes.size() > 1 ? sizes[1] : 0);
+  CHECK(sizes.size() >= 2);
+  // Two real pieces, not a crumb knocked off: each holds a fifth of the bar.
+  CHECK(sizes.size() >= 2 && sizes[1] >= 80);
+}
+
+void test_scripted_adhesion() {
+  const World start = load_scene_file(kDemos + "adhesion.toml");
+  CHECK(count_components(start) == 2);
+  const World w = play(start, kDemos + "adhesion.keys");
+  CHECK(count_components(w) == 1);
+  // The blocks withdrew: no contact left with them.
+  std::vector<Manipulator> m = find_manipulators(const_cast<World&>(w));
+  for (Index c = 0; c < w.connections.size(); ++c) {
+    CHECK(w.objects.group[w.connections.a[c]] == kNoGroup || w.objects.group[w.connections.b[c]] == kNoGroup ||
+          w.objects.group[w.connections.a[c]] == w.objects.group[w.connections.b[c]]);
+  }
+}
+
+void test_renormalize_keeps_the_bend() {
+  const World start = load_default_scene();
+  const World with_r = play(start, kDemos + "renormalize.keys");
+  // The same session without R.
+  std::ifstream in(kDemos + "renormalize.keys");
+  std::stringstream text;
+  std::string line;
+  while (std::getline(in, line))
+    if (line.find(" r ") == std::string::npos) text << line << "\n";
+  std::ofstream("session_no_r.keys") << text.str();
+  const World without_r = play(start, "session_no_r.keys");
+  const double kept = mean_z_of_layer(start, 16) - mean_z_of_layer(with_r, 16);
+  const double back = mean_z_of_layer(start, 16) - mean_z_of_layer(without_r, 16);
+  std::printf("re-normalized bar: free end down %.4f m, without R %.4f m\n", kept, back);
+  CHECK(kept > 0.03);
+  CHECK(kept > 2.0 * back);
+}
+
+void test_record_then_replay() {
+  const World start = load_default_scene();
+  const World first = play(start, kDemos + "bend.keys", "session_record.keys");
+  const KeyScript rec = read_key_script("session_record.keys");
+  CHECK(rec.end.has_value());
+  CHECK(rec.events.size() == 6);  // 8 script lines less the two P lines
+  const World again = play(start, "session_record.keys");
+  CHECK(state_hash(again) == state_hash(first));
+  CHECK(again.step_count == first.step_count);
+}
+
+void test_script_errors() {
+  const auto error_of = [](const std::string& text) {
+    try {
+      parse_key_script(text, "k.txt");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  CHECK(message_has_all(error_of("0.1 left down\n0.2 jump down\n"), {"k.txt:2:", "unknown key 'jump'"}));
+  CHECK(message_has_all(error_of("# c\n\nabc left down\n"), {"k.txt:3:", "expected a time"}));
+  CHECK(message_has_all(error_of("0.5 left down\n0.4 left up\n"), {"k.txt:2:", "earlier"}));
+  CHECK(message_has_all(error_of("0.5 left sideways\n"), {"k.txt:1:", "'down' or 'up'"}));
+  CHECK(message_has_all(error_of("0.5 left\n"), {"k.txt:1:", "'down' or 'up'"}));
+  CHECK(message_has_all(error_of("-1 left down\n"), {"k.txt:1:", ">= 0"}));
+  CHECK(message_has_all(error_of("nan left down\n"), {"k.txt:1:"}));
+  CHECK(message_has_all(error_of("1 end\n2 left down\n"), {"k.txt:2:", "after the 'end'"}));
+  CHECK(message_has_all(error_of("1 left down extra\n"), {"k.txt:1:", "extra"}));
+  const KeyScript ok = parse_key_script("0 1 down # select\n0.25 pageup down\n0.5 pageup up\n1 end\n", "k");
+  CHECK(ok.events.size() == 3 && ok.end && *ok.end == 1.0);
+  CHECK(ok.events[1].key == Key::kPageUp && ok.events[1].down && !ok.events[2].down);
+  // Lines are written exactly.
+  const KeyEvent e{0.1 + 0.2, Key::kLeft, false};
+  const KeyScript back = parse_key_script(key_script_line(e) + "\n", "k");
+  CHECK(back.events.size() == 1 && back.events[0].time == e.time && back.events[0].key == Key::kLeft);
+  for (int k = 0; k < static_cast<int>(Key::kCount); ++k) {
+    CHECK(key_from_name(key_name(static_cast<Key>(k))) == static_cast<Key>(k));
+  }
+}
+
+void test_frame_clock() {
+  FrameClock c(0.5);
+  c.start(10.0, 2.0);
+  CHECK_NEAR(c.target(12.0), 3.0, 1e-12);
+  c.set_paused(true, 12.0, 2.9);
+  CHECK_NEAR(c.target(20.0), 2.9, 1e-12);
+  c.set_paused(false, 20.0, 2.9);
+  CHECK_NEAR(c.target(21.0), 3.4, 1e-12);
+  CHECK(!c.limit_lag(21.0, 3.3, 0.25));     // 0.1 s behind: within 0.25 s * 0.5
+  CHECK(c.limit_lag(25.0, 3.3, 0.25));      // far behind: the debt is dropped
+  CHECK_NEAR(c.target(25.0), 3.3, 1e-12);
+  RateMeter r;
+  r.add(0.0, 0.0);
+  r.add(0.5, 5.0);
+  r.add(1.0, 5.0);
+  CHECK_NEAR(r.rate(1.0), 10.0, 1e-12);
+}
+
+}  // namespace
+
+int main() {
+  RUN_TEST(test_manipulators_found_and_kinematic);
+  RUN_TEST(test_fix_and_free_inside);
+  RUN_TEST(test_script_errors);
+  RUN_TEST(test_frame_clock);
+  RUN_TEST(test_scripted_bending);
+  RUN_TEST(test_scripted_clamping_severs);
+  RUN_TEST(test_scripted_adhesion);
+  RUN_TEST(test_renormalize_keeps_the_bend);
+  RUN_TEST(test_record_then_replay);
+  return check_exit_code();
+}
