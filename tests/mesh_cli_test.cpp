@@ -103,11 +103,51 @@ void bad_input_is_refused() {
   CHECK(message_has_all(r.out, {"cli_truncated.state", "truncated"}));
 }
 
+void scene_imports() {
+  test_meshes::write_obj(test_meshes::box(Vec3(0, 0, 0), Vec3(0.1, 0.03, 0.03), 3), "import_bar.obj");
+  test_meshes::write_text("import_scene.toml", R"([world]
+gravity = [0.0, 0.0, -9.81]
+
+[[material]]
+name = "clay"
+stiffness = 5000.0
+bond_damping = 0.3
+tolerance = 4.0
+
+[[block]]
+material = "clay"
+counts = [3, 3, 3]
+spacing = 0.01
+radius = 0.0055
+center = [0.0, 0.0, -0.2]
+fixed = true
+
+[[import]]
+file = "import_bar.obj"
+material = "clay"
+spacing = 0.01
+center = [0.0, 0.0, 0.1]
+fixed_faces = ["-x"]
+)");
+  Result r = run("run import_scene.toml --steps 20 --threads 1 --export import_out.obj");
+  CHECK(r.status == 0);
+  CHECK(message_has_all(r.out, {"objects: 117 (81 free, 36 fixed)", "surface written to import_out.obj"}));
+  test_meshes::write_text("import_missing.toml", "[[material]]\nname = \"clay\"\n\n[[import]]\nfile = \"nowhere.stl\"\n");
+  r = run("run import_missing.toml --steps 1");
+  CHECK(r.status == 1);
+  CHECK(message_has_all(r.out, {"import_missing.toml:5:", "import[0].file", "nowhere.stl", "cannot open"}));
+  test_meshes::write_text("import_typo.toml", "[[material]]\nname = \"clay\"\n\n[[import]]\nfile = \"import_bar.obj\"\nspaceing = 0.01\n");
+  r = run("run import_typo.toml --steps 1");
+  CHECK(r.status == 1);
+  CHECK(message_has_all(r.out, {"import_typo.toml:6:", "spaceing", "did you mean \"spacing\""}));
+}
+
 }  // namespace
 
 int main() {
   RUN_TEST(mesh_runs_and_exports);
   RUN_TEST(save_load_continue_matches);
   RUN_TEST(bad_input_is_refused);
+  RUN_TEST(scene_imports);
   return check_exit_code();
 }

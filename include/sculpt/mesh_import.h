@@ -34,7 +34,7 @@ bool is_mesh_file(const std::string& path);
 struct MeshMaterialOptions {
   MeshPlacement placement;       ///< scale (or size) and centre
   MeshFillOptions fill;          ///< spacing or object count, material, fixed boxes
-  std::string fix_side;          ///< "x-", "x+", "y-", "y+", "z-", "z+": fix the first lattice layer there; empty: none
+  std::string fix_side;          ///< sides whose first lattice layer is fixed: "x-", "x+", ... "z+", comma-separated; empty: none
 };
 
 /// Imports `path`, places it, fills it into `world` (whose materials must

@@ -10,8 +10,11 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace sculpt {
+
+struct Surface;
 
 /// A scene, a sphere list or a state file that could not be read; what() is
 /// a complete message such as "bar.toml:12:3: block[0].counts: expected ...".
@@ -22,6 +25,10 @@ class InputError : public std::runtime_error {
 
 /// Reads the scene file at `path`. Throws InputError.
 World load_scene_file(const std::string& path);
+
+/// Reads the scene file at `path`; the bound surfaces of its [[import]]
+/// meshes are appended to `surfaces`. Throws InputError.
+World load_scene_file(const std::string& path, std::vector<Surface>& surfaces);
 
 /// Reads a scene from `text`; `source` names it in messages. Throws InputError.
 World load_scene_text(std::string_view text, const std::string& source);

@@ -69,7 +69,7 @@ World load_run_world(const std::string& scene, const MeshCliOptions& o, std::vec
   if (mesh.empty() && !scene.empty() && is_mesh_file(scene)) mesh = scene;
   if (mesh.empty()) {
     name = scene.empty() ? "<default scene>" : scene;
-    return scene.empty() ? load_default_scene() : load_scene_file(scene);
+    return scene.empty() ? load_default_scene() : load_scene_file(scene, surfaces);  // with its [[import]]s
   }
   if (!o.mesh.empty() && !scene.empty()) throw InputError("--mesh " + o.mesh + " and the scene " + scene + ": give one");
   MeshMaterialOptions mo;

@@ -232,10 +232,18 @@ Surface add_mesh_material(World& world, const std::string& path, const MeshMater
   } catch (const MeshError& e) {
     throw InputError("mesh file '" + path + "': " + e.what());
   }
-  if (!options.fix_side.empty()) {
-    const int axis = options.fix_side[0] - 'x';
-    const bool max_side = options.fix_side.size() > 1 && options.fix_side[1] == '+';
-    if (axis < 0 || axis > 2) throw InputError("fix side '" + options.fix_side + "': expected x-, x+, y-, y+, z- or z+");
+  // Sides to fix: "x-", "z+", ... separated by commas.
+  std::size_t from = 0;
+  while (from < options.fix_side.size()) {
+    std::size_t to = options.fix_side.find(',', from);
+    if (to == std::string::npos) to = options.fix_side.size();
+    const std::string side = options.fix_side.substr(from, to - from);
+    from = to + 1;
+    if (side.size() != 2 || side[0] < 'x' || side[0] > 'z' || (side[1] != '-' && side[1] != '+')) {
+      throw InputError("fix side '" + side + "': expected x-, x+, y-, y+, z- or z+");
+    }
+    const int axis = side[0] - 'x';
+    const bool max_side = side[1] == '+';
     double extreme = max_side ? -INFINITY : INFINITY;
     for (Index i = fill.first; i < fill.first + fill.count; ++i) {
       const double c = world.objects.position[i][axis];
@@ -247,7 +255,9 @@ Surface add_mesh_material(World& world, const std::string& path, const MeshMater
       }
     }
   }
-  return bind_surface(world, mesh, fill);
+  Surface surface = bind_surface(world, mesh, fill);
+  surface.color = world.materials[options.fill.material].color;
+  return surface;
 }
 
 World world_from_mesh(const std::string& path, const MeshMaterialOptions& options, Surface& surface) {

@@ -10,6 +10,7 @@
 // expected, what was found".
 #include <sculpt/lattice.h>
 #include <sculpt/scene.h>
+#include <sculpt/mesh_import.h>
 
 #include "text_file.h"
 
@@ -37,7 +38,7 @@ constexpr long long kMaxSceneObjects = 20'000'000;
 /// Largest accepted world.leaf_size.
 constexpr long long kMaxLeafSize = 1'000'000;
 
-constexpr std::string_view kTopKeys[] = {"world", "material", "block", "object", "connection"};
+constexpr std::string_view kTopKeys[] = {"world", "material", "block", "object", "connection", "import"};
 constexpr std::string_view kWorldKeys[] = {"dt",       "dt_safety", "integrator",   "gravity",
                                            "duration", "vicinity",  "leaf_size",    "slip_velocity"};
 constexpr std::string_view kMaterialKeys[] = {"name",     "density",   "stiffness", "bond_damping",
@@ -47,6 +48,9 @@ constexpr std::string_view kBlockKeys[] = {"name",     "material",    "counts", 
                                            "fixed",    "fixed_faces", "fixed_boxes", "connect",
                                            "group"};
 constexpr std::string_view kBoxKeys[] = {"min", "max"};
+constexpr std::string_view kImportKeys[] = {"file",    "material", "size",        "scale",    "center",
+                                            "spacing", "objects",  "fixed_faces", "fixed_boxes", "velocity",
+                                            "group"};
 constexpr std::string_view kObjectKeys[] = {"position", "velocity", "mass",  "radius",
                                             "material", "fixed",    "group"};
 constexpr std::string_view kConnectionKeys[] = {"a",         "b",       "rest_length", "stiffness",
@@ -193,6 +197,7 @@ std::string section_of(std::string_view key) {
   if (has(kMaterialKeys)) return "[[material]]";
   if (has(kObjectKeys)) return "[[object]]";
   if (has(kConnectionKeys)) return "[[connection]]";
+  if (has(kImportKeys)) return "[[import]]";
   return {};
 }
 
@@ -221,9 +226,18 @@ struct ConnectionEntry {
   double rest = 0.0, stiffness = 0.0, damping = 0.0, friction = 0.0, tolerance = 0.0;
 };
 
+/// An [[import]] (a mesh file filled with material) as read from the file.
+struct ImportEntry {
+  std::string file;           // as resolved against the scene's directory
+  std::string path;           // "import[i]"
+  toml::source_region where;  // of the file key, for messages
+  MeshMaterialOptions options;
+};
+
 class SceneReader {
  public:
-  explicit SceneReader(std::string source) : source_(std::move(source)) {}
+  explicit SceneReader(std::string source, std::vector<Surface>* surfaces = nullptr)
+      : source_(std::move(source)), surfaces_(surfaces) {}
 
   World read(std::string_view text) {
     toml::table root;
@@ -249,7 +263,11 @@ class SceneReader {
     for (std::size_t i = 0; i < connections.size(); ++i) {
       read_connection(*connections[i], indexed("connection", i));
     }
-    if (total_objects_ == 0) fail_whole("scene has no objects; add a [[block]] or an [[object]]");
+    const auto imports = table_array(root, "import");
+    for (std::size_t i = 0; i < imports.size(); ++i) read_import(*imports[i], indexed("import", i));
+    if (total_objects_ == 0 && imports_.empty()) {
+      fail_whole("scene has no objects; add a [[block]], an [[object]] or an [[import]]");
+    }
     return build();
   }
 
@@ -727,6 +745,46 @@ class SceneReader {
     connections_.push_back(c);
   }
 
+  void read_import(const toml::table& t, const std::string& path) {
+    check_keys(t, path, kImportKeys);
+    ImportEntry e;
+    e.path = path;
+    const toml::node& file = require(t, "file", path, "the path of a mesh file (relative to the scene)");
+    e.file = string(file, path + ".file");
+    e.where = file.source();
+    if (e.file.empty()) fail(file, path + ".file", "expected the path of a mesh file, got an empty string");
+    if (e.file.front() != '/') {
+      const std::size_t slash = source_.find_last_of('/');
+      if (slash != std::string::npos) e.file = source_.substr(0, slash + 1) + e.file;
+    }
+    MeshMaterialOptions& o = e.options;
+    o.fill.material = material(t, path);
+    if (const toml::node* v = t.get("size")) o.placement.size = number(*v, path + ".size", Range::kPositive, "m");
+    if (const toml::node* v = t.get("scale")) {
+      if (t.get("size") != nullptr) fail(*v, path + ".scale", "give size or scale, not both");
+      o.placement.scale = number(*v, path + ".scale", Range::kPositive);
+    }
+    if (const toml::node* v = t.get("center")) o.placement.center = vec3(*v, path + ".center", "m");
+    if (const toml::node* v = t.get("spacing")) o.fill.spacing = number(*v, path + ".spacing", Range::kPositive, "m");
+    if (const toml::node* v = t.get("objects")) {
+      if (t.get("spacing") != nullptr) fail(*v, path + ".objects", "give spacing or objects, not both");
+      o.fill.target_objects = integer(*v, path + ".objects", 1, kMaxBlockObjects,
+                                      "a positive integer (at most " + std::to_string(kMaxBlockObjects) + ")");
+    }
+    o.fill.max_objects = kMaxBlockObjects;
+    if (const toml::node* v = t.get("fixed_faces")) {
+      const std::uint8_t bits = faces(*v, path + ".fixed_faces");
+      constexpr const char* kSides[] = {"x-", "x+", "y-", "y+", "z-", "z+"};
+      for (int k = 0; k < 6; ++k) {
+        if (bits & (1u << k)) o.fix_side += (o.fix_side.empty() ? "" : ",") + std::string(kSides[k]);
+      }
+    }
+    if (const toml::node* v = t.get("fixed_boxes")) o.fill.fixed_boxes = boxes(*v, path + ".fixed_boxes");
+    if (const toml::node* v = t.get("velocity")) o.fill.velocity = vec3(*v, path + ".velocity", "m/s");
+    if (const toml::node* v = t.get("group")) o.fill.group = group(*v, path + ".group");
+    imports_.push_back(std::move(e));
+  }
+
   // ---- building ---------------------------------------------------------
 
   World build() {
@@ -748,6 +806,16 @@ class SceneReader {
                              c.has_friction ? c.friction : p.friction,
                              c.has_tolerance ? c.tolerance : p.tolerance, ConnectionKind::kExplicit);
     }
+    // Imports last, so [[connection]] indices still count [[object]]s from the first one.
+    for (const ImportEntry& e : imports_) {
+      Surface surface;
+      try {
+        surface = add_mesh_material(world_, e.file, e.options);
+      } catch (const InputError& err) {
+        fail(e.where, e.path + ".file", err.what());
+      }
+      if (surfaces_ != nullptr) surfaces_->push_back(std::move(surface));
+    }
     return std::move(world_);
   }
 
@@ -756,6 +824,8 @@ class SceneReader {
   std::vector<BlockEntry> blocks_;
   std::vector<ObjectEntry> objects_;
   std::vector<ConnectionEntry> connections_;
+  std::vector<ImportEntry> imports_;
+  std::vector<Surface>* surfaces_ = nullptr;  // where the imports' surfaces go, or null
   std::map<std::pair<Index, Index>, std::size_t> pairs_;
   long long total_objects_ = 0;
 };
@@ -768,6 +838,10 @@ World load_scene_text(std::string_view text, const std::string& source) {
 
 World load_scene_file(const std::string& path) {
   return load_scene_text(read_text_file(path, "scene file"), path);
+}
+
+World load_scene_file(const std::string& path, std::vector<Surface>& surfaces) {
+  return SceneReader(path, &surfaces).read(read_text_file(path, "scene file"));
 }
 
 World load_default_scene() { return load_scene_text(default_scene_text(), "<default scene>"); }
