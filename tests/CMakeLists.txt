@@ -54,3 +54,8 @@ target_compile_definitions(session_test PRIVATE SCULPT_SOURCE_DIR="${PROJECT_SOU
 # The window: keys injected into a live SDL session (Xvfb or SDL's offscreen driver); 77 without one.
 sculpt_add_test(window_test)
 target_link_libraries(window_test PRIVATE sculpt_session)
+
+# Sessions on the command line: scripts, records, bad script lines.
+sculpt_add_test(session_cli_test)
+target_compile_definitions(session_cli_test PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>")
+add_dependencies(session_cli_test sculpt)
