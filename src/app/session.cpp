@@ -204,7 +204,7 @@ const Image& View::render(const SessionFrame& f, double update_hz) {
     m_fitted = true;
   }
   // The selected manipulator in yellow; each manipulator's felt force as an
-  // arrow from its centre (1 cm per newton, at most 20 cm).
+  // arrow from its centre.
   char line[200];
   std::vector<std::string> lines;
   if (f.ratio_target > 0.0) {
@@ -253,9 +253,9 @@ const Image& View::render(const SessionFrame& f, double update_hz) {
     const std::size_t m = static_cast<std::size_t>(std::find(sorted.begin(), sorted.end(), name) - sorted.begin());
     if (static_cast<int>(m) == f.selected) box.color = Eigen::Vector3f(0.95f, 0.8f, 0.2f);
     if (m < f.forces.size()) {
-      const Vec3 d = f.forces[m] * 0.01;
+      const Vec3 d = f.forces[m] * 0.002;  // 2 mm per newton, at most 6 cm
       const double len = d.norm();
-      const Vec3 arrow = len > 0.2 ? Vec3(d * (0.2 / len)) : d;
+      const Vec3 arrow = len > 0.06 ? Vec3(d * (0.06 / len)) : d;
       if (len > 1e-4) {
         const Eigen::Vector3f a = box.center;
         const Eigen::Vector3f b = a + arrow.cast<float>();
@@ -334,6 +334,12 @@ class LiveSession {
   // Headless view (P in a headless session renders on the simulation thread).
   std::unique_ptr<View> m_headless_view;
   int m_shots = 0;
+  // Window statistics, written by the window thread, read after it ends.
+  long long m_frames_drawn = 0;
+  long long m_updates_shown = 0;
+  double m_frame_seconds = 0.0;
+  double m_window_start = 0.0, m_window_end = 0.0;
+  std::vector<double> m_frame_times;
 };
 
 void LiveSession::deliver(KeyEvent e) {
@@ -483,6 +489,7 @@ void LiveSession::window_loop(Window& window) {
   bool shot_pending = false;
   bool have_frame = false;
   const double period = 1.0 / std::max(1.0, m_options.max_frames_per_second);
+  m_window_start = wall();
   while (!m_quit) {
     const double t0 = wall();
     events.clear();
@@ -526,10 +533,14 @@ void LiveSession::window_loop(Window& window) {
       if (front.serial != shown_serial) {
         updates.add(wall(), 1.0);
         shown_serial = front.serial;
+        ++m_updates_shown;
       }
       try {
+        const double f0 = wall();
         const Image& image = view.render(front, updates.rate(wall()));
         window.present(image);
+        m_frame_times.push_back(wall() - f0);
+        ++m_frames_drawn;
         if (shot_pending) save_shot(image);
         shot_pending = false;
       } catch (const RenderError& e) {
@@ -541,6 +552,7 @@ void LiveSession::window_loop(Window& window) {
     const double spent = wall() - t0;
     if (spent < period) std::this_thread::sleep_for(std::chrono::duration<double>(period - spent));
   }
+  m_window_end = wall();
 }
 
 int LiveSession::finish(int status) {
@@ -566,6 +578,14 @@ int LiveSession::finish(int status) {
     std::printf("wall time: %.6g s\n", real);
     std::printf("ratio simulated/real: %.6g\n", real > 0 ? w.time / real : 0.0);
     std::printf("key events applied: %zu\n", m_log.size());
+    if (m_frames_drawn > 0) {
+      const double span = m_window_end - m_window_start;
+      std::vector<double> t = m_frame_times;
+      std::sort(t.begin(), t.end());
+      std::printf("frames drawn: %lld (%.1f a second; median frame %.1f ms)  updates shown: %.1f a second\n",
+                  m_frames_drawn, span > 0 ? m_frames_drawn / span : 0.0, 1e3 * t[t.size() / 2],
+                  span > 0 ? m_updates_shown / span : 0.0);
+    }
     for (std::size_t m = 0; m < m_core.manipulators().size(); ++m) {
       const Manipulator& man = m_core.manipulators()[m];
       const Vec3 p = man.box(w).min + 0.5 * (man.box(w).max - man.box(w).min);

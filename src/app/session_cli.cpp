@@ -41,7 +41,7 @@ int command_session(World world, const SessionCli& o, bool window_default, int t
                     std::optional<double> duration, const std::string& state_out) {
   SessionOptions s;
   s.window = (window_default || o.window) && !o.headless;
-  s.ratio = o.ratio ? *o.ratio : (s.window ? 1.0 : 0.0);
+  s.ratio = o.ratio ? *o.ratio : (s.window || window_default ? 1.0 : 0.0);
   s.threads = threads;
   if (!o.script.empty()) {
     s.script = read_key_script(o.script);
