@@ -60,6 +60,7 @@ add_library(sculpt_render STATIC
   src/render/draw_scene.cpp
   src/render/renderer.cpp
   src/render/frame_recorder.cpp
+  src/render/draw_surface.cpp
   src/io/png_file.cpp
 )
 target_include_directories(sculpt_render SYSTEM PRIVATE ${STB_INCLUDE_DIR})

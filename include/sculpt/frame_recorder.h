@@ -18,6 +18,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 namespace sculpt {
 
@@ -46,6 +47,8 @@ class FrameRecorder {
   void record(const World& world, OverlayInfo info);
   /// Waits until every queued frame is on disk; throws InputError on a write failure.
   void finish();
+  /// Meshes drawn in every following frame (the deformed surfaces; draw_surface.h).
+  void set_meshes(std::vector<DrawMesh> meshes) { m_scene.meshes = std::move(meshes); }
   /// Frames recorded so far.
   long long frames() const { return m_frames; }
   /// Path of frame number n in the directory.

@@ -224,6 +224,7 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
       info.steps_per_second = steps_done / info.real_time;
       info.frames_per_second = recorder->frames() / info.real_time;
     }
+    if (!surfaces.empty()) recorder->set_meshes(surface_meshes(world, surfaces));  // mesh_cli.cpp
     recorder->record(world, info);
   };
   if (!opt.frames.empty()) {

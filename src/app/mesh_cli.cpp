@@ -1,6 +1,7 @@
 // `sculpt run` with meshes and state files (mesh_cli.h).
 #include "mesh_cli.h"
 
+#include <sculpt/draw_surface.h>
 #include <sculpt/mesh_export.h>
 #include <sculpt/mesh_import.h>
 #include <sculpt/scene.h>
@@ -111,6 +112,13 @@ void finish_run(const World& world, const MeshCliOptions& o, const std::vector<S
     std::printf("state saved to %s (t = %.6g s, step %llu)\n", o.save.c_str(), world.time,
                 static_cast<unsigned long long>(world.step_count));
   }
+}
+
+std::vector<DrawMesh> surface_meshes(const World& world, const std::vector<Surface>& surfaces) {
+  std::vector<DrawMesh> out(surfaces.size());
+  SurfaceDeformer deformer;
+  for (std::size_t i = 0; i < surfaces.size(); ++i) surface_draw_mesh(world, surfaces[i], deformer, out[i]);
+  return out;
 }
 
 }  // namespace sculpt

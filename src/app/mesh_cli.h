@@ -3,6 +3,7 @@
 // material, the surface and point-cloud export, and save / load of the state.
 #pragma once
 
+#include <sculpt/draw_scene.h>
 #include <sculpt/surface_binding.h>
 #include <sculpt/world.h>
 
@@ -42,5 +43,8 @@ World load_run_world(const std::string& scene, const MeshCliOptions& options,
 /// the point cloud, the state (with `time_step`, the step in use, s).
 void finish_run(const World& world, const MeshCliOptions& options, const std::vector<Surface>& surfaces,
                 double time_step);
+
+/// The deformed surfaces as meshes to draw (frames of `run --frames`).
+std::vector<DrawMesh> surface_meshes(const World& world, const std::vector<Surface>& surfaces);
 
 }  // namespace sculpt
