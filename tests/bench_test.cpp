@@ -20,6 +20,7 @@
 
 #include "bench.h"
 #include "check.h"
+#include "run_command.h"
 
 namespace {
 
@@ -27,32 +28,6 @@ using sculpt::BenchSuite;
 using sculpt::BenchSuiteParams;
 using sculpt::Index;
 using sculpt::World;
-
-struct Result {
-  int status = -1;
-  std::string out;  // stdout and stderr together
-};
-
-Result run(const std::string& args, const std::string& env = "") {
-  const std::string cmd = env + (env.empty() ? "" : " ") + std::string(SCULPT_BINARY) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  char buf[4096];
-  std::size_t got;
-  while ((got = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.out.append(buf, got);
-  const int raw = pclose(pipe);
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
-  return r;
-}
-
-bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
-
-#define CHECK_CONTAINS(text, part)                                                              \
-  do {                                                                                          \
-    CHECK(contains(text, part));                                                                \
-    if (!contains(text, part)) std::fprintf(stderr, "  expected \"%s\" in:\n%s\n", part, (text).c_str()); \
-  } while (0)
 
 std::vector<std::string> read_lines(const std::string& path) {
   std::ifstream in(path);
@@ -283,31 +258,31 @@ void test_brute_force_is_capped() {
 }
 
 void test_bad_command_lines() {
-  Result r = run("bench --aggregates 0");
+  CommandResult r = run_sculpt("bench --aggregates 0");
   CHECK(r.status == 2);
   CHECK_CONTAINS(r.out, "--aggregates");
   CHECK_CONTAINS(r.out, "1 to 1000000 bars, got 0");
-  r = run("bench --aggregates abc");
+  r = run_sculpt("bench --aggregates abc");
   CHECK(r.status == 2);
   CHECK_CONTAINS(r.out, "'abc' is not one");
-  r = run("bench --aggregates 1,,2");
+  r = run_sculpt("bench --aggregates 1,,2");
   CHECK(r.status == 2);
-  r = run("bench --repeats 0");
+  r = run_sculpt("bench --repeats 0");
   CHECK(r.status == 2);
   CHECK_CONTAINS(r.out, "--repeats");
   CHECK_CONTAINS(r.out, "got '0'");
-  r = run("bench --repeats 1");
+  r = run_sculpt("bench --repeats 1");
   CHECK(r.status == 2);
-  r = run("bench --steps 0");
+  r = run_sculpt("bench --steps 0");
   CHECK(r.status == 2);
-  r = run("bench --vicinity octree");
+  r = run_sculpt("bench --vicinity octree");
   CHECK(r.status == 2);
   CHECK_CONTAINS(r.out, "unknown vicinity variant 'octree'");
-  r = run("bench --full --aggregates 2");
+  r = run_sculpt("bench --full --aggregates 2");
   CHECK(r.status == 2);
-  r = run("bench --threads 0");
+  r = run_sculpt("bench --threads 0");
   CHECK(r.status == 2);
-  r = run("bench --help");
+  r = run_sculpt("bench --help");
   CHECK(r.status == 0);
   CHECK_CONTAINS(r.out, "--aggregates");
   CHECK_CONTAINS(r.out, "--full");
@@ -316,7 +291,7 @@ void test_bad_command_lines() {
 void test_tiny_bench_through_the_binary() {
   std::filesystem::remove_all("bench_cli_out");
   const std::string args = "bench --aggregates 1,2 --repeats 2 --steps 2 --warmup 0 --threads 1 --out bench_cli_out";
-  Result r = run(args);
+  CommandResult r = run_sculpt(args);
   CHECK(r.status == 0);
   CHECK_CONTAINS(r.out, "425");
   CHECK_CONTAINS(r.out, "3928");
@@ -332,7 +307,7 @@ void test_tiny_bench_through_the_binary() {
 
   // Without gnuplot the run still succeeds, says so, and writes the CSV and script.
   std::filesystem::remove_all("bench_cli_out");
-  r = run(args, "PATH=/nonexistent");
+  r = run_sculpt(args, "PATH=/nonexistent");
   CHECK(r.status == 0);
   CHECK_CONTAINS(r.out, "gnuplot not found");
   CHECK(std::filesystem::exists("bench_cli_out/bench.csv"));

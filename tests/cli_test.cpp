@@ -1,62 +1,34 @@
 // The command line as a user meets it: exit codes and messages of `sculpt`
 // for good and bad input. SCULPT_BINARY is the path of the built executable.
-#include <sys/wait.h>
-
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <string>
 
 #include "check.h"
+#include "run_command.h"
 
 namespace {
-
-struct Result {
-  int status = -1;
-  std::string out;  // stdout and stderr together
-};
-
-Result run(const std::string& args) {
-  const std::string cmd = std::string(SCULPT_BINARY) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  char buf[4096];
-  std::size_t got;
-  while ((got = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.out.append(buf, got);
-  const int raw = pclose(pipe);
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
-  return r;
-}
-
-bool contains(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
-}
 
 void write_file(const std::string& path, const std::string& text) {
   std::ofstream(path) << text;
 }
 
-#define CHECK_CONTAINS(text, part)                                              \
-  do {                                                                          \
-    CHECK(contains(text, part));                                                \
-    if (!contains(text, part)) std::fprintf(stderr, "  output was:\n%s\n", (text).c_str()); \
-  } while (0)
 
 void test_version_and_help() {
-  Result r = run("--version");
+  CommandResult r = run_sculpt("--version");
   CHECK(r.status == 0);
   CHECK_CONTAINS(r.out, "sculpt ");
-  r = run("run --help");
+  r = run_sculpt("run --help");
   CHECK(r.status == 0);
   CHECK_CONTAINS(r.out, "--steps");
-  r = run("pairs --help");
+  r = run_sculpt("pairs --help");
   CHECK(r.status == 0);
   CHECK_CONTAINS(r.out, "--leaf-size");
 }
 
 void test_run_default_scene() {
-  const Result r = run("run --steps 200 --threads 2 --state-out cli_state.csv");
+  const CommandResult r = run_sculpt("run --steps 200 --threads 2 --state-out cli_state.csv");
   CHECK(r.status == 0);
   CHECK_CONTAINS(r.out, "objects: 587");
   CHECK_CONTAINS(r.out, "steps: 200");
@@ -72,30 +44,30 @@ void test_run_default_scene() {
 }
 
 void test_bad_command_lines() {
-  Result r = run("run --steps abc");
+  CommandResult r = run_sculpt("run --steps abc");
   CHECK(r.status == 2);
   CHECK_CONTAINS(r.out, "--steps");
-  r = run("run --dt -1");
+  r = run_sculpt("run --dt -1");
   CHECK(r.status == 2);
   CHECK_CONTAINS(r.out, "positive number of seconds");
-  r = run("run --threads 0");
+  r = run_sculpt("run --threads 0");
   CHECK(r.status == 2);
   CHECK_CONTAINS(r.out, "--threads");
-  r = run("run --vicinity octree");
+  r = run_sculpt("run --vicinity octree");
   CHECK(r.status == 2);
   CHECK_CONTAINS(r.out, "octree");
-  r = run("run --steps 10 --duration 1");
+  r = run_sculpt("run --steps 10 --duration 1");
   CHECK(r.status == 2);
-  r = run("run no_such_scene.toml");
+  r = run_sculpt("run no_such_scene.toml");
   CHECK(r.status == 2);
   CHECK_CONTAINS(r.out, "no_such_scene.toml");
-  r = run("frobnicate");
+  r = run_sculpt("frobnicate");
   CHECK(r.status == 2);
 }
 
 void test_bad_scene_file() {
   write_file("cli_bad.toml", "[world]\ndt = \"auto\"\n\n[[material]]\nname = \"m\"\nstifness = 3.0\n");
-  const Result r = run("run cli_bad.toml --steps 1");
+  const CommandResult r = run_sculpt("run cli_bad.toml --steps 1");
   CHECK(r.status == 1);
   CHECK_CONTAINS(r.out, "cli_bad.toml:6");
   CHECK_CONTAINS(r.out, "stifness");
@@ -107,7 +79,7 @@ void test_pairs() {
              "0 0 0 0.6\n1 0 0 0.6  # touches the first and the third\n2 0 0 0.6\n\n"
              "10 10 10 1\n");
   for (const char* method : {"half", "median", "brute"}) {
-    const Result r = run(std::string("pairs cli_spheres.txt --list --repeat 3 --vicinity ") + method);
+    const CommandResult r = run_sculpt(std::string("pairs cli_spheres.txt --list --repeat 3 --vicinity ") + method);
     CHECK(r.status == 0);
     CHECK_CONTAINS(r.out, "n: 4");
     CHECK_CONTAINS(r.out, "pairs: 2");
@@ -115,7 +87,7 @@ void test_pairs() {
     CHECK_CONTAINS(r.out, "\n0 1\n1 2\n");
   }
   write_file("cli_bad_spheres.txt", "0 0 0 1\n1 2 x 1\n");
-  const Result r = run("pairs cli_bad_spheres.txt");
+  const CommandResult r = run_sculpt("pairs cli_bad_spheres.txt");
   CHECK(r.status == 1);
   CHECK_CONTAINS(r.out, "cli_bad_spheres.txt:2");
 }
@@ -129,13 +101,13 @@ void test_divergence_is_reported() {
              "[[object]]\nposition = [0.0, 0.0, 0.0]\nradius = 0.001\nmass = 0.001\n"
              "[[object]]\nposition = [0.011, 0.0, 0.0]\nradius = 0.001\nmass = 0.001\n"
              "[[connection]]\na = 0\nb = 1\nrest_length = 0.01\n");
-  const Result r = run("run cli_diverge.toml --dt 0.01 --steps 100000 --threads 1");
+  const CommandResult r = run_sculpt("run cli_diverge.toml --dt 0.01 --steps 100000 --threads 1");
   CHECK(r.status == 1);
   CHECK_CONTAINS(r.out, "diverged");
   CHECK_CONTAINS(r.out, "--dt");
   CHECK(!contains(r.out, "nan"));
   // The same scene with the automatic step runs to the end.
-  const Result ok = run("run cli_diverge.toml --steps 1000 --threads 1");
+  const CommandResult ok = run_sculpt("run cli_diverge.toml --steps 1000 --threads 1");
   CHECK(ok.status == 0);
 }
 

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "check.h"
+#include "run_command.h"
 
 namespace {
 
@@ -538,57 +539,35 @@ void test_parse_image_size() {
 
 // --- the command line --------------------------------------------------------
 
-struct Result {
-  int status = -1;
-  std::string out;
-};
-
-Result run(const std::string& args) {
-  const std::string cmd = std::string(SCULPT_BINARY) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  char buf[4096];
-  std::size_t got;
-  while ((got = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.out.append(buf, got);
-  const int raw = pclose(pipe);
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
-  return r;
-}
-
-bool contains(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
-}
-
 void test_cli_render() {
   std::filesystem::remove("cli_render.png");
-  Result r = run("render --out cli_render.png --size 320x180 --repeat 3");
+  CommandResult r = run_sculpt("render --out cli_render.png --size 320x180 --repeat 3");
   CHECK(r.status == 0);
   CHECK(contains(r.out, "frame ms (median of 3)"));
   const Image img = read_png("cli_render.png");
   CHECK(img.width == 320 && img.height == 180);
-  r = run(std::string("render ") + SCULPT_SOURCE_DIR +
+  r = run_sculpt(std::string("render ") + SCULPT_SOURCE_DIR +
           "/assets/scenes/default.toml --out cli_render_strain.png --size 200x100 --color-by strain "
           "--connections --azimuth 30 --elevation 20 --zoom 1.5");
   CHECK(r.status == 0);
   CHECK(read_png("cli_render_strain.png").width == 200);
   for (const char* bad : {"0x100", "-3x100", "9000x100", "100x9000", "abc", "100x", "12x34x56"}) {
-    r = run(std::string("render --out bad.png --size ") + bad);
+    r = run_sculpt(std::string("render --out bad.png --size ") + bad);
     CHECK(r.status == 2);
     CHECK(contains(r.out, "--size"));
     if (r.status != 2) std::fprintf(stderr, "  --size %s gave %d: %s\n", bad, r.status, r.out.c_str());
   }
-  r = run("render --size 100x100");  // no --out
+  r = run_sculpt("render --size 100x100");  // no --out
   CHECK(r.status == 2);
   CHECK(contains(r.out, "--out"));
-  r = run("render --out /proc/no/such/dir/x.png --size 64x64");
+  r = run_sculpt("render --out /proc/no/such/dir/x.png --size 64x64");
   CHECK(r.status == 1);
   CHECK(contains(r.out, "cannot write"));
 }
 
 void test_cli_frames() {
   std::filesystem::remove_all("cli_frames");
-  Result r = run("run --steps 30 --every 10 --frames cli_frames/sub --size 160x90 --threads 1");
+  CommandResult r = run_sculpt("run --steps 30 --every 10 --frames cli_frames/sub --size 160x90 --threads 1");
   CHECK(r.status == 0);
   CHECK(contains(r.out, "frames: 4 written to cli_frames/sub"));
   for (int n = 0; n < 4; ++n) {
@@ -603,25 +582,25 @@ void test_cli_frames() {
   CHECK(!std::filesystem::exists("cli_frames/sub/frame_000004.png"));
   // The default: about 30 frames per simulated second.
   std::filesystem::remove_all("cli_frames");
-  r = run("run --duration 0.1 --frames cli_frames --size 64x36 --threads 1");
+  r = run_sculpt("run --duration 0.1 --frames cli_frames --size 64x36 --threads 1");
   CHECK(r.status == 0);
   int count = 0;
   for (const auto& e : std::filesystem::directory_iterator("cli_frames")) count += e.is_regular_file();
   CHECK(count >= 3 && count <= 5);
   // Bad frame directories and options.
   std::ofstream("cli_frames_file") << "x";
-  r = run("run --steps 5 --frames cli_frames_file --size 64x36");
+  r = run_sculpt("run --steps 5 --frames cli_frames_file --size 64x36");
   CHECK(r.status == 1);
   CHECK(contains(r.out, "not a directory"));
-  r = run("run --steps 5 --frames /proc/no_such_dir/frames --size 64x36");
+  r = run_sculpt("run --steps 5 --frames /proc/no_such_dir/frames --size 64x36");
   CHECK(r.status == 1);
   CHECK(contains(r.out, "cannot create the frames directory"));
-  r = run("run --steps 5 --every 2");  // --every needs --frames
+  r = run_sculpt("run --steps 5 --every 2");  // --every needs --frames
   CHECK(r.status == 2);
-  r = run("run --steps 5 --frames cli_frames --size 0x5");
+  r = run_sculpt("run --steps 5 --frames cli_frames --size 0x5");
   CHECK(r.status == 2);
   CHECK(contains(r.out, "--size"));
-  r = run("run --steps 5 --frames cli_frames --every 0");
+  r = run_sculpt("run --steps 5 --frames cli_frames --every 0");
   CHECK(r.status == 2);
 }
 
