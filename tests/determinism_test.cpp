@@ -149,6 +149,70 @@ void test_vicinity_methods() {
   }
 }
 
+// Two 9x9x9 blocks (about 17,000 connections: above the sizes at which the
+// pair search is split over the workers (2048 objects) and the adjacency is
+// rebuilt in parallel (8192 connections)) hit each other hard enough to
+// break bonds.
+World large_collision() {
+  World w;
+  w.settings.dt = 5e-5;
+  Material m;
+  m.name = "brittle";
+  m.stiffness = 2000.0;
+  m.bond_damping = 0.02;
+  m.friction = 0.3;
+  m.tolerance = 0.5;
+  w.materials = {m};
+  BlockDesc d;
+  d.counts = {9, 9, 9};
+  d.spacing = 0.01;
+  d.radius = 0.0055;
+  d.center = Vec3(-0.05, 0.0, 0.0);
+  d.velocity = Vec3(2.0, 0.0, 0.0);
+  add_block(w, d);
+  d.center = Vec3(0.05, 0.003, 0.004);
+  d.rotation_deg = Vec3(10.0, 0.0, 25.0);
+  d.velocity = Vec3(-2.0, 0.0, 0.0);
+  add_block(w, d);
+  // A third block so that there are more than 2048 objects.
+  d.center = Vec3(0.0, 0.12, 0.0);
+  d.rotation_deg = Vec3(0.0, 0.0, 0.0);
+  d.velocity = Vec3(0.0, -2.0, 0.0);
+  d.counts = {10, 10, 10};
+  add_block(w, d);
+  return w;
+}
+
+void test_large_scene_threads() {
+  std::vector<std::uint64_t> reference;
+  std::uint64_t created = 0, broken = 0;
+  for (int threads : {1, 2, 3}) {
+    for (PairSchedule schedule : {PairSchedule::kBalanced, PairSchedule::kPartitioned}) {
+      if (threads == 1 && schedule == PairSchedule::kPartitioned) continue;
+      World w = large_collision();
+      Stepper stepper(threads, schedule);
+      std::vector<std::uint64_t> hashes;
+      for (int n = 1; n <= 600; ++n) {
+        CHECK(stepper.step(w) == StepStatus::kOk);
+        if (n % 100 == 0) hashes.push_back(state_hash(w));
+      }
+      if (reference.empty()) {
+        reference = hashes;
+        created = stepper.counters().created;
+        broken = stepper.counters().broken;
+        std::printf("  large scene: %u objects, %llu contacts made, %llu broken\n", w.objects.size(),
+                    (unsigned long long)created, (unsigned long long)broken);
+        CHECK(w.objects.size() > 2048);
+        CHECK(w.connections.size() > 8192);
+        CHECK(created > 0 && broken > 0);
+      } else {
+        CHECK(hashes == reference);
+        CHECK(stepper.counters().created == created);
+      }
+    }
+  }
+}
+
 void test_schedules() {
   // The paper's partitioned pair search gives the same state as the
   // balanced one, for any number of threads.
@@ -168,5 +232,6 @@ int main() {
   RUN_TEST(test_repeat_and_threads);
   RUN_TEST(test_vicinity_methods);
   RUN_TEST(test_schedules);
+  RUN_TEST(test_large_scene_threads);
   return check_exit_code();
 }

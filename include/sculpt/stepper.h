@@ -85,7 +85,7 @@ class Stepper {
   std::vector<Vec3> m_conn_force;          // (connections) force on a[c]; written by forces
   std::vector<std::uint8_t> m_keep;        // (connections) 0: broken this step
   std::vector<Index> m_adj_offset;         // (objects + 1) CSR offsets into m_adj
-  std::vector<Index> m_adj_cursor;         // (objects) fill cursor while rebuilding
+  std::vector<std::vector<Index>> m_part_count;  // (workers) x (objects) counts, then cursors, of a rebuild
   std::vector<Index> m_adj;                // (2 connections) incident connection ids, ascending
   std::vector<Index> m_adj_other;          // (2 connections) the other object of m_adj
   std::vector<Vec3> m_force;               // (objects) total force; written by forces

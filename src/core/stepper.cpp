@@ -35,11 +35,15 @@ constexpr Index kAdjSecond = Index{1} << 31;
 constexpr Index kAdjContact = Index{1} << 30;
 constexpr Index kAdjIndexMask = kAdjContact - 1;
 
+// Fewer connections than this: the adjacency is rebuilt on one thread.
+constexpr std::size_t kParallelAdjacencyMinimum = 8192;
+
 }  // namespace
 
 Stepper::Stepper(int thread_count, PairSchedule schedule)
     : m_pool(std::max(thread_count, 1)), m_search(m_pool), m_schedule(schedule) {
   m_part_new.resize(static_cast<std::size_t>(m_pool.thread_count()));
+  m_part_count.resize(static_cast<std::size_t>(m_pool.thread_count()));
   m_part_diverged.resize(static_cast<std::size_t>(m_pool.thread_count()));
   m_part_broken.resize(static_cast<std::size_t>(m_pool.thread_count()));
 }
@@ -65,7 +69,7 @@ void Stepper::prepare(World& world) {
     m_force.assign(n, Vec3::Zero());
     m_contact_force.assign(n, Vec3::Zero());
     m_adj_offset.assign(static_cast<std::size_t>(n) + 1, 0);
-    m_adj_cursor.assign(n, 0);
+    for (auto& count : m_part_count) count.assign(n, 0);
     // Touching pairs per object stay near the 6 face neighbours of a lattice
     // (12 at the densest packing); room for 8 each, and for a new contact on
     // every object in one step, before the step has to grow them.
@@ -95,25 +99,53 @@ void Stepper::prepare(World& world) {
 }
 
 void Stepper::rebuild_adjacency(const World& world) {
+  // Counting sort of the connection ends by object, in parallel: part p
+  // counts the ends in its range of connections; an object's entries are laid
+  // out part by part, so they end up in ascending connection order, exactly
+  // as a serial pass would lay them.
   const ConnectionStore& con = world.connections;
   const Index n = world.objects.size();
-  std::fill(m_adj_offset.begin(), m_adj_offset.end(), 0);
-  for (Index c = 0; c < con.size(); ++c) {
-    ++m_adj_offset[con.a[c] + 1];
-    ++m_adj_offset[con.b[c] + 1];
+  const std::size_t nc = con.size();
+  const int parts = nc < kParallelAdjacencyMinimum ? 1 : m_pool.thread_count();
+  const auto range = [&](int p) {
+    return std::pair<Index, Index>(static_cast<Index>(nc * static_cast<std::size_t>(p) / static_cast<std::size_t>(parts)),
+                                   static_cast<Index>(nc * static_cast<std::size_t>(p + 1) / static_cast<std::size_t>(parts)));
+  };
+  m_pool.run(parts, [&](int p) {
+    Index* count = m_part_count[static_cast<std::size_t>(p)].data();
+    std::fill(count, count + n, Index{0});
+    const auto [begin, end] = range(p);
+    for (Index c = begin; c < end; ++c) {
+      ++count[con.a[c]];
+      ++count[con.b[c]];
+    }
+  });
+  // Offsets, and each part's first slot per object (its counts become cursors).
+  Index total = 0;
+  for (Index i = 0; i < n; ++i) {
+    m_adj_offset[i] = total;
+    for (int p = 0; p < parts; ++p) {
+      Index& slot = m_part_count[static_cast<std::size_t>(p)][i];
+      const Index k = slot;
+      slot = total;
+      total += k;
+    }
   }
-  for (Index i = 0; i < n; ++i) m_adj_offset[i + 1] += m_adj_offset[i];
-  std::copy(m_adj_offset.begin(), m_adj_offset.end() - 1, m_adj_cursor.begin());
-  m_adj.resize(2 * static_cast<std::size_t>(con.size()));
-  m_adj_other.resize(m_adj.size());
-  for (Index c = 0; c < con.size(); ++c) {
-    const Index a = con.a[c], b = con.b[c];
-    const Index contact = con.kind[c] == ConnectionKind::kContact ? kAdjContact : 0;
-    m_adj[m_adj_cursor[a]] = c | contact;
-    m_adj_other[m_adj_cursor[a]++] = b;
-    m_adj[m_adj_cursor[b]] = c | contact | kAdjSecond;
-    m_adj_other[m_adj_cursor[b]++] = a;
-  }
+  m_adj_offset[n] = total;
+  m_adj.resize(total);
+  m_adj_other.resize(total);
+  m_pool.run(parts, [&](int p) {
+    Index* cursor = m_part_count[static_cast<std::size_t>(p)].data();
+    const auto [begin, end] = range(p);
+    for (Index c = begin; c < end; ++c) {
+      const Index a = con.a[c], b = con.b[c];
+      const Index contact = con.kind[c] == ConnectionKind::kContact ? kAdjContact : 0;
+      m_adj[cursor[a]] = c | contact;
+      m_adj_other[cursor[a]++] = b;
+      m_adj[cursor[b]] = c | contact | kAdjSecond;
+      m_adj_other[cursor[b]++] = a;
+    }
+  });
   m_adjacency_valid = true;
 }
 
