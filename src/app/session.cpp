@@ -451,6 +451,7 @@ void LiveSession::sim_loop() {
       if ((steps & 7) == 0 && wall() > batch_end) break;
     }
     now = wall();
+    if (m_options.wall_limit > 0.0 && now >= m_options.wall_limit) m_quit = true;
     m_sim_rate.add(now, m_core.world().time - sim_before);
     m_step_rate.add(now, static_cast<double>(steps));
     m_clock.limit_lag(now, m_core.world().time, 0.25);

@@ -195,7 +195,8 @@ struct SessionOptions {
   int width = 1280, height = 720;      ///< window / frame size
   bool quiet = false;                  ///< no summary on stdout
   std::string state_out;               ///< final state CSV ("" none)
-  double max_frames_per_second = 60.0; ///< the window draws at most this often
+  double max_frames_per_second = 30.0; ///< the window draws at most this often (the simulation thread hands over snapshots at twice this rate)
+  double wall_limit = 0.0;             ///< > 0: a paced session ends after this many wall seconds (benchmarks)
 };
 
 /// Runs a session; returns the exit status (0, or 1 on divergence or bad output).

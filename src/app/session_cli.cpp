@@ -31,6 +31,12 @@ void add_session_options(CLI::App& cmd, SessionCli& o, bool top_level) {
         ->excludes(headless);
   }
   cmd.add_flag("--quiet", o.quiet, "No summary on stdout");
+  cmd.add_option("--max-fps", o.max_fps,
+                 "The window draws at most this many frames a second (default 30; the rest of the CPU steps)")
+      ->check(CLI::Range(1.0, 1000.0));
+  cmd.add_option("--wall-limit", o.wall_limit,
+                 "End a paced session after this many real seconds (for benchmarks; not reproducible)")
+      ->check(CLI::PositiveNumber);
 }
 
 bool session_requested(const SessionCli& o) {
@@ -52,6 +58,8 @@ int command_session(World world, const SessionCli& o, bool window_default, int t
   s.shot_prefix = o.shots;
   parse_image_size(o.size, s.width, s.height);
   s.quiet = o.quiet;
+  s.wall_limit = o.wall_limit;
+  s.max_frames_per_second = o.max_fps;
   s.state_out = state_out;
   if (!o.quiet) {
     std::printf("session: %s, %s, %u objects\n", s.window ? "window" : "headless",

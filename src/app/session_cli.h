@@ -23,6 +23,8 @@ struct SessionCli {
   bool window = false;               ///< --window
   std::string size = "1280x720";     ///< --window-size WxH
   bool quiet = false;                ///< --quiet
+  double wall_limit = 0.0;           ///< --wall-limit S (paced sessions; benchmarks)
+  double max_fps = 30.0;             ///< --max-fps: the window draws at most this often
 };
 
 /// Adds the session options to `cmd`; `top_level` for the bare `sculpt` (a window by default).
