@@ -155,6 +155,20 @@ void bad_files_are_refused() {
   CHECK(message_has_all(error_of("points.obj"), {"points.obj"}));
   write_text("triangle.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
   CHECK(message_has_all(error_of("triangle.obj"), {"no volume"}));
+  // A spacing far too small for the mesh is refused before anything is allocated.
+  {
+    World w = empty_world();
+    MeshFillOptions o;
+    o.spacing = 1e-9;
+    std::string what = "no error";
+    try {
+      fill_mesh(w, box(Vec3(0, 0, 0), Vec3(1, 1, 1)), o);
+    } catch (const MeshError& e) {
+      what = e.what();
+    }
+    CHECK(message_has_all(what, {"choose a larger spacing"}));
+    CHECK(w.objects.size() == 0);
+  }
   // A header that claims two billion faces: refused quickly under the memory bound.
   write_text("hostile.off", "OFF\n3 2000000000 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
   const auto t0 = std::chrono::steady_clock::now();

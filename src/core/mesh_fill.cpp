@@ -170,6 +170,11 @@ struct Grid {
 Grid make_grid(const Box& bounds, double spacing) {
   Grid g;
   g.spacing = spacing;
+  // A spacing far below the size would overflow the counts: leave dims at 0
+  // for check_size to refuse.
+  for (int k = 0; k < 3; ++k) {
+    if (!((bounds.max[k] - bounds.min[k]) / spacing < 1e6)) return g;
+  }
   const Vec3 c = 0.5 * (bounds.min + bounds.max);
   for (int k = 0; k < 3; ++k) {
     const double extent = bounds.max[k] - bounds.min[k];
@@ -236,6 +241,10 @@ MeshFill fill_mesh(World& world, const TriangleMesh& mesh, const MeshFillOptions
   const bool by_count = !(spacing > 0.0);
   if (by_count) spacing = std::cbrt(volume / static_cast<double>(std::max(1LL, options.target_objects)));
   const auto check_size = [&](const Grid& g) {
+    if (g.dims[0] == 0) {
+      throw MeshError("spacing " + number_text(spacing) + " m is far too small for a mesh of " +
+                      number_text(largest) + " m (over a million points along an axis); choose a larger spacing");
+    }
     if (static_cast<double>(g.size()) > 8.0 * static_cast<double>(options.max_objects) + 1e6) {
       throw MeshError("spacing " + number_text(spacing) + " m gives a lattice of " +
                       std::to_string(g.dims[0]) + " x " + std::to_string(g.dims[1]) + " x " +
