@@ -142,6 +142,18 @@ fixed_faces = ["-x"]
   CHECK(message_has_all(r.out, {"import_typo.toml:6:", "spaceing", "did you mean \"spacing\""}));
 }
 
+void bare_sculpt_opens_a_mesh() {
+  // `sculpt MESH` opens the session on the mesh's material (headless here).
+  test_meshes::write_obj(test_meshes::box(Vec3(0, 0, 0), Vec3(0.1, 0.03, 0.03), 3), "bare_bar.obj");
+  test_meshes::write_text("bare_keys.txt", "");
+  const Result r = run("bare_bar.obj --headless --script bare_keys.txt");
+  CHECK(r.status == 0);
+  CHECK(message_has_all(r.out, {"mesh: bare_bar.obj", "-> 4235 objects", "session: headless", "4235 objects"}));
+  const Result missing = run("no_such_file.stl --headless");
+  CHECK(missing.status == 2);
+  CHECK(message_has_all(missing.out, {"no_such_file.stl"}));
+}
+
 }  // namespace
 
 int main() {
@@ -149,5 +161,6 @@ int main() {
   RUN_TEST(save_load_continue_matches);
   RUN_TEST(bad_input_is_refused);
   RUN_TEST(scene_imports);
+  RUN_TEST(bare_sculpt_opens_a_mesh);
   return check_exit_code();
 }

@@ -396,6 +396,9 @@ int run_cli(int argc, char** argv) {
   pairs_cmd->add_flag("--list", pairs.list, "Print every pair 'i j' (0-based, i < j), sorted");
 
   add_mesh_options(*run_cmd, run.mesh);  // mesh_cli.cpp
+  std::string top_file;  // `sculpt FILE`: a scene or mesh file for the window (mesh_cli.cpp)
+  app.add_option("file", top_file, "Scene (TOML) or mesh file (.obj, .stl, ...) to open; the default scene when omitted")
+      ->check(CLI::ExistingFile);
 
   BenchCommand bench(app);  // `sculpt bench`: the paper's timing experiment (bench.cpp)
 
@@ -417,7 +420,11 @@ int run_cli(int argc, char** argv) {
     if (*render_cmd) return command_render(render);
     if (bench.selected()) return bench.run();
     if (!*run_cmd) {
-      return command_session(load_default_scene(), top_session, true, 1, std::nullopt, std::string());
+      std::vector<Surface> top_surfaces;
+      std::string top_name;
+      World top_world = top_file.empty() ? load_default_scene()
+                                         : load_run_world(top_file, MeshCliOptions{}, top_surfaces, top_name);
+      return command_session(std::move(top_world), top_session, true, 1, std::nullopt, std::string());
     }
     if (session_requested(run_session_cli)) {
       return command_run(run, &run_session_cli, run_cmd->count("--threads") > 0);
