@@ -64,7 +64,7 @@ report() {  # report LABEL OBJECTS RATIO_ASKED LOG
 printf "%-14s %8s %6s %9s %8s %9s\n" scene objects asked achieved frames/s updates/s
 "$sculpt" run --window --ratio 1 --wall-limit "$wall" --duration 1000 --threads 1 > "$out/default.log"
 report default 587 1 "$out/default.log"
-for n in 4 5 6 8 12 16 24 30; do
+for n in 4 5 6 8 12 16 20 24; do
   cube_scene "$n" > "$out/cube$n.toml"
   objects=$((n * n * n + 81))
   for r in 1 0.1; do

@@ -64,6 +64,9 @@ void test_bad_scripts() {
   CHECK(r.status == 2);
   r = run("run --ratio 0");
   CHECK(r.status == 2);
+  r = run("run --script cli_bad2.keys --steps 10");
+  CHECK(r.status == 2);
+  CHECK(has(r, "--duration"));
 }
 
 void test_script_record_replay() {

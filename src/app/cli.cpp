@@ -185,6 +185,11 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
   if (opt.integrator) world.settings.integrator = kIntegratorNames.at(*opt.integrator);
   if (opt.dt) world.settings.dt = *opt.dt == "auto" ? 0.0 : std::stod(*opt.dt);
   if (session) {  // a keyboard session (session_cli.cpp): one stepper thread unless told
+    if (opt.steps) {
+      std::fprintf(stderr, "error: --steps does not apply to a session (--script, --record, --window, "
+                           "--ratio, --headless); give --duration in simulated seconds\n");
+      return 2;
+    }
     return command_session(std::move(world), *session, false, threads_given ? opt.threads : 1,
                            opt.duration, opt.state_out);
   }
