@@ -256,16 +256,31 @@ MeshFill fill_mesh(World& world, const TriangleMesh& mesh, const MeshFillOptions
   check_size(grid);
   std::vector<std::uint8_t> inside = inside_points(wn, grid, options.progress, 0.0, by_count ? 0.5 : 1.0);
   std::size_t count = static_cast<std::size_t>(std::count(inside.begin(), inside.end(), 1));
+  // A thin mesh (a ring, a shell) may have no lattice point inside at the
+  // spacing its volume suggests: halve it until some are.
+  for (int tries = 0; by_count && count == 0 && tries < 12; ++tries) {
+    spacing *= 0.5;
+    grid = make_grid(bounds, spacing);
+    check_size(grid);
+    inside = inside_points(wn, grid, options.progress, 0.0, 0.5);
+    count = static_cast<std::size_t>(std::count(inside.begin(), inside.end(), 1));
+  }
   if (by_count && count > 0) {
     // One correction: the volume of an open or self-intersecting mesh is
     // only an estimate of what the winding number calls inside.
     const double ratio = static_cast<double>(count) / static_cast<double>(options.target_objects);
     if (std::fabs(ratio - 1.0) > 0.03) {
-      spacing *= std::cbrt(ratio);
-      grid = make_grid(bounds, spacing);
-      check_size(grid);
-      inside = inside_points(wn, grid, options.progress, 0.5, 1.0);
-      count = static_cast<std::size_t>(std::count(inside.begin(), inside.end(), 1));
+      const double corrected = spacing * std::cbrt(ratio);
+      const Grid g = make_grid(bounds, corrected);
+      check_size(g);
+      std::vector<std::uint8_t> in = inside_points(wn, g, options.progress, 0.5, 1.0);
+      const std::size_t n = static_cast<std::size_t>(std::count(in.begin(), in.end(), 1));
+      if (n > 0) {  // else keep the first lattice: a few objects rather than none
+        spacing = corrected;
+        grid = g;
+        inside = std::move(in);
+        count = n;
+      }
     }
   }
   if (options.progress) options.progress(1.0);
