@@ -102,6 +102,40 @@ void test_fix_and_free_inside() {
     if (i % 17 != 0) CHECK(!w.objects.fixed[i]);
 }
 
+void test_core_keys() {
+  SessionCore core(load_default_scene(), 1);
+  CHECK(core.manipulators().size() == 3 && core.selected() == 0);
+  CHECK(core.gravity_on());
+  core.apply(Key::kG, true);
+  core.apply(Key::kG, false);
+  CHECK(!core.gravity_on() && core.world().settings.gravity.norm() == 0.0);
+  core.apply(Key::kG, true);
+  CHECK(core.gravity_on() && core.world().settings.gravity.z() < 0.0);
+  // Held keys move the selected block; Shift is five times faster; selecting
+  // another block stops the first.
+  core.apply(Key::kRight, true);
+  CHECK_NEAR(core.manipulators()[0].velocity().x(), kManipulatorSpeed, 1e-15);
+  core.apply(Key::kShift, true);
+  CHECK_NEAR(core.manipulators()[0].velocity().x(), kManipulatorSpeed * kFastFactor, 1e-15);
+  core.apply(Key::kPageDown, true);
+  CHECK_NEAR(core.manipulators()[0].velocity().z(), -kManipulatorSpeed * kFastFactor, 1e-15);
+  core.apply(Key::k2, true);
+  CHECK(core.selected() == 1);
+  CHECK(core.manipulators()[0].velocity().norm() == 0.0);
+  CHECK(core.manipulators()[1].velocity().x() > 0.0);  // the held keys now move block 2
+  core.apply(Key::kRight, false);
+  core.apply(Key::kPageDown, false);
+  CHECK(core.manipulators()[1].velocity().norm() == 0.0);
+  // View keys do not touch the world.
+  const std::uint64_t before = state_hash(core.world());
+  core.apply(Key::kA, true);
+  core.apply(Key::kP, true);
+  CHECK(state_hash(core.world()) == before);
+  // R re-normalizes every connection.
+  core.apply(Key::kR, true);
+  CHECK(core.last_action().find("re-normalized 4402 connections") != std::string::npos);
+}
+
 void test_scripted_bending() {
   const World start = load_default_scene();
   const World w = play(start, kDemos + "bend.keys");
@@ -223,6 +257,7 @@ int main() {
   RUN_TEST(test_fix_and_free_inside);
   RUN_TEST(test_script_errors);
   RUN_TEST(test_frame_clock);
+  RUN_TEST(test_core_keys);
   RUN_TEST(test_scripted_bending);
   RUN_TEST(test_scripted_clamping_severs);
   RUN_TEST(test_scripted_adhesion);
