@@ -40,6 +40,7 @@ struct KeyEvent {
   double time = 0.0;   ///< simulated seconds, >= 0
   Key key = Key::k1;
   bool down = true;    ///< false: released
+  std::uint64_t step = 0;  ///< steps taken when it was applied (written as a comment; not read back)
 };
 
 /// A parsed script: events in time order, and the end of the session.

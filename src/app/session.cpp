@@ -344,6 +344,7 @@ class LiveSession {
 
 void LiveSession::deliver(KeyEvent e) {
   e.time = m_core.world().time;
+  e.step = m_core.world().step_count;
   if (e.key == Key::kEscape) {
     if (e.down) m_quit = true;
     return;
@@ -563,7 +564,7 @@ int LiveSession::finish(int status) {
     std::ofstream out(m_options.record_path);
     out << "# sculpt key script: TIME KEY down|up (TIME in simulated seconds); TIME end\n";
     out << "# recorded over " << w.step_count << " steps\n";
-    for (const KeyEvent& e : m_log) out << key_script_line(e) << "\n";
+    for (const KeyEvent& e : m_log) out << key_script_line(e) << "  # step " << e.step << "\n";
     out << key_script_end_line(w.time) << "\n";
     if (!out) {
       std::fprintf(stderr, "error: cannot write the key record '%s'\n", m_options.record_path.c_str());
