@@ -332,7 +332,7 @@ int run_cli(int argc, char** argv) {
   app.require_subcommand(0, 1);
 
   RunOptions run;
-  CLI::App* run_cmd = app.add_subcommand("run", "Simulate a scene without a window and print a summary");
+  CLI::App* run_cmd = app.add_subcommand("run", "Simulate a scene and print a summary (a keyboard session with --window, --script, --record)");
   run_cmd->add_option("scene", run.scene, "Scene file (TOML) or mesh file (.obj, .stl, ...); the embedded default scene when omitted")
       ->check(CLI::ExistingFile);
   CLI::Option* steps_opt = run_cmd->add_option("--steps", run.steps, "Number of steps")

@@ -17,7 +17,7 @@ void add_session_options(CLI::App& cmd, SessionCli& o, bool top_level) {
       ->check(CLI::ExistingFile);
   cmd.add_option("--record", o.record, "Write the session's key events to KEYS.txt in the --script format");
   cmd.add_option("--ratio", o.ratio,
-                 "Simulated seconds per real second (default 1 with a window; headless: as fast as possible)")
+                 "Simulated seconds per real second (default 1 with a window and for bare --headless; run without a window: as fast as possible)")
       ->check(CLI::Range(1e-6, 1e6));
   cmd.add_option("--shots", o.shots, "P saves the frame as PREFIX-NNN.png (default sculpt-shot)");
   cmd.add_option("--window-size", o.size, "Window and shot size in pixels (default 1280x720)")
