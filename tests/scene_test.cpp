@@ -99,7 +99,7 @@ void test_default_scene() {
   CHECK(static_cast<long long>(w.connections.size()) ==
         lattice_connections(17, 5, 5) + 3 * lattice_connections(3, 3, 3));
   // The bar's mass: density * spacing^3 per object.
-  CHECK_NEAR(w.objects.mass[0], 1000.0 * 1e-6, 1e-15);
+  CHECK_NEAR(w.objects.mass[0], 2000.0 * 1e-6, 1e-15);  // clay 2000 kg/m^3, 1 cm cells
 }
 
 void test_default_scene_file_matches_embedded() {

@@ -39,7 +39,7 @@ struct BenchSuiteParams {
   /// tolerance / s^2, damping, drag and the friction slip velocity / s,
   /// speeds / s. The motion is the
   /// same, s times slower, and the stable time step s times longer; 1 is the
-  /// clay of the default scene.
+  /// suite's clay (bench_clay).
   double time_scale = 1.0;
 };
 
@@ -60,7 +60,8 @@ struct BenchSuite {
   double cube_side = 0.0;             ///< placement cube [0, side]^3 of the centres, m
 };
 
-/// The material of the suite: the default scene's clay (soft, sticky, breaks at 4 N).
+/// The material of the suite: the default scene's clay at 1000 kg/m^3 (the default
+/// scene's is 2000), soft, sticky, breaks at 4 N.
 Material bench_clay();
 
 /// Builds the suite. Throws std::invalid_argument for bad parameters and

@@ -5,9 +5,9 @@
 # at the paper's ratio 1/10, each for WALL real seconds. Prints, per run, the
 # ratio achieved, the frames drawn a second and the updates (new states)
 # shown a second.
-#   scripts/session_bench.sh [BUILD_DIR] [WALL]
+#   tests/bench/session_bench.sh [BUILD_DIR] [WALL]
 # Needs a display: run it under Xvfb (xvfb-run -s "-screen 0 1280x800x24"
-# scripts/session_bench.sh) or with SDL_VIDEODRIVER=offscreen.
+# tests/bench/session_bench.sh) or with SDL_VIDEODRIVER=offscreen.
 set -euo pipefail
 build=${1:-build}
 wall=${2:-8}
