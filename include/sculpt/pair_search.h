@@ -1,16 +1,20 @@
 // All intersecting pairs of a set of spheres, the work shared by a worker pool.
 //
 // Two schedules:
-//  - balanced (default): the spheres are split by one plane, as the root of
+//  - balanced: the spheres are split by one plane, as the root of
 //    a tree would split them, into a left, a right and a spanning set; their
 //    three trees are built in parallel, and the search (each tree's own
 //    pairs, cut into node ranges of about equal estimated work, and the
 //    spanning set against the two sides) is taken by the workers a piece at
 //    a time. Left and right spheres never touch, so every pair is found once.
-//  - partitioned (the paper's): the spheres are cut into p index ranges
+//  - partitioned (the paper's; default): the spheres are cut into p index ranges
 //    S_1..S_p with one tree T_i each, built in parallel; task i finds the
 //    pairs inside T_i and those of S_i against T_{i+1}..T_p. Task 1 searches
-//    p trees and task p one, so the work is uneven.
+//    p trees and task p one, so the work is uneven. It is the faster one for
+//    a simulation, whose objects come in blocks: an index range is then a
+//    compact piece of space, the cross searches are short, and each worker
+//    searches the objects whose forces it computes (docs/benchmarks.md). For
+//    spheres in spatially random order the balanced schedule is faster.
 // Either way every pair is found once, in some worker's list. Which worker
 // holds which pair depends on scheduling; the set of pairs does not.
 #pragma once
@@ -23,17 +27,17 @@
 
 namespace sculpt {
 
-/// How the pair search is shared among workers.
+/// How the pair search is shared among workers (docs/benchmarks.md compares them).
 enum class PairSchedule : std::uint8_t {
-  kBalanced,     ///< one tree, node ranges of equal estimated work
-  kPartitioned,  ///< the paper's: one tree per index range, S_i against T_i..T_p
+  kBalanced,     ///< one split tree, node ranges of equal estimated work; any input order
+  kPartitioned,  ///< the paper's: one tree per index range, S_i against T_i..T_p (default)
 };
 
 /// Settings of a PairSearch.
 struct PairSearchSettings {
   SphereTreeParams tree;                         ///< split rule, leaf size
   bool brute = false;                            ///< O(n^2) reference instead of trees
-  PairSchedule schedule = PairSchedule::kBalanced;
+  PairSchedule schedule = PairSchedule::kPartitioned;
   std::size_t split_minimum = 2048;  ///< balanced: fewer spheres use one tree on one thread
 };
 

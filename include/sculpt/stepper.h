@@ -45,7 +45,7 @@ class Stepper {
  public:
   /// thread_count >= 1 workers share the phases; `schedule` shares the pair
   /// search (the result does not depend on either).
-  explicit Stepper(int thread_count = 1, PairSchedule schedule = PairSchedule::kBalanced);
+  explicit Stepper(int thread_count = 1, PairSchedule schedule = PairSchedule::kPartitioned);
   ~Stepper();
 
   /// Advances `world` by one step of time_step() seconds.

@@ -77,7 +77,7 @@ struct RunOptions {
   std::optional<std::string> integrator;
   std::optional<std::string> dt;
   std::string state_out;
-  std::string schedule = "balanced";
+  std::string schedule = "partitioned";
   std::string frames;               // directory of PNG frames; none when empty
   std::optional<long long> every;   // steps between frames
   std::string size = "1280x720";    // frame size
@@ -91,7 +91,7 @@ struct PairsOptions {
   int leaf_size = 4;
   int repeat = 5;
   int threads = WorkerPool::hardware_threads();
-  std::string schedule = "balanced";
+  std::string schedule = "partitioned";
   bool list = false;
 };
 
@@ -349,7 +349,7 @@ int run_cli(int argc, char** argv) {
       ->check(CLI::IsMember({"symplectic", "euler"}));
   run_cmd->add_option("--dt", run.dt, "Time step in seconds, or auto")->check(TimeStepValidator());
   run_cmd->add_option("--schedule", run.schedule,
-                      "How threads share the contact search: balanced (default) or partitioned")
+                      "How threads share the contact search: partitioned (default, the paper's: one tree per object index range) or balanced (one split tree)")
       ->check(CLI::IsMember({"balanced", "partitioned"}));
   run_cmd->add_option("--state-out", run.state_out, "Write the final state as CSV (id,x,y,z,vx,vy,vz)");
   CLI::Option* frames_opt =
@@ -396,7 +396,7 @@ int run_cli(int argc, char** argv) {
   pairs_cmd->add_option("--threads", pairs.threads, "Worker threads sharing the search (default: hardware threads)")
       ->check(CLI::Range(1, 256));
   pairs_cmd->add_option("--schedule", pairs.schedule,
-                        "How threads share it: balanced (default) or partitioned (the paper's)")
+                        "How threads share it: partitioned (default, the paper's) or balanced (better when the file's order is spatially random)")
       ->check(CLI::IsMember({"balanced", "partitioned"}));
   pairs_cmd->add_flag("--list", pairs.list, "Print every pair 'i j' (0-based, i < j), sorted");
 
