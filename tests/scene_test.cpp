@@ -69,7 +69,7 @@ void test_default_scene() {
   CHECK(w.find_material("clay") == 0u);
   CHECK(w.find_material("steel") == 1u);
   CHECK(w.settings.dt == 0.0);  // "auto"
-  CHECK_NEAR(w.settings.dt_safety, 0.8, 0.0);
+  CHECK_NEAR(w.settings.dt_safety, 0.9, 0.0);
   CHECK_NEAR(w.settings.gravity.z(), -9.81, 0.0);
   CHECK(w.settings.integrator == Integrator::kSymplecticEuler);
   CHECK(w.settings.vicinity == VicinityMethod::kHalf);
