@@ -1,32 +1,17 @@
 // Sessions on the command line: `sculpt run --script/--record/--window/--ratio`
 // and bad key scripts (file:line, exit 1). SCULPT_BINARY is the executable.
-#include <sys/wait.h>
-
 #include <cstdio>
 #include <fstream>
 #include <string>
 
 #include "check.h"
+#include "run_command.h"
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string out;
-};
+using Result = CommandResult;
 
-Result run(const std::string& args) {
-  const std::string cmd = std::string(SCULPT_BINARY) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  char buf[4096];
-  std::size_t got;
-  while ((got = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.out.append(buf, got);
-  const int raw = pclose(pipe);
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
-  return r;
-}
+Result run(const std::string& args) { return run_sculpt(args); }
 
 bool has(const Result& r, const std::string& part) {
   const bool ok = r.out.find(part) != std::string::npos;
@@ -84,11 +69,52 @@ void test_script_record_replay() {
   CHECK(hash_of(c) == hash_of(a));
 }
 
+void test_export_and_save_keys() {
+  // E writes the objects as a point cloud (no mesh in the default scene), K
+  // the whole state, which a later run continues.
+  std::remove("sculpt-export-000.ply");
+  std::remove("sculpt-session-000.state");
+  std::ofstream("cli_io.keys") << "0.01 e down\n0.01 e up\n0.02 k down\n0.02 k up\n0.03 end\n";
+  Result r = run("run --script cli_io.keys --threads 1");
+  CHECK(r.status == 0);
+  CHECK(has(r, "objects written: sculpt-export-000.ply"));
+  CHECK(has(r, "state saved: sculpt-session-000.state"));
+  std::ifstream ply("sculpt-export-000.ply");
+  std::string header, magic;
+  std::getline(ply, magic);
+  CHECK(magic == "ply");
+  bool counted = false;
+  while (std::getline(ply, header) && header != "end_header") {
+    counted = counted || header == "element vertex 587";
+  }
+  CHECK(counted);
+  r = run("run --load sculpt-session-000.state --steps 20 --threads 1");
+  CHECK(r.status == 0);
+  CHECK(has(r, "objects: 587"));
+
+  // With a mesh, E writes its deformed surface as OBJ.
+  std::ofstream cube("cli_cube.obj");
+  cube << "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+          "f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\n"
+          "f 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n";
+  cube.close();
+  std::remove("sculpt-export-000.obj");
+  r = run("run cli_cube.obj --mesh-size 0.05 --objects 500 --script cli_io.keys --threads 1");
+  CHECK(r.status == 0);
+  CHECK(has(r, "surface written: sculpt-export-000.obj"));
+  std::ifstream obj("sculpt-export-000.obj");
+  int vertices = 0;
+  std::string line;
+  while (std::getline(obj, line)) vertices += line.rfind("v ", 0) == 0;
+  CHECK(vertices == 8);
+}
+
 }  // namespace
 
 int main() {
   RUN_TEST(test_help_names_the_session_options);
   RUN_TEST(test_bad_scripts);
   RUN_TEST(test_script_record_replay);
+  RUN_TEST(test_export_and_save_keys);
   return check_exit_code();
 }

@@ -32,6 +32,8 @@ enum class Key : std::uint8_t {
   kA, kD, kW, kS,                   ///< camera: orbit left, right, up, down
   kPlus, kMinus,                    ///< camera: zoom in, out
   kC,                               ///< camera: back to the fitted view
+  kE,                               ///< export the deformed surface (or the objects as points)
+  kK,                               ///< save the whole state (continue later with --load)
   kCount
 };
 

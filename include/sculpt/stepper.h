@@ -53,6 +53,8 @@ class Stepper {
   /// The step length in use, s: settings.dt, or the auto step computed at the
   /// first step after construction or reset().
   double time_step(const World& world);
+  /// The step length of the last step taken, s (0 before the first step).
+  double last_time_step() const { return m_last_dt; }
   /// Forgets what was derived from the world (auto dt, adjacency); call after
   /// replacing the world or changing its objects or settings outside step().
   void reset();
@@ -96,6 +98,7 @@ class Stepper {
   Index m_objects_seen = kNoIndex;         // object count the buffers were sized for
   Index m_connections_seen = kNoIndex;     // connection count left by the last step
   double m_dt = 0.0;                       // step length; 0 until computed
+  double m_last_dt = 0.0;                  // step length of the last step
   Index m_diverged_object = kNoIndex;
   StepProfile m_profile;
   StepCounters m_counters;

@@ -191,7 +191,7 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
       return 2;
     }
     return command_session(std::move(world), *session, false, threads_given ? opt.threads : 1,
-                           opt.duration, opt.state_out);
+                           opt.duration, opt.state_out, std::move(surfaces));
   }
 
   Stepper stepper(opt.threads, kScheduleNames.at(opt.schedule));
@@ -429,7 +429,8 @@ int run_cli(int argc, char** argv) {
       std::string top_name;
       World top_world = top_file.empty() ? load_default_scene()
                                          : load_run_world(top_file, MeshCliOptions{}, top_surfaces, top_name);
-      return command_session(std::move(top_world), top_session, true, 1, std::nullopt, std::string());
+      return command_session(std::move(top_world), top_session, true, 1, std::nullopt, std::string(),
+                             std::move(top_surfaces));
     }
     if (session_requested(run_session_cli)) {
       return command_run(run, &run_session_cli, run_cmd->count("--threads") > 0);

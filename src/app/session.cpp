@@ -4,9 +4,12 @@
 
 #include "window.h"
 
+#include <sculpt/draw_surface.h>
+#include <sculpt/mesh_export.h>
 #include <sculpt/png_file.h>
 #include <sculpt/scene.h>
 #include <sculpt/sphere_file.h>
+#include <sculpt/state_file.h>
 
 #include <algorithm>
 #include <chrono>
@@ -155,6 +158,8 @@ std::vector<std::string> View::key_map() {
       "G              gravity on / off",
       "Space          pause / resume",
       "P              save the frame as PNG",
+      "E              export the deformed surface (.obj; the objects as .ply)",
+      "K              save the whole state (.state; continue with --load)",
       "mouse drag     orbit the camera; wheel: zoom",
       "A D W S        orbit the camera; + - zoom; C reset the view",
       "H              show / hide this key map",
@@ -199,6 +204,12 @@ const Image& View::render(const SessionFrame& f, double update_hz) {
   info.steps_per_second = f.steps_per_second;
   info.frames_per_second = update_hz;
   m_builder.build(f.world, options, &info, m_scene, m_fitted);
+  // Imported meshes' surfaces, deformed with the material.
+  const std::size_t surface_count = m_surfaces ? m_surfaces->size() : 0;
+  m_scene.meshes.resize(surface_count);
+  for (std::size_t i = 0; i < surface_count; ++i) {
+    surface_draw_mesh(f.world, (*m_surfaces)[i], m_deformer, m_scene.meshes[i]);
+  }
   if (!m_fitted) {
     m_camera = fit_camera(m_scene.bounds, static_cast<double>(m_width) / m_height);
     m_fitted = true;
@@ -302,6 +313,11 @@ class LiveSession {
   void fill(SessionFrame& f);
   void window_loop(Window& window);
   void save_shot(const Image& image);
+  // E and K: write the deformed surface (or the objects) and the state.
+  void export_now(const World& world);
+  void save_now(const World& world, double time_step);
+  int m_exports = 0;
+  int m_saves = 0;
   int finish(int status);
 
   SessionOptions m_options;
@@ -367,11 +383,18 @@ void LiveSession::deliver(KeyEvent e) {
     return;
   }
   // Headless: camera keys and P act here, at this step.
-  if (!m_headless_view) m_headless_view = std::make_unique<View>(m_options.width, m_options.height);
+  if (!m_headless_view) {
+    m_headless_view = std::make_unique<View>(m_options.width, m_options.height);
+    m_headless_view->set_surfaces(&m_options.surfaces);
+  }
   if (e.key == Key::kP && e.down) {
     SessionFrame f;
     fill(f);
     save_shot(m_headless_view->render(f, std::numeric_limits<double>::quiet_NaN()));
+  } else if (e.key == Key::kE && e.down) {
+    export_now(m_core.world());
+  } else if (e.key == Key::kK && e.down) {
+    save_now(m_core.world(), m_core.stepper().last_time_step());
   } else {
     m_headless_view->handle_key(e.key, e.down);
   }
@@ -408,6 +431,7 @@ bool LiveSession::step_once() {
 
 void LiveSession::fill(SessionFrame& f) {
   f.world = m_core.world();  // copy-assign: reuses the snapshot's buffers
+  f.time_step = m_core.stepper().last_time_step();
   const std::size_t n = m_core.manipulators().size();
   f.forces.resize(n);
   f.held.resize(n);
@@ -481,8 +505,39 @@ void LiveSession::save_shot(const Image& image) {
   }
 }
 
+void LiveSession::export_now(const World& world) {
+  char path[1024];
+  const bool surface = !m_options.surfaces.empty();
+  std::snprintf(path, sizeof path, "%s-%03d.%s", m_options.export_prefix.c_str(), m_exports++,
+                surface ? "obj" : "ply");
+  try {
+    if (surface) {
+      export_surface(world, m_options.surfaces.front(), path);
+    } else {
+      export_point_cloud(world, path);
+    }
+    if (!m_options.quiet) {
+      std::printf("%s written: %s (t %.4f s)\n", surface ? "surface" : "objects", path, world.time);
+    }
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+  }
+}
+
+void LiveSession::save_now(const World& world, double time_step) {
+  char path[1024];
+  std::snprintf(path, sizeof path, "%s-%03d.state", m_options.save_prefix.c_str(), m_saves++);
+  try {
+    save_state(path, world, m_options.surfaces, time_step);
+    if (!m_options.quiet) std::printf("state saved: %s (t %.4f s)\n", path, world.time);
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+  }
+}
+
 void LiveSession::window_loop(Window& window) {
   View view(m_options.width, m_options.height);
+  view.set_surfaces(&m_options.surfaces);
   SessionFrame front;
   std::vector<WindowEvent> events;
   std::vector<KeyEvent> view_events;
@@ -527,8 +582,15 @@ void LiveSession::window_loop(Window& window) {
       view_events.swap(m_view_out);
     }
     for (const KeyEvent& e : view_events) {
-      if (e.key == Key::kP && e.down) shot_pending = true;
-      else view.handle_key(e.key, e.down);
+      if (e.key == Key::kP && e.down) {
+        shot_pending = true;
+      } else if (e.key == Key::kE && e.down) {
+        if (have_frame) export_now(front.world);
+      } else if (e.key == Key::kK && e.down) {
+        if (have_frame) save_now(front.world, front.time_step);
+      } else {
+        view.handle_key(e.key, e.down);
+      }
     }
     view_events.clear();
     if (have_frame) {

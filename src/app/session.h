@@ -21,6 +21,7 @@
 #include <sculpt/manipulator.h>
 #include <sculpt/render.h>
 #include <sculpt/stepper.h>
+#include <sculpt/surface_binding.h>
 #include <sculpt/world.h>
 
 #include <array>
@@ -144,6 +145,7 @@ struct SessionFrame {
   double steps_per_second = std::numeric_limits<double>::quiet_NaN();
   double real_time = 0.0;
   std::string action;
+  double time_step = 0.0;         ///< step length in use, s (for saving the state)
   std::uint64_t serial = 0;       ///< counts the snapshots
 };
 
@@ -164,6 +166,8 @@ class View {
   const Image& render(const SessionFrame& frame, double update_hz);
   /// Changes the image size.
   void resize(int width, int height);
+  /// Surfaces drawn deformed with every frame (null: none); must outlive the view.
+  void set_surfaces(const std::vector<Surface>* surfaces) { m_surfaces = surfaces; }
   /// The key map, one line a key (the H overlay and --help-keys).
   static std::vector<std::string> key_map();
   /// The camera in use.
@@ -179,6 +183,8 @@ class View {
   Camera m_camera;
   bool m_fitted = false;
   bool m_help = false;
+  const std::vector<Surface>* m_surfaces = nullptr;
+  SurfaceDeformer m_deformer;
   double m_frame_seconds = 0.0;
 };
 
@@ -197,6 +203,9 @@ struct SessionOptions {
   std::string state_out;               ///< final state CSV ("" none)
   double max_frames_per_second = 30.0; ///< the window draws at most this often (the simulation thread hands over snapshots at twice this rate)
   double wall_limit = 0.0;             ///< > 0: a paced session ends after this many wall seconds (benchmarks)
+  std::vector<Surface> surfaces;       ///< surfaces of imported meshes, drawn deformed, exported by E
+  std::string export_prefix = "sculpt-export";   ///< E writes PREFIX-NNN.obj (or .ply points)
+  std::string save_prefix = "sculpt-session";    ///< K writes PREFIX-NNN.state
 };
 
 /// Runs a session; returns the exit status (0, or 1 on divergence or bad output).

@@ -44,8 +44,10 @@ bool session_requested(const SessionCli& o) {
 }
 
 int command_session(World world, const SessionCli& o, bool window_default, int threads,
-                    std::optional<double> duration, const std::string& state_out) {
+                    std::optional<double> duration, const std::string& state_out,
+                    std::vector<Surface> surfaces) {
   SessionOptions s;
+  s.surfaces = std::move(surfaces);
   s.window = (window_default || o.window) && !o.headless;
   s.ratio = o.ratio ? *o.ratio : (s.window || window_default ? 1.0 : 0.0);
   s.threads = threads;

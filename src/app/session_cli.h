@@ -2,10 +2,12 @@
 // the default scene) and `sculpt run SCENE --script/--record/--window/--ratio`.
 #pragma once
 
+#include <sculpt/surface_binding.h>
 #include <sculpt/world.h>
 
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace CLI {
 class App;
@@ -35,8 +37,10 @@ bool session_requested(const SessionCli& options);
 
 /// Runs the session; `window_default`: open a window unless --headless.
 /// threads: stepper workers; duration: simulated seconds (none: the script's
-/// end, or the scene's duration when headless). Returns the exit status.
+/// end, or the scene's duration when headless); surfaces: of imported meshes,
+/// drawn deformed and written by E. Returns the exit status.
 int command_session(World world, const SessionCli& options, bool window_default, int threads,
-                    std::optional<double> duration, const std::string& state_out);
+                    std::optional<double> duration, const std::string& state_out,
+                    std::vector<Surface> surfaces = {});
 
 }  // namespace sculpt

@@ -335,6 +335,7 @@ StepStatus Stepper::step(World& world) {
   const Clock::time_point start = Clock::now();
   prepare(world);
   const double dt = time_step(world);
+  m_last_dt = dt;
 
   Clock::time_point t = Clock::now();
   vicinity_phase(world);
