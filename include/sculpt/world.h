@@ -47,6 +47,10 @@ struct Material {
   Eigen::Vector3f color{0.8f, 0.5f, 0.3f};  ///< display colour, linear RGB in [0, 1]
 };
 
+/// The clay of the default scene (assets/scenes/default.toml): soft, a little
+/// sticky, breaks at 4 N; 2000 kg/m^3, the density of real clay.
+Material default_clay();
+
 /// Run-wide settings; constant while stepping.
 struct WorldSettings {
   double dt = 0.0;               ///< time step, s; 0 means "auto" (see auto_time_step)

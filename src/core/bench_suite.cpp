@@ -65,15 +65,10 @@ void check_params(const BenchSuiteParams& p) {
 }  // namespace
 
 Material bench_clay() {
-  Material clay;
-  clay.name = "clay";
+  // The suite was measured (docs/benchmarks.md) with this clay at half the
+  // default scene's density.
+  Material clay = default_clay();
   clay.density = 1000.0;
-  clay.stiffness = 5000.0;
-  clay.bond_damping = 0.3;
-  clay.drag = 0.001;
-  clay.friction = 0.3;
-  clay.tolerance = 4.0;
-  clay.color = Eigen::Vector3f(0.85f, 0.55f, 0.35f);
   return clay;
 }
 

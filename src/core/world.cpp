@@ -108,6 +108,19 @@ void ConnectionStore::clear() {
   kind.clear();
 }
 
+Material default_clay() {
+  Material clay;
+  clay.name = "clay";
+  clay.density = 2000.0;
+  clay.stiffness = 5000.0;
+  clay.bond_damping = 0.3;
+  clay.drag = 0.001;
+  clay.friction = 0.3;
+  clay.tolerance = 4.0;
+  clay.color = Eigen::Vector3f(0.85f, 0.55f, 0.35f);
+  return clay;
+}
+
 Index World::find_material(const std::string& name) const {
   for (std::size_t m = 0; m < materials.size(); ++m) {
     if (materials[m].name == name) return static_cast<Index>(m);

@@ -264,15 +264,8 @@ World world_from_mesh(const std::string& path, const MeshMaterialOptions& option
   World world;
   world.settings.gravity = Vec3(0.0, 0.0, -9.81);
   world.settings.dt_safety = 0.8;
-  Material clay;
+  Material clay = default_clay();
   clay.name = "mesh";
-  clay.density = 1000.0;
-  clay.stiffness = 5000.0;
-  clay.bond_damping = 0.3;
-  clay.drag = 0.001;
-  clay.friction = 0.3;
-  clay.tolerance = 4.0;
-  clay.color = Eigen::Vector3f(0.85f, 0.55f, 0.35f);
   world.materials.push_back(clay);
   MeshMaterialOptions o = options;
   o.fill.material = 0;
