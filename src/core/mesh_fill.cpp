@@ -191,22 +191,8 @@ std::vector<std::uint8_t> inside_points(const WindingNumber& wn, const Grid& g, 
   std::vector<std::uint8_t> inside(g.size(), 0);
   std::atomic<int> next_slice{0};
   std::atomic<int> slices_done{0};
-  const auto work = [&]() {
-    for (int z; (z = next_slice.fetch_add(1)) < g.dims[2];) {
-      for (int y = 0; y < g.dims[1]; ++y) {
-        for (int x = 0; x < g.dims[0]; ++x) {
-          const Vec3 p = g.origin + g.spacing * Vec3(x, y, z);
-          inside[(static_cast<std::size_t>(z) * g.dims[1] + y) * g.dims[0] + x] = wn.at(p) > 0.5;
-        }
-      }
-      slices_done.fetch_add(1);
-    }
-  };
-  const unsigned hw = std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
-  std::vector<std::thread> threads;
-  for (unsigned t = 1; t < hw; ++t) threads.emplace_back(work);
-  // The calling thread works too, reporting progress between its slices.
-  for (int z; (z = next_slice.fetch_add(1)) < g.dims[2];) {
+  // One z slice of lattice points: inside where the winding number is over 1/2.
+  const auto fill_slice = [&](int z) {
     for (int y = 0; y < g.dims[1]; ++y) {
       for (int x = 0; x < g.dims[0]; ++x) {
         const Vec3 p = g.origin + g.spacing * Vec3(x, y, z);
@@ -214,6 +200,16 @@ std::vector<std::uint8_t> inside_points(const WindingNumber& wn, const Grid& g, 
       }
     }
     slices_done.fetch_add(1);
+  };
+  const auto work = [&]() {
+    for (int z; (z = next_slice.fetch_add(1)) < g.dims[2];) fill_slice(z);
+  };
+  const unsigned hw = std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> threads;
+  for (unsigned t = 1; t < hw; ++t) threads.emplace_back(work);
+  // The calling thread works too, reporting progress between its slices.
+  for (int z; (z = next_slice.fetch_add(1)) < g.dims[2];) {
+    fill_slice(z);
     if (progress) {
       progress(progress_from + (progress_to - progress_from) * slices_done.load() / g.dims[2]);
     }

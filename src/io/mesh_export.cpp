@@ -1,6 +1,7 @@
 // Mesh export through assimp's exporter; point clouds as ASCII PLY.
 // Files are written next to their target and renamed into place, so a failed
 // export leaves an existing file as it was.
+#include "text_file.h"
 #include <sculpt/mesh_export.h>
 #include <sculpt/scene.h>
 
@@ -15,15 +16,6 @@
 
 namespace sculpt {
 namespace {
-
-std::string extension_of(const std::string& path) {
-  const std::size_t slash = path.find_last_of('/');
-  const std::size_t dot = path.find_last_of('.');
-  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return {};
-  std::string ext = path.substr(dot + 1);
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  return ext;
-}
 
 void rename_into_place(const std::string& tmp, const std::string& path) {
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {

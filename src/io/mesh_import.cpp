@@ -7,6 +7,7 @@
 // triangles back through a pipe, or assimp's message, and exits. A child that
 // dies (out of memory, out of time, a crash inside assimp) becomes an
 // InputError naming the file; the parent's session is untouched.
+#include "text_file.h"
 #include <sculpt/mesh_import.h>
 #include <sculpt/scene.h>
 
@@ -119,15 +120,6 @@ void collect(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent
 }
 
 // ---- parent side --------------------------------------------------------
-
-std::string extension_of(const std::string& path) {
-  const std::size_t slash = path.find_last_of('/');
-  const std::size_t dot = path.find_last_of('.');
-  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return {};
-  std::string ext = path.substr(dot + 1);
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  return ext;
-}
 
 }  // namespace
 

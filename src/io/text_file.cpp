@@ -3,6 +3,8 @@
 
 #include <sculpt/scene.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -28,6 +30,15 @@ std::string read_text_file(const std::string& path, const char* what) {
     throw InputError(std::string("cannot read ") + what + " '" + path + "': " + std::strerror(error));
   }
   return text;
+}
+
+std::string extension_of(const std::string& path) {
+  const std::size_t slash = path.find_last_of('/');
+  const std::size_t dot = path.find_last_of('.');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return {};
+  std::string ext = path.substr(dot + 1);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext;
 }
 
 }  // namespace sculpt

@@ -9,4 +9,7 @@ namespace sculpt {
 /// reason" (or "cannot read ...") when it cannot.
 std::string read_text_file(const std::string& path, const char* what);
 
+/// The lower-case extension of the file name in `path` ("obj"), or "" when it has none.
+std::string extension_of(const std::string& path);
+
 }  // namespace sculpt
