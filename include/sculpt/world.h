@@ -118,6 +118,15 @@ struct ConnectionStore {
   void clear();
 };
 
+/// A spring from one object to a point in space: the mouse's pick, a pin.
+/// Applied by the stepper every step, like a connection to an immovable point.
+struct PointSpring {
+  Index object = kNoIndex;     ///< the object pulled
+  Vec3 target = Vec3::Zero();  ///< m, the point it is pulled toward (rest length 0)
+  double stiffness = 0.0;      ///< N/m, >= 0
+  double damping = 0.0;        ///< N s/m, >= 0, against the object's velocity
+};
+
 /// Everything that is simulated.
 struct World {
   WorldSettings settings;
@@ -125,6 +134,7 @@ struct World {
   ObjectStore objects;
   ConnectionStore connections;
   std::vector<std::string> group_names;  ///< name of each rigid group, by group index
+  std::vector<PointSpring> point_springs;  ///< set between steps (picking); applied every step
   double time = 0.0;                     ///< simulated time, s
   std::uint64_t step_count = 0;          ///< steps taken
 

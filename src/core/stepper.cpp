@@ -279,6 +279,11 @@ void Stepper::force_phase(const World& world) {
       m_contact_force[i] = contact;
     }
   });
+  // Point springs (picking), in list order: a handful at most.
+  for (const PointSpring& s : world.point_springs) {
+    if (s.object >= obj.size() || obj.inv_mass[s.object] == 0.0) continue;
+    m_force[s.object] += s.stiffness * (s.target - obj.position[s.object]) - s.damping * obj.velocity[s.object];
+  }
 }
 
 bool Stepper::integrate_phase(World& world, double dt) {
