@@ -1,6 +1,15 @@
 cmake_minimum_required(VERSION 3.25)
 project(sculpt VERSION 0.1.0 LANGUAGES CXX)
 
+# One static library per module, linked in the direction the dependency
+# arrows of docs/architecture.md point, so the linker (not a convention)
+# keeps the layering: a module can only call what it links, and only io
+# links toml++ and assimp, only png links libpng, only render links OSMesa,
+# only the session library links SDL2, only app links CLI11.
+#
+#   sculpt::parallel <- sculpt::vicinity <- sculpt::core <- sculpt::io, sculpt::png
+#   sculpt::png <- sculpt::render;  io, png, render <- sculpt::session <- sculpt::app <- sculpt
+
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -8,23 +17,52 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+option(SCULPT_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+set(SCULPT_SANITIZE "" CACHE STRING
+    "Comma-separated sanitizers for every target, e.g. address,undefined (empty: none)")
+
 # Determinism: no fused multiply-add contraction, so a sum rounds the same
 # whatever the compiler schedules (docs/architecture.md).
 add_compile_options(-Wall -Wextra -Wpedantic -ffp-contract=off)
+if(SCULPT_WARNINGS_AS_ERRORS)
+  add_compile_options(-Werror)
+endif()
+if(SCULPT_SANITIZE)
+  # A sanitizer report is a failure: stop at the first one, with a stack.
+  add_compile_options(-fsanitize=${SCULPT_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${SCULPT_SANITIZE})
+endif()
 
+include(GNUInstallDirs)
 find_package(Eigen3 3.4 CONFIG REQUIRED)
 find_package(Threads REQUIRED)
 find_package(tomlplusplus 3 CONFIG REQUIRED)
 find_package(CLI11 2 CONFIG REQUIRED)
-find_package(assimp CONFIG REQUIRED)  # mesh import and export: only src/io/mesh_*.cpp see it
+find_package(assimp CONFIG REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+find_package(PNG REQUIRED)
+find_path(STB_INCLUDE_DIR stb_easy_font.h PATH_SUFFIXES stb REQUIRED)
+find_package(SDL2 CONFIG REQUIRED)
 
-# The embedded default scene: assets/scenes/default.toml compiled into the binary.
-set(SCULPT_DEFAULT_SCENE ${CMAKE_CURRENT_SOURCE_DIR}/assets/scenes/default.toml)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SCULPT_DEFAULT_SCENE})
-file(READ ${SCULPT_DEFAULT_SCENE} SCULPT_DEFAULT_SCENE_TEXT)
-configure_file(src/io/default_scene.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_scene.cpp @ONLY)
+# sculpt_module(NAME SOURCES...): the static library sculpt_NAME with the
+# alias sculpt::NAME; the public headers are include/sculpt/.
+function(sculpt_module name)
+  add_library(sculpt_${name} STATIC ${ARGN})
+  add_library(sculpt::${name} ALIAS sculpt_${name})
+  target_include_directories(sculpt_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+endfunction()
 
-add_library(sculpt_core STATIC
+# parallel: the worker pool.
+sculpt_module(parallel src/parallel/worker_pool.cpp)
+target_link_libraries(sculpt_parallel PUBLIC Threads::Threads)
+
+# vicinity: the sphere tree and the pair search (over the worker pool).
+sculpt_module(vicinity src/vicinity/sphere_tree.cpp src/vicinity/pair_search.cpp)
+target_link_libraries(sculpt_vicinity PUBLIC sculpt::parallel Eigen3::Eigen)
+
+# core: the world, lattices, the step, meshes as material, manipulators.
+sculpt_module(core
   src/core/world.cpp
   src/core/lattice.cpp
   src/core/stepper.cpp
@@ -33,48 +71,71 @@ add_library(sculpt_core STATIC
   src/core/mesh_fill.cpp
   src/core/surface_binding.cpp
   src/core/manipulator.cpp
-  src/vicinity/sphere_tree.cpp
-  src/vicinity/pair_search.cpp
-  src/parallel/worker_pool.cpp
+)
+target_link_libraries(sculpt_core PUBLIC sculpt::vicinity Eigen3::Eigen Threads::Threads)
+target_compile_definitions(sculpt_core PUBLIC SCULPT_VERSION="${PROJECT_VERSION}")
+
+# io: scene, sphere, mesh, state and key-script files; the only module that
+# sees toml++ and assimp. The embedded default scene is
+# assets/scenes/default.toml compiled in.
+set(SCULPT_DEFAULT_SCENE ${CMAKE_CURRENT_SOURCE_DIR}/assets/scenes/default.toml)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SCULPT_DEFAULT_SCENE})
+file(READ ${SCULPT_DEFAULT_SCENE} SCULPT_DEFAULT_SCENE_TEXT)
+configure_file(src/io/default_scene.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_scene.cpp @ONLY)
+sculpt_module(io
   src/io/scene_loader.cpp
   src/io/sphere_file.cpp
   src/io/text_file.cpp
+  src/io/data_path.cpp
   src/io/mesh_import.cpp
   src/io/mesh_export.cpp
   src/io/state_file.cpp
   src/io/key_script.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_scene.cpp
 )
-target_include_directories(sculpt_core PUBLIC include)
-target_link_libraries(sculpt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE tomlplusplus::tomlplusplus assimp::assimp)
-target_compile_definitions(sculpt_core PUBLIC SCULPT_VERSION="${PROJECT_VERSION}")
+target_link_libraries(sculpt_io PUBLIC sculpt::core PRIVATE tomlplusplus::tomlplusplus assimp::assimp)
+# Where an installed binary finds its scenes and demos, relative to its own
+# folder (bin/ -> share/sculpt/): see src/io/data_path.cpp.
+file(RELATIVE_PATH SCULPT_BIN_TO_DATA ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/sculpt)
+set_source_files_properties(src/io/data_path.cpp PROPERTIES
+  COMPILE_DEFINITIONS SCULPT_BIN_TO_DATA="${SCULPT_BIN_TO_DATA}")
 
-# Rendering: the only code that sees GL (OSMesa, linked alone: never -lGL,
-# which would take the gl* symbols and leave the frames empty), and PNG files.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
-find_package(PNG REQUIRED)
-find_path(STB_INCLUDE_DIR stb_easy_font.h PATH_SUFFIXES stb REQUIRED)
-add_library(sculpt_render STATIC
+# png: PNG images (libpng); used by the renderer's frames and by sessions.
+sculpt_module(png src/io/png_file.cpp)
+target_link_libraries(sculpt_png PUBLIC sculpt::core PRIVATE PNG::PNG)
+
+# render: the only code that sees GL (OSMesa, linked alone: never -lGL,
+# which would take the gl* symbols and leave the frames empty).
+sculpt_module(render
   src/render/camera.cpp
   src/render/draw_scene.cpp
   src/render/renderer.cpp
   src/render/frame_recorder.cpp
   src/render/draw_surface.cpp
-  src/io/png_file.cpp
 )
 target_include_directories(sculpt_render SYSTEM PRIVATE ${STB_INCLUDE_DIR})
-target_link_libraries(sculpt_render PUBLIC sculpt_core PRIVATE PkgConfig::OSMESA PNG::PNG)
+target_link_libraries(sculpt_render PUBLIC sculpt::core sculpt::png PRIVATE PkgConfig::OSMESA)
 
-# Sessions: the keyboard, the pacing, the simulation thread and the SDL
+# session: the keyboard, the pacing, the simulation thread and the SDL
 # window (window.cpp is the only file that sees SDL).
-find_package(SDL2 CONFIG REQUIRED)
-add_library(sculpt_session STATIC src/app/session.cpp src/app/window.cpp)
+sculpt_module(session src/app/session.cpp src/app/window.cpp)
 target_include_directories(sculpt_session PUBLIC src/app)
-target_link_libraries(sculpt_session PUBLIC sculpt_render PRIVATE SDL2::SDL2)
+target_link_libraries(sculpt_session PUBLIC sculpt::render sculpt::io sculpt::png PRIVATE SDL2::SDL2)
 
-add_executable(sculpt src/app/main.cpp src/app/cli.cpp src/app/bench.cpp src/app/mesh_cli.cpp src/app/session_cli.cpp)
-target_link_libraries(sculpt PRIVATE sculpt_core sculpt_render sculpt_session CLI11::CLI11)
+# app: the command line (CLI11) and `sculpt bench`; the executable is its main().
+sculpt_module(app src/app/cli.cpp src/app/bench.cpp src/app/mesh_cli.cpp src/app/session_cli.cpp)
+target_include_directories(sculpt_app PUBLIC src/app)
+target_link_libraries(sculpt_app PUBLIC sculpt::session sculpt::render sculpt::io sculpt::png CLI11::CLI11)
+
+add_executable(sculpt src/app/main.cpp)
+target_link_libraries(sculpt PRIVATE sculpt::app)
+
+# Install: the binary in bin/, the scenes and demos in share/sculpt/ where the
+# binary looks for a relative scene path it cannot find from the current
+# folder (`sculpt run demos/cut.toml`; src/io/data_path.cpp).
+install(TARGETS sculpt RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY assets/scenes assets/demos DESTINATION ${CMAKE_INSTALL_DATADIR}/sculpt)
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 include(CTest)
 if(BUILD_TESTING)

@@ -1,61 +1,71 @@
 # Each test is a plain executable registered with CTest (no framework).
-# sculpt_add_test(name) builds tests/<name>.cpp against the core library.
+#
+# sculpt_add_test(NAME LABEL label [LIBS lib...] [TIMEOUT seconds] [BINARY] [SERIAL])
+# builds tests/NAME.cpp against the given module libraries (sculpt::core when
+# none is given), labels it (unit, cli, render, session: `ctest -L unit`), and
+# gives it a timeout (default 300 s; a hung test fails instead of stalling CI).
+# BINARY: the test runs the sculpt executable (SCULPT_BINARY is its path).
+# SERIAL: never run beside another test (it paces against the wall clock).
+# Exit status 77 means skipped (no OSMesa context, no display).
 function(sculpt_add_test name)
+  cmake_parse_arguments(ARG "BINARY;SERIAL" "LABEL;TIMEOUT" "LIBS" ${ARGN})
+  if(NOT ARG_LABEL)
+    message(FATAL_ERROR "sculpt_add_test(${name}): give a LABEL (unit, cli, render or session)")
+  endif()
+  if(NOT ARG_LIBS)
+    set(ARG_LIBS sculpt::core)
+  endif()
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
   add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE sculpt_core)
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE SCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  if(ARG_BINARY)
+    target_compile_definitions(${name} PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>")
+    add_dependencies(${name} sculpt)
+  endif()
   add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77)
+  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77 LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT})
+  if(ARG_SERIAL)
+    set_tests_properties(${name} PROPERTIES RUN_SERIAL TRUE)
+  endif()
 endfunction()
 
-sculpt_add_test(sphere_tree_test)
-sculpt_add_test(pair_search_test)
-sculpt_add_test(scene_test)
-target_compile_definitions(scene_test PRIVATE SCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-sculpt_add_test(sphere_file_test)
-sculpt_add_test(dynamics_test)
+# The library modules, called directly.
+sculpt_add_test(sphere_tree_test LABEL unit)
+sculpt_add_test(pair_search_test LABEL unit)
+sculpt_add_test(dynamics_test LABEL unit)
+sculpt_add_test(fracture_test LABEL unit)
+sculpt_add_test(determinism_test LABEL unit)
+sculpt_add_test(allocation_test LABEL unit)
+sculpt_add_test(scene_test LABEL unit LIBS sculpt::io)
+sculpt_add_test(sphere_file_test LABEL unit LIBS sculpt::io)
+# Meshes: import (assimp, through sculpt::io), fill, surface, export; save and resume.
+sculpt_add_test(mesh_test LABEL unit LIBS sculpt::io)
+sculpt_add_test(state_test LABEL unit LIBS sculpt::io)
 
 # The command line, run as a user would run it.
-sculpt_add_test(cli_test)
-target_compile_definitions(cli_test PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>")
-add_dependencies(cli_test sculpt)
-sculpt_add_test(fracture_test)
-sculpt_add_test(determinism_test)
-sculpt_add_test(allocation_test)
-
-# `sculpt bench`: the suite, the CSV and gnuplot files, and its command line
-# (bench.cpp is compiled in, as the app's code is not in the core library).
-sculpt_add_test(bench_test)
-target_sources(bench_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app/bench.cpp)
-target_include_directories(bench_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
-target_link_libraries(bench_test PRIVATE CLI11::CLI11)
-target_compile_definitions(bench_test PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>")
-add_dependencies(bench_test sculpt)
+sculpt_add_test(cli_test LABEL cli BINARY)
+sculpt_add_test(mesh_cli_test LABEL cli LIBS sculpt::io BINARY)
+# `sculpt bench`: the suite, the CSV and gnuplot files, and its command line.
+sculpt_add_test(bench_test LABEL cli LIBS sculpt::app BINARY)
 
 # Rendering (OSMesa) and PNG files, on the pixels; skipped (77) without an OSMesa context.
-sculpt_add_test(render_test)
-target_link_libraries(render_test PRIVATE sculpt_render)
-target_compile_definitions(render_test PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>"
-                                               SCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(render_test sculpt)
-
-# Meshes: import (assimp, through sculpt_core), fill, surface, export.
-sculpt_add_test(mesh_test)
-sculpt_add_test(state_test)
-sculpt_add_test(mesh_cli_test)
-target_compile_definitions(mesh_cli_test PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>")
-add_dependencies(mesh_cli_test sculpt)
+sculpt_add_test(render_test LABEL render LIBS sculpt::render sculpt::io BINARY)
 
 # Sessions: manipulators on scripted keys, record and replay, key scripts, the clock.
-sculpt_add_test(session_test)
-target_link_libraries(session_test PRIVATE sculpt_session)
-target_compile_definitions(session_test PRIVATE SCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-
+sculpt_add_test(session_test LABEL session LIBS sculpt::session)
 # The window: keys injected into a live SDL session (Xvfb or SDL's offscreen driver); 77 without one.
-sculpt_add_test(window_test)
-target_link_libraries(window_test PRIVATE sculpt_session)
-
+sculpt_add_test(window_test LABEL session LIBS sculpt::session SERIAL)
 # Sessions on the command line: scripts, records, bad script lines.
-sculpt_add_test(session_cli_test)
-target_compile_definitions(session_cli_test PRIVATE SCULPT_BINARY="$<TARGET_FILE:sculpt>")
-add_dependencies(session_cli_test sculpt)
+sculpt_add_test(session_cli_test LABEL session BINARY)
+
+# An installed tree: `cmake --install` into a temporary prefix, then the
+# installed binary runs the default scene and finds its installed scenes and
+# demos from another folder.
+add_test(NAME install_test
+         COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_test
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+set_tests_properties(install_test PROPERTIES LABELS cli TIMEOUT 300)

@@ -4,6 +4,7 @@
 #include "cli.h"
 
 #include "bench.h"
+#include "data_file_check.h"
 #include "mesh_cli.h"
 #include "session_cli.h"
 
@@ -334,7 +335,7 @@ int run_cli(int argc, char** argv) {
   RunOptions run;
   CLI::App* run_cmd = app.add_subcommand("run", "Simulate a scene and print a summary (a keyboard session with --window, --script, --record)");
   run_cmd->add_option("scene", run.scene, "Scene file (TOML) or mesh file (.obj, .stl, ...); the embedded default scene when omitted")
-      ->check(CLI::ExistingFile);
+      ->transform(ExistingDataFile());
   CLI::Option* steps_opt = run_cmd->add_option("--steps", run.steps, "Number of steps")
                                ->check(CLI::Range(1LL, 1000000000000LL));
   CLI::Option* duration_opt =
@@ -368,7 +369,7 @@ int run_cli(int argc, char** argv) {
   CLI::App* render_cmd =
       app.add_subcommand("render", "Render one image of a scene's start (off-screen, OSMesa) to a PNG");
   render_cmd->add_option("scene", render.scene, "Scene file (TOML); the embedded default scene when omitted")
-      ->check(CLI::ExistingFile);
+      ->transform(ExistingDataFile());
   render_cmd->add_option("--out", render.out, "PNG file to write")->required();
   render_cmd->add_option("--size", render.size, "Image size in pixels (default 1280x720)")
       ->check(ImageSizeValidator());
@@ -403,7 +404,7 @@ int run_cli(int argc, char** argv) {
   add_mesh_options(*run_cmd, run.mesh);  // mesh_cli.cpp
   std::string top_file;  // `sculpt FILE`: a scene or mesh file for the window (mesh_cli.cpp)
   app.add_option("file", top_file, "Scene (TOML) or mesh file (.obj, .stl, ...) to open; the default scene when omitted")
-      ->check(CLI::ExistingFile);
+      ->transform(ExistingDataFile());
 
   BenchCommand bench(app);  // `sculpt bench`: the paper's timing experiment (bench.cpp)
 
