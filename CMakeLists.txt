@@ -110,6 +110,7 @@ sculpt_module(render
   src/render/camera.cpp
   src/render/draw_scene.cpp
   src/render/renderer.cpp
+  src/render/gl_helpers.cpp
   src/render/frame_recorder.cpp
   src/render/draw_surface.cpp
 )

@@ -1,0 +1,264 @@
+// The GLSL sources of the renderer's programs (src/render/renderer.cpp links
+// them: "#version 330 core" and then the parts named there, in order). Kept
+// apart from the renderer so the drawing code reads without 250 lines of
+// strings in the way; internal to src/render.
+//
+// Colours are linear; the shaders encode sRGB at the end (encode_srgb).
+#pragma once
+
+namespace sculpt::glsl {
+
+inline constexpr const char* kLighting = R"(
+uniform vec3 u_key_dir;    // view space, towards the light
+uniform vec3 u_fill_dir;
+uniform vec3 u_up_view;    // world +z in view space
+// Display encoding: gamma 2 (a square root; close to sRGB and far cheaper than pow).
+vec3 encode_srgb(vec3 c) { return sqrt(clamp(c, 0.0, 1.0)); }
+vec3 shade(vec3 albedo, vec3 n, vec3 to_eye) {
+  float key = max(dot(n, u_key_dir), 0.0);
+  float fill = max(dot(n, u_fill_dir), 0.0);
+  float hemi = 0.5 + 0.5 * dot(n, u_up_view);
+  vec3 ambient = mix(vec3(0.05, 0.045, 0.04), vec3(0.16, 0.17, 0.20), hemi);
+  vec3 h = normalize(u_key_dir + to_eye);
+  float s = max(dot(n, h), 0.0);
+  float s2 = s * s, s4 = s2 * s2, s8 = s4 * s4, s16 = s8 * s8;
+  float spec = s16 * s16 * s16 * (key > 0.0 ? 1.0 : 0.0);  // s^48
+  return albedo * (ambient + 0.8 * key + 0.18 * fill) + vec3(0.25) * spec;
+}
+)";
+
+inline constexpr const char* kSphereVs = R"(
+layout(location = 0) in vec4 a_sphere;  // centre xyz (world), radius
+layout(location = 1) in vec4 a_color;   // rgb albedo, a: marker bits / 255
+uniform mat4 u_view;
+uniform mat4 u_proj;
+out vec3 v_pos;
+flat out vec3 v_center;
+flat out float v_radius;
+flat out vec3 v_color;
+flat out float v_fixed;
+void main() {
+  vec3 c = (u_view * vec4(a_sphere.xyz, 1.0)).xyz;
+  float r = a_sphere.w;
+  float d = length(c);
+  v_center = c;
+  v_radius = r;
+  v_color = a_color.rgb;
+  v_fixed = mod(floor(a_color.a * 255.0 + 0.5), 2.0);
+  if (d <= r * 1.001) {  // the eye is inside: draw nothing
+    gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
+    v_pos = vec3(0.0);
+    return;
+  }
+  // A quad through the centre, perpendicular to the eye ray: the cone that
+  // touches the sphere from the eye meets it in a circle of radius r d / sqrt(d^2 - r^2).
+  vec3 w = c / d;
+  vec3 u = normalize(abs(w.y) < 0.99 ? cross(w, vec3(0.0, 1.0, 0.0)) : cross(w, vec3(1.0, 0.0, 0.0)));
+  vec3 v = cross(w, u);
+  float half_size = r * d / sqrt(d * d - r * r);
+  vec2 corner = vec2((gl_VertexID & 1) != 0 ? 1.0 : -1.0, (gl_VertexID & 2) != 0 ? 1.0 : -1.0);
+  vec3 p = c + half_size * (corner.x * u + corner.y * v);
+  v_pos = p;
+  gl_Position = u_proj * vec4(p, 1.0);
+}
+)";
+
+inline constexpr const char* kSphereFs = R"(
+in vec3 v_pos;
+flat in vec3 v_center;
+flat in float v_radius;
+flat in vec3 v_color;
+flat in float v_fixed;
+uniform mat4 u_proj;
+out vec4 o_color;
+void main() {
+  vec3 dir = normalize(v_pos);
+  float b = dot(dir, v_center);
+  vec3 q = v_center - b * dir;            // centre to the ray's closest point
+  float h = v_radius * v_radius - dot(q, q);
+  if (h < 0.0) discard;
+  float t = b - sqrt(h);
+  vec3 p = t * dir;
+  vec3 n = (p - v_center) / v_radius;
+  vec3 albedo = v_color;
+  if (v_fixed > 0.5) {
+    // Fixed objects: darker, with a dark ring at the outline.
+    float facing = dot(n, -dir);
+    albedo = mix(albedo, vec3(0.05, 0.06, 0.12), facing < 0.55 ? 0.85 : 0.55);
+  }
+  o_color = vec4(encode_srgb(shade(albedo, n, -dir)), 1.0);
+  vec4 clip = u_proj * vec4(p, 1.0);
+  gl_FragDepth = 0.5 * (clip.z / clip.w) + 0.5;
+}
+)";
+
+inline constexpr const char* kTriVs = R"(
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec3 a_normal;
+layout(location = 2) in vec4 a_color;
+uniform mat4 u_view;
+uniform mat4 u_proj;
+out vec3 v_pos;
+out vec3 v_normal;
+out vec3 v_color;
+void main() {
+  vec4 p = u_view * vec4(a_pos, 1.0);
+  v_pos = p.xyz;
+  v_normal = mat3(u_view) * a_normal;
+  v_color = a_color.rgb;
+  gl_Position = u_proj * p;
+}
+)";
+
+inline constexpr const char* kTriFs = R"(
+in vec3 v_pos;
+in vec3 v_normal;
+in vec3 v_color;
+out vec4 o_color;
+void main() {
+  vec3 to_eye = normalize(-v_pos);
+  vec3 n = normalize(v_normal);
+  if (dot(n, to_eye) < 0.0) n = -n;  // meshes may be seen from inside
+  o_color = vec4(encode_srgb(shade(v_color, n, to_eye)), 1.0);
+}
+)";
+
+inline constexpr const char* kGroundCommon = R"(
+uniform vec2 u_ground_center;
+uniform float u_ground_half;
+uniform float u_ground_z;
+uniform float u_grid_step;
+uniform vec3 u_background;   // linear
+uniform sampler2D u_shadow;  // darkening 0..1 over the ground square, seen from above
+vec3 ground_color(vec2 xy) {
+  vec2 g = xy / u_grid_step;
+  vec2 fw = max(fwidth(g), vec2(1e-6));
+  vec2 d = abs(fract(g - 0.5) - 0.5) / fw;
+  float minor = 1.0 - min(min(d.x, d.y), 1.0);
+  vec2 g5 = g / 5.0;
+  vec2 d5 = abs(fract(g5 - 0.5) - 0.5) / max(fwidth(g5), vec2(1e-6));
+  float major = 1.0 - min(min(d5.x, d5.y) * 0.6, 1.0);
+  vec3 base = vec3(0.055, 0.058, 0.062);
+  vec3 col = mix(base, vec3(0.16, 0.17, 0.18), minor * 0.9);
+  col = mix(col, vec3(0.28, 0.29, 0.31), major);
+  float r = length(xy - u_ground_center) / u_ground_half;
+  float fade = 1.0 - smoothstep(0.45, 1.0, r);
+  vec2 uv = (xy - u_ground_center) / (2.0 * u_ground_half) + 0.5;
+  col *= 1.0 - 0.65 * texture(u_shadow, uv).r;
+  return mix(u_background, col, fade);
+}
+)";
+
+inline constexpr const char* kGroundVs = R"(
+uniform mat4 u_view;
+uniform mat4 u_proj;
+uniform vec2 u_ground_center;
+uniform float u_ground_half;
+uniform float u_ground_z;
+out vec2 v_xy;
+void main() {
+  vec2 corner = vec2((gl_VertexID & 1) != 0 ? 1.0 : -1.0, (gl_VertexID & 2) != 0 ? 1.0 : -1.0);
+  vec2 xy = u_ground_center + u_ground_half * corner;
+  v_xy = xy;
+  gl_Position = u_proj * (u_view * vec4(xy, u_ground_z, 1.0));
+}
+)";
+
+inline constexpr const char* kGroundFs = R"(
+in vec2 v_xy;
+out vec4 o_color;
+void main() { o_color = vec4(encode_srgb(ground_color(v_xy)), 1.0); }
+)";
+
+// Blob shadows, straight down, drawn from above into the shadow texture that
+// covers the ground square. Discs add up (saturating at 1), so the shadow of
+// a lattice is even where the discs of its spheres overlap.
+inline constexpr const char* kShadowCommon = R"(
+uniform vec2 u_ground_center;
+uniform float u_ground_half;
+uniform float u_ground_z;
+vec4 ground_square(vec2 xy) { return vec4((xy - u_ground_center) / u_ground_half, 0.0, 1.0); }
+// Lighter for objects high above the ground.
+float strength(float height, float scale) {
+  return mix(1.0, 0.45, clamp(height / scale, 0.0, 1.0));
+}
+)";
+
+inline constexpr const char* kSphereShadowVs = R"(
+layout(location = 0) in vec4 a_sphere;
+out vec2 v_local;
+flat out float v_strength;
+void main() {
+  vec2 corner = vec2((gl_VertexID & 1) != 0 ? 1.0 : -1.0, (gl_VertexID & 2) != 0 ? 1.0 : -1.0);
+  vec2 xy = a_sphere.xy + 1.8 * a_sphere.w * corner;
+  v_local = corner;
+  float height = a_sphere.z - a_sphere.w - u_ground_z;
+  v_strength = a_sphere.z < u_ground_z ? 0.0 : strength(height, 0.5 * u_ground_half);
+  gl_Position = ground_square(xy);
+}
+)";
+
+inline constexpr const char* kSphereShadowFs = R"(
+in vec2 v_local;
+flat in float v_strength;
+out vec4 o_color;
+void main() {
+  float d2 = min(dot(v_local, v_local), 1.0);
+  float cover = (1.0 - d2) * (1.0 - d2);
+  o_color = vec4(v_strength * cover, 0.0, 0.0, 1.0);
+}
+)";
+
+// Shadows of boxes and meshes: their triangles flattened onto the ground.
+inline constexpr const char* kTriShadowVs = R"(
+layout(location = 0) in vec3 a_pos;
+flat out float v_strength;
+void main() {
+  v_strength = a_pos.z < u_ground_z ? 0.0 : strength(a_pos.z - u_ground_z, 0.5 * u_ground_half);
+  gl_Position = ground_square(a_pos.xy);
+}
+)";
+
+inline constexpr const char* kTriShadowFs = R"(
+flat in float v_strength;
+out vec4 o_color;
+void main() { o_color = vec4(v_strength, 0.0, 0.0, 1.0); }
+)";
+
+inline constexpr const char* kLineVs = R"(
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec4 a_color;
+uniform mat4 u_view;
+uniform mat4 u_proj;
+out vec3 v_color;
+void main() {
+  v_color = a_color.rgb;
+  gl_Position = u_proj * (u_view * vec4(a_pos, 1.0));
+}
+)";
+
+inline constexpr const char* kLineFs = R"(
+in vec3 v_color;
+out vec4 o_color;
+void main() { o_color = vec4(encode_srgb(v_color), 1.0); }
+)";
+
+// Overlay: pixel coordinates, y down, colours already sRGB.
+inline constexpr const char* kOverlayVs = R"(
+layout(location = 0) in vec2 a_pos;
+layout(location = 1) in vec4 a_color;
+uniform vec2 u_size;
+out vec4 v_color;
+void main() {
+  v_color = a_color;
+  gl_Position = vec4(2.0 * a_pos.x / u_size.x - 1.0, 1.0 - 2.0 * a_pos.y / u_size.y, 0.0, 1.0);
+}
+)";
+
+inline constexpr const char* kOverlayFs = R"(
+in vec4 v_color;
+out vec4 o_color;
+void main() { o_color = v_color; }
+)";
+
+}  // namespace sculpt::glsl
