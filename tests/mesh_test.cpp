@@ -4,7 +4,7 @@
 #include <sculpt/mesh_export.h>
 #include <sculpt/mesh_fill.h>
 #include <sculpt/mesh_import.h>
-#include <sculpt/scene.h>
+#include <sculpt/errors.h>
 #include <sculpt/stepper.h>
 #include <sculpt/surface_binding.h>
 

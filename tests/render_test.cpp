@@ -9,8 +9,8 @@
 #include <sculpt/camera.h>
 #include <sculpt/draw_scene.h>
 #include <sculpt/png_file.h>
-#include <sculpt/render.h>
-#include <sculpt/scene.h>
+#include <sculpt/renderer.h>
+#include <sculpt/scene_loader.h>
 
 #include <sys/wait.h>
 
@@ -145,7 +145,7 @@ void test_png_round_trip() {
   threw = false;
   try {
     write_png("/proc/no/such/dir/x.png", img);
-  } catch (const InputError& e) {
+  } catch (const IoError& e) {
     threw = std::string(e.what()).find("/proc/no/such/dir/x.png") != std::string::npos;
   }
   CHECK(threw);

@@ -1,7 +1,7 @@
 // Scene loader: the default scene, blocks, explicit objects and connections,
 // and the error message of every kind of bad input.
 #include <sculpt/lattice.h>
-#include <sculpt/scene.h>
+#include <sculpt/scene_loader.h>
 
 #include <algorithm>
 #include <array>

@@ -5,7 +5,7 @@
 
 #include <sculpt/key_script.h>
 #include <sculpt/manipulator.h>
-#include <sculpt/scene.h>
+#include <sculpt/scene_loader.h>
 
 #include "session.h"
 

@@ -1,5 +1,5 @@
 // Sphere lists and state CSV: parsing, error messages with line numbers, round trip.
-#include <sculpt/scene.h>
+#include <sculpt/errors.h>
 #include <sculpt/sphere_file.h>
 
 #include <cmath>
@@ -105,7 +105,7 @@ void test_errors() {
   try {
     (void)read_sphere_file("/nonexistent/spheres.txt");
     CHECK(false);
-  } catch (const InputError& e) {
+  } catch (const IoError& e) {  // the system refused the file, not its content
     const std::string m = e.what();
     CHECK(m.find("cannot open sphere file '/nonexistent/spheres.txt'") != std::string::npos);
     CHECK(m.find("No such file or directory") != std::string::npos);
@@ -143,7 +143,7 @@ void test_write_state_csv() {
   try {
     write_state_csv(w, "/nonexistent/dir/state.csv");
     CHECK(false);
-  } catch (const InputError& e) {
+  } catch (const IoError& e) {
     CHECK(std::string(e.what()).find("cannot write state file '/nonexistent/dir/state.csv'") !=
           std::string::npos);
   }

@@ -2,7 +2,7 @@
 // run; a truncated, corrupt or foreign file is refused with a message; a
 // failed save leaves the previous file.
 #include <sculpt/mesh_import.h>
-#include <sculpt/scene.h>
+#include <sculpt/scene_loader.h>
 #include <sculpt/state_file.h>
 #include <sculpt/stepper.h>
 

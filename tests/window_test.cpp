@@ -8,7 +8,7 @@
 #include <sculpt/key_script.h>
 #include <sculpt/manipulator.h>
 #include <sculpt/png_file.h>
-#include <sculpt/scene.h>
+#include <sculpt/scene_loader.h>
 
 #include "session.h"
 #include "window.h"

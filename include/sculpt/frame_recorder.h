@@ -9,7 +9,7 @@
 #include <sculpt/camera.h>
 #include <sculpt/draw_scene.h>
 #include <sculpt/image.h>
-#include <sculpt/render.h>
+#include <sculpt/renderer.h>
 #include <sculpt/world.h>
 
 #include <condition_variable>

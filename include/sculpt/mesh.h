@@ -2,21 +2,15 @@
 // file format attached (src/io/mesh_import.cpp makes them from files).
 #pragma once
 
+#include <sculpt/errors.h>
 #include <sculpt/types.h>
 
 #include <Eigen/Geometry>
 
 #include <array>
-#include <stdexcept>
 #include <vector>
 
 namespace sculpt {
-
-/// A mesh that cannot become material (no volume, no triangles); what() says why.
-class MeshError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 /// A triangle mesh: counter-clockwise triangles seen from outside.
 struct TriangleMesh {

@@ -12,7 +12,7 @@ namespace sculpt {
 inline constexpr int kPngFrameCompression = 1;
 
 /// Writes `image` as an 8-bit RGBA PNG at `path`, with zlib `compression_level`
-/// 0..9. Throws InputError naming the file when it cannot be written.
+/// 0..9. Throws IoError naming the file when it cannot be written.
 void write_png(const std::string& path, const Image& image,
                int compression_level = kPngFrameCompression);
 

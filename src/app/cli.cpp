@@ -9,13 +9,13 @@
 #include "session_cli.h"
 
 #include <sculpt/pair_search.h>
-#include <sculpt/scene.h>
+#include <sculpt/scene_loader.h>
 #include <sculpt/sphere_file.h>
 #include <sculpt/sphere_tree.h>
 #include <sculpt/stepper.h>
 #include <sculpt/frame_recorder.h>
 #include <sculpt/png_file.h>
-#include <sculpt/render.h>
+#include <sculpt/renderer.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>

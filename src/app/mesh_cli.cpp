@@ -4,7 +4,7 @@
 #include <sculpt/draw_surface.h>
 #include <sculpt/mesh_export.h>
 #include <sculpt/mesh_import.h>
-#include <sculpt/scene.h>
+#include <sculpt/scene_loader.h>
 #include <sculpt/state_file.h>
 
 #include <chrono>

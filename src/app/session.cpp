@@ -7,7 +7,7 @@
 #include <sculpt/draw_surface.h>
 #include <sculpt/mesh_export.h>
 #include <sculpt/png_file.h>
-#include <sculpt/scene.h>
+#include <sculpt/errors.h>
 #include <sculpt/sphere_file.h>
 #include <sculpt/state_file.h>
 

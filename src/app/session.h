@@ -19,7 +19,7 @@
 #include <sculpt/draw_scene.h>
 #include <sculpt/key_script.h>
 #include <sculpt/manipulator.h>
-#include <sculpt/render.h>
+#include <sculpt/renderer.h>
 #include <sculpt/stepper.h>
 #include <sculpt/surface_binding.h>
 #include <sculpt/world.h>

@@ -4,7 +4,7 @@
 #include "session.h"
 
 #include <sculpt/key_script.h>
-#include <sculpt/render.h>
+#include <sculpt/renderer.h>
 
 #include <CLI/CLI.hpp>
 #include <cstdio>

@@ -1,6 +1,6 @@
 // Key scripts (include/sculpt/key_script.h): parsing with file:line errors.
 #include <sculpt/key_script.h>
-#include <sculpt/scene.h>
+#include <sculpt/errors.h>
 
 #include "text_file.h"
 

@@ -3,7 +3,7 @@
 // export leaves an existing file as it was.
 #include "text_file.h"
 #include <sculpt/mesh_export.h>
-#include <sculpt/scene.h>
+#include <sculpt/errors.h>
 
 #include <assimp/Exporter.hpp>
 #include <assimp/scene.h>

@@ -9,7 +9,7 @@
 // InputError naming the file; the parent's session is untouched.
 #include "text_file.h"
 #include <sculpt/mesh_import.h>
-#include <sculpt/scene.h>
+#include <sculpt/errors.h>
 
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>

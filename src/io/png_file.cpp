@@ -9,7 +9,7 @@
 // write_rows(), which owns no C++ objects. Reading uses libpng's simplified
 // API (png_image), which converts any PNG to 8-bit RGBA and needs no setjmp.
 #include <sculpt/png_file.h>
-#include <sculpt/scene.h>
+#include <sculpt/errors.h>
 
 #include <png.h>
 
@@ -77,7 +77,7 @@ void write_png(const std::string& path, const Image& image, int compression_leve
   }
   std::FILE* file = std::fopen(path.c_str(), "wb");
   if (file == nullptr) {
-    throw InputError("cannot write '" + path + "': " + std::strerror(errno));
+    throw IoError("cannot write '" + path + "': " + std::strerror(errno));
   }
   std::vector<png_bytep> rows(static_cast<std::size_t>(image.height));
   for (int y = 0; y < image.height; ++y) {
@@ -89,9 +89,9 @@ void write_png(const std::string& path, const Image& image, int compression_leve
   const bool flushed = std::fflush(file) == 0;
   const int write_errno = errno;
   const bool closed = std::fclose(file) == 0;
-  if (!ok) throw InputError("cannot write '" + path + "': " + state.message);
+  if (!ok) throw IoError("cannot write '" + path + "': " + state.message);
   if (!flushed || !closed) {
-    throw InputError("cannot write '" + path + "': " + std::strerror(write_errno));
+    throw IoError("cannot write '" + path + "': " + std::strerror(write_errno));
   }
 }
 

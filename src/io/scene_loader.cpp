@@ -9,7 +9,7 @@
 // Every error is an InputError "SOURCE:LINE:COLUMN: KEY.PATH: what was
 // expected, what was found".
 #include <sculpt/lattice.h>
-#include <sculpt/scene.h>
+#include <sculpt/scene_loader.h>
 #include <sculpt/mesh_import.h>
 
 #include "text_file.h"

@@ -1,5 +1,5 @@
 // Sphere lists ("x y z r" per line) and object state as CSV.
-#include <sculpt/scene.h>
+#include <sculpt/errors.h>
 #include <sculpt/sphere_file.h>
 
 #include "text_file.h"
@@ -105,7 +105,7 @@ SphereSet read_sphere_file(const std::string& path) {
 void write_state_csv(const World& world, const std::string& path) {
   std::FILE* file = std::fopen(path.c_str(), "wb");
   if (file == nullptr) {
-    throw InputError("cannot write state file '" + path + "': " + std::strerror(errno));
+    throw IoError("cannot write state file '" + path + "': " + std::strerror(errno));
   }
   bool ok = std::fputs("id,x,y,z,vx,vy,vz\n", file) >= 0;
   const ObjectStore& o = world.objects;
@@ -118,7 +118,7 @@ void write_state_csv(const World& world, const std::string& path) {
   const int error = errno;
   const bool closed = std::fclose(file) == 0;
   if (!ok || !closed) {
-    throw InputError("cannot write state file '" + path + "': " +
+    throw IoError("cannot write state file '" + path + "': " +
                      std::strerror(ok ? errno : error));
   }
 }

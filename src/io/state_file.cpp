@@ -1,6 +1,6 @@
 // State files (docs/state-format.md): a header, a payload of little-endian
 // fields in a fixed order, and an FNV-1a checksum of the payload.
-#include <sculpt/scene.h>
+#include <sculpt/errors.h>
 #include <sculpt/state_file.h>
 
 #include <unistd.h>

@@ -1,7 +1,7 @@
 // Whole-file reads for the loaders, with errors that name the file.
 #include "text_file.h"
 
-#include <sculpt/scene.h>
+#include <sculpt/errors.h>
 
 #include <algorithm>
 #include <cctype>
@@ -14,7 +14,7 @@ namespace sculpt {
 std::string read_text_file(const std::string& path, const char* what) {
   std::FILE* file = std::fopen(path.c_str(), "rb");
   if (file == nullptr) {
-    throw InputError(std::string("cannot open ") + what + " '" + path + "': " + std::strerror(errno));
+    throw IoError(std::string("cannot open ") + what + " '" + path + "': " + std::strerror(errno));
   }
   std::string text;
   char buffer[1 << 16];
@@ -27,7 +27,7 @@ std::string read_text_file(const std::string& path, const char* what) {
   const int error = errno;
   std::fclose(file);
   if (failed) {
-    throw InputError(std::string("cannot read ") + what + " '" + path + "': " + std::strerror(error));
+    throw IoError(std::string("cannot read ") + what + " '" + path + "': " + std::strerror(error));
   }
   return text;
 }

@@ -5,7 +5,7 @@
 
 namespace sculpt {
 
-/// Reads the whole file at `path`; throws InputError "cannot open WHAT 'PATH':
+/// Reads the whole file at `path`; throws IoError "cannot open WHAT 'PATH':
 /// reason" (or "cannot read ...") when it cannot.
 std::string read_text_file(const std::string& path, const char* what);
 

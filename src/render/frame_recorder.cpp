@@ -1,7 +1,7 @@
 // Frames of a run: render on the caller's thread, write on a writer thread.
 #include <sculpt/frame_recorder.h>
 #include <sculpt/png_file.h>
-#include <sculpt/scene.h>
+#include <sculpt/errors.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -23,7 +23,7 @@ void ensure_directory(const std::string& dir) {
     return;
   }
   if (!fs::create_directories(dir, ec) && ec) {
-    throw InputError("cannot create the frames directory '" + dir + "': " + ec.message());
+    throw IoError("cannot create the frames directory '" + dir + "': " + ec.message());
   }
 }
 

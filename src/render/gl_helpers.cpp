@@ -1,7 +1,7 @@
 // OpenGL helpers of the renderer (gl_helpers.h).
 #include "gl_helpers.h"
 
-#include <sculpt/render.h>
+#include <sculpt/errors.h>
 
 #include <algorithm>
 

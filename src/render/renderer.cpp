@@ -18,7 +18,7 @@
 #include "gl_helpers.h"
 #include "shaders.h"
 
-#include <sculpt/render.h>
+#include <sculpt/renderer.h>
 
 #include <stb_easy_font.h>
 

@@ -5,9 +5,9 @@
 // assume valid data.
 #pragma once
 
+#include <sculpt/errors.h>
 #include <sculpt/world.h>
 
-#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -15,13 +15,6 @@
 namespace sculpt {
 
 struct Surface;
-
-/// A scene, a sphere list or a state file that could not be read; what() is
-/// a complete message such as "bar.toml:12:3: block[0].counts: expected ...".
-class InputError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 /// Reads the scene file at `path`. Throws InputError.
 World load_scene_file(const std::string& path);

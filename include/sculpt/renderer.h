@@ -8,28 +8,16 @@
 
 #include <sculpt/camera.h>
 #include <sculpt/draw_scene.h>
+#include <sculpt/errors.h>
 #include <sculpt/image.h>
 
 #include <memory>
-#include <stdexcept>
 #include <string>
 
 namespace sculpt {
 
 /// Largest width or height of an image, pixels.
 inline constexpr int kMaxImageSize = 8192;
-
-/// The renderer could not start or draw; what() says why.
-class RenderError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-/// No OpenGL context could be made at all (what a test skips on).
-class NoContextError : public RenderError {
- public:
-  using RenderError::RenderError;
-};
 
 /// Parses "WxH" (1..kMaxImageSize each). Returns an empty string and sets
 /// width and height, or returns what is wrong.
