@@ -39,12 +39,15 @@ sculpt_add_test(pair_search_test LABEL unit)
 sculpt_add_test(dynamics_test LABEL unit)
 sculpt_add_test(fracture_test LABEL unit)
 sculpt_add_test(determinism_test LABEL unit)
+sculpt_add_test(pinned_hash_test LABEL unit)
 sculpt_add_test(allocation_test LABEL unit)
 sculpt_add_test(scene_test LABEL unit LIBS sculpt::io)
 sculpt_add_test(sphere_file_test LABEL unit LIBS sculpt::io)
 # Meshes: import (assimp, through sculpt::io), fill, surface, export; save and resume.
 sculpt_add_test(mesh_test LABEL unit LIBS sculpt::io)
 sculpt_add_test(state_test LABEL unit LIBS sculpt::io)
+# The names of the enums: the tables, the scene loader and the command line.
+sculpt_add_test(names_test LABEL unit LIBS sculpt::io BINARY)
 
 # The command line, run as a user would run it.
 sculpt_add_test(cli_test LABEL cli BINARY)

@@ -111,6 +111,16 @@ void test_divergence_is_reported() {
   CHECK(ok.status == 0);
 }
 
+// Exit status 3 (cli.h): a window session with no display to open a window
+// on; the message says how to run the same session without one.
+void test_no_window_is_status_3() {
+  const CommandResult r = run_sculpt("run --window --duration 0.01", "env -u DISPLAY -u WAYLAND_DISPLAY SDL_VIDEODRIVER=x11");
+  CHECK(r.status == 3);
+  CHECK_CONTAINS(r.out, "--headless");
+  const CommandResult headless = run_sculpt("run --headless --duration 0.01", "env -u DISPLAY SDL_VIDEODRIVER=x11");
+  CHECK(headless.status == 0);
+}
+
 }  // namespace
 
 int main() {
@@ -120,5 +130,6 @@ int main() {
   RUN_TEST(test_bad_scene_file);
   RUN_TEST(test_pairs);
   RUN_TEST(test_divergence_is_reported);
+  RUN_TEST(test_no_window_is_status_3);
   return check_exit_code();
 }

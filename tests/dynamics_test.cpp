@@ -17,6 +17,7 @@
 #include <limits>
 #include <random>
 #include <vector>
+#include <numbers>
 
 #include "check.h"
 
@@ -25,7 +26,7 @@ using namespace sculpt;
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = std::numbers::pi;
 
 // A material with no drag, no friction, no damping and unbreakable bonds.
 Material plain_material(double k = 1000.0) {

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <random>
 #include <string>
+#include <numbers>
 
 #include "check.h"
 
@@ -27,7 +28,7 @@ Set uniform_set(int n, double rmin, double rmax, double neigh, unsigned seed, bo
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   Set s{"uniform", {}, {}};
   const double rmean = 0.5 * (rmin + rmax);
-  const double volume = n * (4.0 / 3.0) * M_PI * std::pow(2.0 * rmean, 3) / neigh;
+  const double volume = n * (4.0 / 3.0) * std::numbers::pi * std::pow(2.0 * rmean, 3) / neigh;
   const double side = std::cbrt(volume);
   for (int i = 0; i < n; ++i) {
     s.c.emplace_back(side * u01(rng), side * u01(rng), side * u01(rng));

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <numbers>
 
 namespace test_meshes {
 
@@ -62,7 +63,7 @@ inline TriangleMesh box(const Vec3& lo, const Vec3& hi, int n = 1) {
 /// A torus about z: ring radius R, tube radius r.
 inline TriangleMesh torus(double R, double r, int nu = 64, int nv = 24) {
   TriangleMesh m;
-  const double two_pi = 2.0 * 3.14159265358979323846;
+  const double two_pi = 2.0 * std::numbers::pi;
   for (int i = 0; i < nu; ++i) {
     for (int j = 0; j < nv; ++j) {
       const double u = two_pi * i / nu, v = two_pi * j / nv;

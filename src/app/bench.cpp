@@ -5,6 +5,8 @@
 #include "bench.h"
 
 #include <sculpt/bench_suite.h>
+#include <sculpt/names.h>
+#include <sculpt/statistics.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -15,6 +17,7 @@
 #include <fstream>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <sys/wait.h>
@@ -58,12 +61,6 @@ const char* variant_title(VicinityMethod m) {
     case VicinityMethod::kBrute: return "brute force";
   }
   return "?";
-}
-
-double median_of(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 // Growth per doubling from (n1, f1 +- e1) to (n2, f2 +- e2): exactly
@@ -127,15 +124,6 @@ void close_or_throw(std::ofstream& f, const std::string& path) {
 
 }  // namespace
 
-const char* vicinity_variant_name(VicinityMethod method) {
-  switch (method) {
-    case VicinityMethod::kHalf: return "half";
-    case VicinityMethod::kMedian: return "median";
-    case VicinityMethod::kBrute: return "brute";
-  }
-  return "?";
-}
-
 std::vector<int> doubling_list(int max_aggregates) {
   std::vector<int> list;
   for (int k = 1; k < max_aggregates; k *= 2) list.push_back(k);
@@ -174,20 +162,15 @@ std::vector<int> parse_aggregate_list(const std::string& text) {
 std::vector<VicinityMethod> parse_vicinity_list(const std::string& text) {
   std::vector<VicinityMethod> list;
   for (const std::string& item : split_commas(text)) {
-    VicinityMethod m;
-    if (item == "half") {
-      m = VicinityMethod::kHalf;
-    } else if (item == "median") {
-      m = VicinityMethod::kMedian;
-    } else if (item == "brute") {
-      m = VicinityMethod::kBrute;
-    } else {
-      throw std::invalid_argument("unknown vicinity variant '" + item +
-                                  "' (expected a comma-separated list of half, median and brute)");
+    const std::optional<VicinityMethod> parsed = parse_name<VicinityMethod>(item);
+    if (!parsed) {
+      throw std::invalid_argument("unknown vicinity variant '" + item + "' (expected a comma-separated list of " +
+                                  name_choices<VicinityMethod>("and") + ")");
     }
+    const VicinityMethod m = *parsed;
     if (std::find(list.begin(), list.end(), m) == list.end()) list.push_back(m);
   }
-  if (list.empty()) throw std::invalid_argument("expected at least one of half, median and brute");
+  if (list.empty()) throw std::invalid_argument("expected at least one of " + name_choices<VicinityMethod>("and"));
   return list;
 }
 
@@ -213,7 +196,7 @@ BenchReport run_bench(const BenchOptions& options, std::FILE* progress, bool liv
   const auto take_steps = [](Run& run, int steps, const char* what, int round) {
     for (int s = 0; s < steps; ++s) {
       if (run.stepper->step(run.world) != StepStatus::kOk) {
-        throw std::runtime_error("the simulation diverged (" + std::string(vicinity_variant_name(run.point.method)) +
+        throw std::runtime_error("the simulation diverged (" + std::string(name_of(run.point.method)) +
                                  ", " + std::to_string(run.point.aggregates) + " bars, " + what + " " +
                                  std::to_string(round + 1) + ", object " +
                                  std::to_string(run.stepper->diverged_object()) + ")");
@@ -235,7 +218,7 @@ BenchReport run_bench(const BenchOptions& options, std::FILE* progress, bool liv
       if (method == VicinityMethod::kBrute && run->world.objects.size() > options.brute_max_objects) {
         if (progress) {
           std::fprintf(progress, "[%zu/%zu] %-6s %5d bars: skipped (brute force is O(n^2); it runs up to %u objects)\n",
-                       index, total, vicinity_variant_name(method), k, options.brute_max_objects);
+                       index, total, name_of(method), k, options.brute_max_objects);
         }
         continue;
       }
@@ -252,7 +235,7 @@ BenchReport run_bench(const BenchOptions& options, std::FILE* progress, bool liv
       for (int w = 0; w < options.warmup; ++w) take_steps(*run, options.steps, "warm-up round", w);
       if (progress) {
         std::fprintf(progress, "[%zu/%zu] %-6s %5d bars %7u objects %8u connections: built, %d warm-up steps (%.0f s)\n",
-                     index, total, vicinity_variant_name(method), k, p.objects, p.connections,
+                     index, total, name_of(method), k, p.objects, p.connections,
                      options.warmup * options.steps, seconds_since(start));
         std::fflush(progress);
       }
@@ -294,11 +277,11 @@ BenchReport run_bench(const BenchOptions& options, std::FILE* progress, bool liv
     double ss = 0.0;
     for (double t : p.times) ss += (t - p.mean) * (t - p.mean);
     p.std_error = std::sqrt(ss / (n - 1.0) / n);
-    p.median = median_of(p.times);
+    p.median = median(p.times);
     std::vector<double> deviation;
     for (double t : p.times) deviation.push_back(std::fabs(t - p.median));
     // Normal-equivalent: sigma = 1.4826 MAD; the median's error is 1.2533 sigma / sqrt(n).
-    p.median_error = 1.2533 * 1.4826 * median_of(deviation) / std::sqrt(n);
+    p.median_error = 1.2533 * 1.4826 * median(deviation) / std::sqrt(n);
     p.sim_real_ratio = options.steps * p.dt / p.median;
     p.update_rate = 1.0 / p.median;
     p.vicinity = run->phases.vicinity / n;
@@ -318,7 +301,7 @@ BenchReport run_bench(const BenchOptions& options, std::FILE* progress, bool liv
       std::fprintf(progress,
                    "[%zu/%zu] %-6s %5d bars %7u objects: median %.4g ms +- %.2g, mean %.4g ms +- %.2g; "
                    "%llu contacts made, %llu broken\n",
-                   i + 1, report.points.size(), vicinity_variant_name(q.method), q.aggregates, q.objects,
+                   i + 1, report.points.size(), name_of(q.method), q.aggregates, q.objects,
                    1e3 * q.median, 1e3 * q.median_error, 1e3 * q.mean, 1e3 * q.std_error,
                    static_cast<unsigned long long>(q.created), static_cast<unsigned long long>(q.broken));
     }
@@ -354,7 +337,7 @@ void write_bench_csv(const BenchReport& report, const std::string& path) {
   };
   for (const BenchPoint& p : report.points) {
     const auto [mn, mx] = std::minmax_element(p.times.begin(), p.times.end());
-    f << vicinity_variant_name(p.method) << ',' << p.aggregates << ',' << p.objects << ',' << p.connections << ','
+    f << name_of(p.method) << ',' << p.aggregates << ',' << p.objects << ',' << p.connections << ','
       << report.options.steps << ',' << p.times.size() << ',' << report.threads << ',' << num(p.dt) << ','
       << num(p.median) << ',' << num(p.median_error) << ',' << num(p.mean) << ',' << num(p.std_error) << ','
       << num(*mn) << ',' << num(*mx) << ',' << num(p.growth) << ',' << num(p.growth_error) << ','
@@ -373,7 +356,7 @@ void write_timings_csv(const BenchReport& report, const std::string& path) {
   for (const BenchPoint& p : report.points) {
     for (std::size_t i = 0; i < p.times.size(); ++i) {
       std::snprintf(buf, sizeof buf, "%.6g", p.times[i]);
-      f << vicinity_variant_name(p.method) << ',' << p.aggregates << ',' << p.objects << ',' << i + 1 << ','
+      f << name_of(p.method) << ',' << p.aggregates << ',' << p.objects << ',' << i + 1 << ','
         << buf << '\n';
     }
   }
@@ -403,7 +386,7 @@ void write_figure_script(const BenchReport& report, const std::string& path, con
     << "# seed " << o.seed << ", " << report.threads << " thread(s), " << o.warmup << " warm-up rounds.\n"
     << "#\n"
        "# Reference curves fitted as the paper fits them, through (0, 0) and the first data point\n";
-  std::snprintf(buf, sizeof buf, "# (%s, n1 = %.0f objects, f(n1) = %.6g s):\n", vicinity_variant_name(report.points.empty() ? VicinityMethod::kHalf : report.points.front().method), fit.n1, fit.t1);
+  std::snprintf(buf, sizeof buf, "# (%s, n1 = %.0f objects, f(n1) = %.6g s):\n", name_of(report.points.empty() ? VicinityMethod::kHalf : report.points.front().method), fit.n1, fit.t1);
   f << buf
     << "#   g(n) = a n^2          a = f(n1) / n1^2\n"
        "#   h(n) = b n lg(c n)    c = 1 per object (lg n = the depth of the paper's tree, one sphere\n"
@@ -416,7 +399,7 @@ void write_figure_script(const BenchReport& report, const std::string& path, con
     const std::vector<const BenchPoint*> pts = points_of(report, m);
     if (pts.empty()) continue;
     shown.push_back(m);
-    f << "# objects, median s, its standard error s\n$" << vicinity_variant_name(m) << " << EOD\n";
+    f << "# objects, median s, its standard error s\n$" << name_of(m) << " << EOD\n";
     for (const BenchPoint* p : pts) {
       std::snprintf(buf, sizeof buf, "%u %.9g %.9g\n", p->objects, p->median, p->median_error);
       f << buf;
@@ -444,7 +427,7 @@ void write_figure_script(const BenchReport& report, const std::string& path, con
     std::string line = "plot ";
     int lt = 1;
     for (VicinityMethod m : shown) {
-      line += "$" + std::string(vicinity_variant_name(m)) + " using 1:2:3 lt " + std::to_string(lt++) +
+      line += "$" + std::string(name_of(m)) + " using 1:2:3 lt " + std::to_string(lt++) +
               " title \"" + variant_title(m) + "\", \\\n     ";
     }
     line += "g(x) with lines lt 4 title \"g(n) = a n^2\", \\\n"
@@ -484,7 +467,7 @@ void print_bench_report(const BenchReport& report, std::FILE* out) {
     char growth[32] = "-";
     if (std::isfinite(p.growth)) std::snprintf(growth, sizeof growth, "%.3f +- %.3f", p.growth, p.growth_error);
     std::fprintf(out, "%-7s %5d %8u %11u %10.4g %8.2g %10.4g %8.2g %-16s %9.4g %10.4g %8llu %7llu\n",
-                 vicinity_variant_name(p.method), p.aggregates, p.objects, p.connections, 1e3 * p.median,
+                 name_of(p.method), p.aggregates, p.objects, p.connections, 1e3 * p.median,
                  1e3 * p.median_error, 1e3 * p.mean, 1e3 * p.std_error, growth, p.sim_real_ratio, p.update_rate,
                  static_cast<unsigned long long>(p.created), static_cast<unsigned long long>(p.broken));
   }
@@ -505,7 +488,7 @@ void print_bench_report(const BenchReport& report, std::FILE* out) {
                  "ratio %.3g (%.3gx the paper's), %.4g updates/s;\n"
                  "  10 steps take 1/%.0f of the paper's time; with the paper's %.1f ms step that would be ratio %.3g.\n"
                  "  Goal ratio >= %.0f: %s.\n",
-                 vicinity_variant_name(m), report.threads, 1e3 * p->median, o.steps, o.steps * p->dt, 1e3 * p->dt,
+                 name_of(m), report.threads, 1e3 * p->median, o.steps, o.steps * p->dt, 1e3 * p->dt,
                  p->sim_real_ratio, p->sim_real_ratio / kPaperRatio, p->update_rate, kPaperTenStepSeconds / per_ten,
                  1e3 * kPaperStep, kPaperSimulatedSeconds / per_ten, goal,
                  p->sim_real_ratio >= goal ? "met"
@@ -523,7 +506,7 @@ void print_bench_report(const BenchReport& report, std::FILE* out) {
                    kPaperGrowthHalf, kPaperGrowthMedian);
       any = true;
     }
-    std::fprintf(out, " %s %.3f +- %.3f", vicinity_variant_name(m), p->growth, p->growth_error);
+    std::fprintf(out, " %s %.3f +- %.3f", name_of(m), p->growth, p->growth_error);
   }
   if (any) std::fprintf(out, ".\n");
 
@@ -541,7 +524,7 @@ void print_bench_report(const BenchReport& report, std::FILE* out) {
     double overall = 0.0, overall_error = 0.0;
     growth_between(a.objects, a.median, a.median_error, b.objects, b.median, b.median_error, overall, overall_error);
     std::fprintf(out, "Growth per doubling, %s, %d..%d bars: largest %.3f +- %.3f (to %d bars), overall %.3f +- %.3f",
-                 vicinity_variant_name(m), a.aggregates, b.aggregates, worst->growth, worst->growth_error,
+                 name_of(m), a.aggregates, b.aggregates, worst->growth, worst->growth_error,
                  worst->aggregates, overall, overall_error);
     if (m == o.methods.front()) {
       const BenchPoint* goal_end = find_point(report, m, kGoalMaxAggregates);
@@ -666,7 +649,7 @@ int BenchCommand::run() {
       return 1;
     }
     std::string variants;
-    for (VicinityMethod m : opt.methods) variants += std::string(variants.empty() ? "" : ", ") + vicinity_variant_name(m);
+    for (VicinityMethod m : opt.methods) variants += std::string(variants.empty() ? "" : ", ") + name_of(m);
     std::printf("sculpt bench: the paper's timing experiment (Results, Figure 6), the whole step without visualization\n");
     std::printf("suite: K bars of %d x %d x %d objects (425 objects, 3928 connections each), clay, no gravity, "
                 "volume fraction 0.2, seed %llu\n",

@@ -109,8 +109,6 @@ std::vector<int> doubling_list(int max_aggregates);
 std::vector<int> parse_aggregate_list(const std::string& text);
 /// Parses "half,median,brute"; throws std::invalid_argument naming an unknown variant.
 std::vector<VicinityMethod> parse_vicinity_list(const std::string& text);
-/// Short name of a variant: half, median, brute.
-const char* vicinity_variant_name(VicinityMethod method);
 
 /// Runs the experiment; one line per data point (built, then measured) and per
 /// tenth timing round goes to `progress` (null: none), every round in place

@@ -8,10 +8,12 @@
 #include "mesh_cli.h"
 #include "session_cli.h"
 
+#include <sculpt/names.h>
 #include <sculpt/pair_search.h>
 #include <sculpt/scene_loader.h>
 #include <sculpt/sphere_file.h>
 #include <sculpt/sphere_tree.h>
+#include <sculpt/statistics.h>
 #include <sculpt/stepper.h>
 #include <sculpt/frame_recorder.h>
 #include <sculpt/png_file.h>
@@ -27,30 +29,12 @@
 #include <string>
 #include <unistd.h>
 #include <vector>
+#include <numbers>
 
 namespace sculpt {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-const char* integrator_name(Integrator i) {
-  return i == Integrator::kForwardEuler ? "euler" : "symplectic";
-}
-
-const char* vicinity_name(VicinityMethod v) {
-  switch (v) {
-    case VicinityMethod::kHalf: return "half";
-    case VicinityMethod::kMedian: return "median";
-    case VicinityMethod::kBrute: return "brute";
-  }
-  return "?";
-}
-
-const std::map<std::string, VicinityMethod> kVicinityNames{
-    {"half", VicinityMethod::kHalf}, {"median", VicinityMethod::kMedian},
-    {"brute", VicinityMethod::kBrute}};
-const std::map<std::string, Integrator> kIntegratorNames{
-    {"symplectic", Integrator::kSymplecticEuler}, {"euler", Integrator::kForwardEuler}};
 
 // A CLI11 validator for "a positive finite number of seconds, or auto".
 struct TimeStepValidator : CLI::Validator {
@@ -96,9 +80,6 @@ struct PairsOptions {
   bool list = false;
 };
 
-const std::map<std::string, PairSchedule> kScheduleNames{
-    {"balanced", PairSchedule::kBalanced}, {"partitioned", PairSchedule::kPartitioned}};
-
 // --- render and frames (sculpt_render) ---------------------------------------
 
 // A CLI11 validator for an image size "WxH".
@@ -122,15 +103,10 @@ struct RenderCommandOptions {
   int repeat = 1;
   std::string color_by = "material";
   bool connections = false;
-  double azimuth = kDefaultAzimuth * 180.0 / 3.14159265358979323846;
-  double elevation = kDefaultElevation * 180.0 / 3.14159265358979323846;
+  double azimuth = kDefaultAzimuth * 180.0 / std::numbers::pi;
+  double elevation = kDefaultElevation * 180.0 / std::numbers::pi;
   double zoom = 1.0;
 };
-
-double median_of(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 int command_render(const RenderCommandOptions& opt) {
   World world = opt.scene.empty() ? load_default_scene() : load_scene_file(opt.scene);
@@ -150,7 +126,7 @@ int command_render(const RenderCommandOptions& opt) {
     builder.build(world, scene_options, nullptr, scene);
     const Clock::time_point t1 = Clock::now();
     if (r == 0) {
-      const double deg = 3.14159265358979323846 / 180.0;
+      const double deg = std::numbers::pi / 180.0;
       camera = fit_camera(scene.bounds, static_cast<double>(width) / height, opt.azimuth * deg,
                           opt.elevation * deg);
       camera.zoom(opt.zoom);
@@ -171,7 +147,7 @@ int command_render(const RenderCommandOptions& opt) {
               scene.spheres.size(), scene.culled, scene.boxes.size(), scene.lines.size() / 2);
   std::printf("image: %s (%dx%d)\n", opt.out.c_str(), width, height);
   std::printf("frame ms (median of %d): build %.2f  draw %.2f  total %.2f\n", opt.repeat,
-              median_of(build_ms), median_of(draw_ms), median_of(total_ms));
+              median(build_ms), median(draw_ms), median(total_ms));
   std::printf("png write ms (level 6): %.1f\n", png_ms);
   return 0;
 }
@@ -182,8 +158,8 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
   std::vector<Surface> surfaces;  // of imported meshes (mesh_cli.cpp)
   std::string scene_name;
   World world = load_run_world(opt.scene, opt.mesh, surfaces, scene_name);
-  if (opt.vicinity) world.settings.vicinity = kVicinityNames.at(*opt.vicinity);
-  if (opt.integrator) world.settings.integrator = kIntegratorNames.at(*opt.integrator);
+  if (opt.vicinity) world.settings.vicinity = *parse_name<VicinityMethod>(*opt.vicinity);
+  if (opt.integrator) world.settings.integrator = *parse_name<Integrator>(*opt.integrator);
   if (opt.dt) world.settings.dt = *opt.dt == "auto" ? 0.0 : std::stod(*opt.dt);
   if (session) {  // a keyboard session (session_cli.cpp): one stepper thread unless told
     if (opt.steps) {
@@ -195,7 +171,7 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
                            opt.duration, opt.state_out, std::move(surfaces));
   }
 
-  Stepper stepper(opt.threads, kScheduleNames.at(opt.schedule));
+  Stepper stepper(opt.threads, *parse_name<PairSchedule>(opt.schedule));
   const double dt = stepper.time_step(world);
   long long steps = 0;
   if (opt.steps) {
@@ -212,8 +188,8 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
               world.objects.size() - fixed, fixed);
   std::printf("connections: %u\n", world.connections.size());
   std::printf("dt: %.6g s (%s)  integrator: %s  vicinity: %s  threads: %d\n", dt,
-              world.settings.dt > 0.0 ? "fixed" : "auto", integrator_name(world.settings.integrator),
-              vicinity_name(world.settings.vicinity), stepper.thread_count());
+              world.settings.dt > 0.0 ? "fixed" : "auto", name_of(world.settings.integrator),
+              name_of(world.settings.vicinity), stepper.thread_count());
   std::fflush(stdout);
 
   const bool progress = stderr_is_terminal();
@@ -295,14 +271,13 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
 
 int command_pairs(const PairsOptions& opt) {
   const SphereSet set = read_sphere_file(opt.file);
-  const VicinityMethod method = kVicinityNames.at(opt.vicinity);
+  const VicinityMethod method = *parse_name<VicinityMethod>(opt.vicinity);
   WorkerPool pool(opt.threads);
   PairSearch search(pool);
   PairSearchSettings settings;
-  settings.tree = SphereTreeParams{method == VicinityMethod::kMedian ? SplitRule::kMedian : SplitRule::kHalf,
-                                   opt.leaf_size, 64};
+  settings.tree = SphereTreeParams{split_rule_of(method), opt.leaf_size, 64};
   settings.brute = method == VicinityMethod::kBrute;
-  settings.schedule = kScheduleNames.at(opt.schedule);
+  settings.schedule = *parse_name<PairSchedule>(opt.schedule);
   search.set_settings(settings);
   std::vector<double> times;
   for (int r = 0; r < opt.repeat; ++r) {
@@ -310,15 +285,13 @@ int command_pairs(const PairsOptions& opt) {
     search.find(set.centers, set.radii);
     times.push_back(std::chrono::duration<double>(Clock::now() - t).count());
   }
-  std::sort(times.begin(), times.end());
-  const double median = times.size() % 2 ? times[times.size() / 2]
-                                         : 0.5 * (times[times.size() / 2 - 1] + times[times.size() / 2]);
+  const double median_time = median(times);
   std::printf("n: %zu\n", set.centers.size());
   std::printf("pairs: %zu\n", search.pair_count());
   std::printf("vicinity: %s  leaf size: %d  threads: %d  schedule: %s  repeats: %d\n",
               opt.vicinity.c_str(), opt.leaf_size, opt.threads, opt.schedule.c_str(), opt.repeat);
-  std::printf("median: %.6g s\n", median);
-  std::printf("min: %.6g s\n", times.front());
+  std::printf("median: %.6g s\n", median_time);
+  std::printf("min: %.6g s\n", *std::min_element(times.begin(), times.end()));
   if (opt.list) {
     for (const SpherePair& p : search.sorted_pairs()) std::printf("%u %u\n", p.first, p.second);
   }
@@ -344,14 +317,15 @@ int run_cli(int argc, char** argv) {
   steps_opt->excludes(duration_opt);
   run_cmd->add_option("--threads", run.threads, "Worker threads (default: hardware threads)")
       ->check(CLI::Range(1, 256));
-  run_cmd->add_option("--vicinity", run.vicinity, "Contact search: half, median or brute")
-      ->check(CLI::IsMember({"half", "median", "brute"}));
-  run_cmd->add_option("--integrator", run.integrator, "symplectic (default) or euler")
-      ->check(CLI::IsMember({"symplectic", "euler"}));
+  run_cmd->add_option("--vicinity", run.vicinity, "Contact search: " + name_choices<VicinityMethod>())
+      ->check(CLI::IsMember(names_of<VicinityMethod>()));
+  run_cmd->add_option("--integrator", run.integrator,
+                      "Integrator: " + name_choices<Integrator>() + " (default: the scene's, symplectic when it names none)")
+      ->check(CLI::IsMember(names_of<Integrator>()));
   run_cmd->add_option("--dt", run.dt, "Time step in seconds, or auto")->check(TimeStepValidator());
   run_cmd->add_option("--schedule", run.schedule,
                       "How threads share the contact search: partitioned (default, the paper's: one tree per object index range) or balanced (one split tree)")
-      ->check(CLI::IsMember({"balanced", "partitioned"}));
+      ->check(CLI::IsMember(names_of<PairSchedule>()));
   run_cmd->add_option("--state-out", run.state_out, "Write the final state as CSV (id,x,y,z,vx,vy,vz)");
   CLI::Option* frames_opt =
       run_cmd->add_option("--frames", run.frames, "Write PNG frames DIR/frame_000000.png ... (DIR is created)");
@@ -389,8 +363,8 @@ int run_cli(int argc, char** argv) {
   CLI::App* pairs_cmd =
       app.add_subcommand("pairs", "Find all intersecting spheres of a sphere file (x y z r per line)");
   pairs_cmd->add_option("spheres", pairs.file, "Sphere file")->required()->check(CLI::ExistingFile);
-  pairs_cmd->add_option("--vicinity", pairs.vicinity, "half (default), median or brute")
-      ->check(CLI::IsMember({"half", "median", "brute"}));
+  pairs_cmd->add_option("--vicinity", pairs.vicinity, name_choices<VicinityMethod>() + " (default half)")
+      ->check(CLI::IsMember(names_of<VicinityMethod>()));
   pairs_cmd->add_option("--leaf-size", pairs.leaf_size, "Spheres per tree leaf")->check(CLI::Range(1, 1 << 20));
   pairs_cmd->add_option("--repeat", pairs.repeat, "Rounds of rebuild + search to time")
       ->check(CLI::Range(1, 1000000));
@@ -398,7 +372,7 @@ int run_cli(int argc, char** argv) {
       ->check(CLI::Range(1, 256));
   pairs_cmd->add_option("--schedule", pairs.schedule,
                         "How threads share it: partitioned (default, the paper's) or balanced (better when the file's order is spatially random)")
-      ->check(CLI::IsMember({"balanced", "partitioned"}));
+      ->check(CLI::IsMember(names_of<PairSchedule>()));
   pairs_cmd->add_flag("--list", pairs.list, "Print every pair 'i j' (0-based, i < j), sorted");
 
   add_mesh_options(*run_cmd, run.mesh);  // mesh_cli.cpp

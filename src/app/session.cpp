@@ -10,6 +10,7 @@
 #include <sculpt/errors.h>
 #include <sculpt/sphere_file.h>
 #include <sculpt/state_file.h>
+#include <sculpt/statistics.h>
 
 #include <algorithm>
 #include <chrono>
@@ -644,10 +645,8 @@ int LiveSession::finish(int status) {
     std::printf("key events applied: %zu\n", m_log.size());
     if (m_frames_drawn > 0) {
       const double span = m_window_end - m_window_start;
-      std::vector<double> t = m_frame_times;
-      std::sort(t.begin(), t.end());
       std::printf("frames drawn: %lld (%.1f a second; median frame %.1f ms)  updates shown: %.1f a second\n",
-                  m_frames_drawn, span > 0 ? m_frames_drawn / span : 0.0, 1e3 * t[t.size() / 2],
+                  m_frames_drawn, span > 0 ? m_frames_drawn / span : 0.0, 1e3 * median(m_frame_times),
                   span > 0 ? m_updates_shown / span : 0.0);
     }
     for (std::size_t m = 0; m < m_core.manipulators().size(); ++m) {

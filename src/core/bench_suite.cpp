@@ -11,12 +11,13 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <numbers>
 
 namespace sculpt {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = std::numbers::pi;
 
 // Uniform doubles from the standard-fixed 64-bit Mersenne twister (the
 // standard's distributions are implementation-defined; this is not).

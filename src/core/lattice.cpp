@@ -4,11 +4,12 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace sculpt {
 
 Eigen::Matrix3d rotation_from_degrees(const Vec3& rotation_deg) {
-  constexpr double kRadPerDeg = 3.14159265358979323846 / 180.0;
+  constexpr double kRadPerDeg = std::numbers::pi / 180.0;
   const Vec3 r = rotation_deg * kRadPerDeg;
   // Rotate about x first, then y, then z: R = Rz * Ry * Rx.
   return (Eigen::AngleAxisd(r.z(), Vec3::UnitZ()) * Eigen::AngleAxisd(r.y(), Vec3::UnitY()) *

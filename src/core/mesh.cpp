@@ -1,6 +1,8 @@
 // Triangle mesh helpers: welding by position, bounds, volume, placement.
 #include <sculpt/mesh.h>
 
+#include <sculpt/hash.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -18,9 +20,7 @@ TriangleMesh weld_by_position(const TriangleMesh& mesh, double tolerance) {
   };
   struct KeyHash {
     std::size_t operator()(const Key& k) const {
-      std::uint64_t h = 1469598103934665603ull;
-      for (long long v : {k.x, k.y, k.z}) h = (h ^ static_cast<std::uint64_t>(v)) * 1099511628211ull;
-      return static_cast<std::size_t>(h);
+      return static_cast<std::size_t>(fnv1a(&k, sizeof k));  // three long longs, no padding
     }
   };
   const double cell = tolerance > 0.0 ? tolerance : 0.0;

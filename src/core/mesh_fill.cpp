@@ -11,11 +11,12 @@
 #include <numeric>
 #include <string>
 #include <thread>
+#include <numbers>
 
 namespace sculpt {
 namespace {
 
-constexpr double kFourPi = 4.0 * 3.14159265358979323846;
+constexpr double kFourPi = 4.0 * std::numbers::pi;
 constexpr Index kLeafTriangles = 8;
 
 std::string number_text(double v) {

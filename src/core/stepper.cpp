@@ -9,6 +9,8 @@
 // Each parallel part writes only its own range; no sum depends on the split.
 #include <sculpt/stepper.h>
 
+#include <sculpt/names.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -165,9 +167,7 @@ void Stepper::vicinity_phase(World& world) {
 
   // All intersecting pairs, in one list per worker.
   PairSearchSettings search;
-  search.tree = SphereTreeParams{world.settings.vicinity == VicinityMethod::kMedian ? SplitRule::kMedian
-                                                                                   : SplitRule::kHalf,
-                                 world.settings.leaf_size, 64};
+  search.tree = SphereTreeParams{split_rule_of(world.settings.vicinity), world.settings.leaf_size, 64};
   search.brute = world.settings.vicinity == VicinityMethod::kBrute;
   search.schedule = m_schedule;
   m_search.set_settings(search);

@@ -1,6 +1,8 @@
 // World stores, contact parameter combination, energies and diagnostics.
 #include <sculpt/world.h>
 
+#include <sculpt/hash.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -250,26 +252,16 @@ Index count_components(const World& world) {
   return roots;
 }
 
-namespace {
-// FNV-1a over raw bytes: the hash changes with any bit of any value.
-void hash_bytes(std::uint64_t& h, const void* data, std::size_t size) {
-  const auto* bytes = static_cast<const unsigned char*>(data);
-  for (std::size_t k = 0; k < size; ++k) {
-    h ^= bytes[k];
-    h *= 0x100000001b3ull;
-  }
-}
-}  // namespace
-
+// FNV-1a over the raw bytes (hash.h): the hash changes with any bit of any value.
 std::uint64_t state_hash(const World& world) {
-  std::uint64_t h = 0xcbf29ce484222325ull;
+  std::uint64_t h = kFnvOffsetBasis;
   const ObjectStore& obj = world.objects;
-  hash_bytes(h, obj.position.data(), obj.position.size() * sizeof(Vec3));
-  hash_bytes(h, obj.velocity.data(), obj.velocity.size() * sizeof(Vec3));
+  fnv1a_append(h, obj.position.data(), obj.position.size() * sizeof(Vec3));
+  fnv1a_append(h, obj.velocity.data(), obj.velocity.size() * sizeof(Vec3));
   const ConnectionStore& con = world.connections;
-  hash_bytes(h, con.a.data(), con.a.size() * sizeof(Index));
-  hash_bytes(h, con.b.data(), con.b.size() * sizeof(Index));
-  hash_bytes(h, con.rest_length.data(), con.rest_length.size() * sizeof(double));
+  fnv1a_append(h, con.a.data(), con.a.size() * sizeof(Index));
+  fnv1a_append(h, con.b.data(), con.b.size() * sizeof(Index));
+  fnv1a_append(h, con.rest_length.data(), con.rest_length.size() * sizeof(double));
   return h;
 }
 

@@ -11,6 +11,7 @@
 #include <sculpt/lattice.h>
 #include <sculpt/scene_loader.h>
 #include <sculpt/mesh_import.h>
+#include <sculpt/names.h>
 
 #include "text_file.h"
 
@@ -453,6 +454,14 @@ class SceneReader {
     fail(n, path, "expected " + expected + ", got " + describe(n));
   }
 
+  /// The enumerator named by string `n`, from the enum's names table (names.h).
+  template <class Enum>
+  Enum named(const toml::node& n, const std::string& path) const {
+    std::vector<std::string_view> choices;
+    for (const EnumName<Enum>& row : EnumNames<Enum>::kRows) choices.emplace_back(row.name);
+    return EnumNames<Enum>::kRows[choice(n, path, choices)].value;
+  }
+
   Index group(const toml::node& n, const std::string& path) {
     return world_.group_index(string(n, path));
   }
@@ -523,19 +532,14 @@ class SceneReader {
       s.dt_safety = number(*v, "world.dt_safety", Range::kFraction);
     }
     if (const toml::node* v = t->get("integrator")) {
-      constexpr std::string_view kChoices[] = {"symplectic", "euler"};
-      s.integrator = choice(*v, "world.integrator", kChoices) == 0 ? Integrator::kSymplecticEuler
-                                                                   : Integrator::kForwardEuler;
+      s.integrator = named<Integrator>(*v, "world.integrator");
     }
     if (const toml::node* v = t->get("gravity")) s.gravity = vec3(*v, "world.gravity", "m/s^2");
     if (const toml::node* v = t->get("duration")) {
       s.duration = number(*v, "world.duration", Range::kPositive, "seconds");
     }
     if (const toml::node* v = t->get("vicinity")) {
-      constexpr std::string_view kChoices[] = {"half", "median", "brute"};
-      constexpr VicinityMethod kMethods[] = {VicinityMethod::kHalf, VicinityMethod::kMedian,
-                                             VicinityMethod::kBrute};
-      s.vicinity = kMethods[choice(*v, "world.vicinity", kChoices)];
+      s.vicinity = named<VicinityMethod>(*v, "world.vicinity");
     }
     if (const toml::node* v = t->get("leaf_size")) {
       s.leaf_size = static_cast<int>(integer(*v, "world.leaf_size", 1, kMaxLeafSize,

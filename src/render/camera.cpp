@@ -4,11 +4,12 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace sculpt {
 namespace {
 
-constexpr double kMaxElevation = 89.0 * 3.14159265358979323846 / 180.0;
+constexpr double kMaxElevation = 89.0 * std::numbers::pi / 180.0;
 
 }  // namespace
 
@@ -59,7 +60,7 @@ std::optional<PixelPoint> Camera::project(const Vec3& p, int width, int height) 
 }
 
 void Camera::orbit(double d_azimuth, double d_elevation) {
-  azimuth = std::remainder(azimuth + d_azimuth, 2.0 * 3.14159265358979323846);
+  azimuth = std::remainder(azimuth + d_azimuth, 2.0 * std::numbers::pi);
   elevation = std::clamp(elevation + d_elevation, -kMaxElevation, kMaxElevation);
 }
 
