@@ -84,6 +84,7 @@ file(READ ${SCULPT_DEFAULT_SCENE} SCULPT_DEFAULT_SCENE_TEXT)
 configure_file(src/io/default_scene.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_scene.cpp @ONLY)
 sculpt_module(io
   src/io/scene_loader.cpp
+  src/io/checked_toml.cpp
   src/io/sphere_file.cpp
   src/io/text_file.cpp
   src/io/data_path.cpp
@@ -124,7 +125,15 @@ target_include_directories(sculpt_session PUBLIC src/app)
 target_link_libraries(sculpt_session PUBLIC sculpt::render sculpt::io sculpt::png PRIVATE SDL2::SDL2)
 
 # app: the command line (CLI11) and `sculpt bench`; the executable is its main().
-sculpt_module(app src/app/cli.cpp src/app/bench.cpp src/app/mesh_cli.cpp src/app/session_cli.cpp)
+sculpt_module(app
+  src/app/cli.cpp
+  src/app/bench_cli.cpp
+  src/app/bench_run.cpp
+  src/app/bench_files.cpp
+  src/app/bench_report.cpp
+  src/app/mesh_cli.cpp
+  src/app/session_cli.cpp
+)
 target_include_directories(sculpt_app PUBLIC src/app)
 target_link_libraries(sculpt_app PUBLIC sculpt::session sculpt::render sculpt::io sculpt::png CLI11::CLI11)
 

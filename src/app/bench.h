@@ -115,6 +115,15 @@ std::vector<VicinityMethod> parse_vicinity_list(const std::string& text);
 /// when `live` is set. Throws std::runtime_error when the simulation diverges.
 BenchReport run_bench(const BenchOptions& options, std::FILE* progress, bool live = false);
 
+/// Growth per doubling from (n1, f1 +- e1) to (n2, f2 +- e2): exactly
+/// f(2n)/f(n) when n2 = 2 n1, the geometric mean per doubling otherwise.
+void growth_between(double n1, double f1, double e1, double n2, double f2, double e2, double& growth,
+                    double& error);
+/// The data point of variant `m` at `aggregates` bars, or null.
+const BenchPoint* find_point(const BenchReport& r, VicinityMethod m, int aggregates);
+/// The data points of variant `m`, in the report's order.
+std::vector<const BenchPoint*> points_of(const BenchReport& r, VicinityMethod m);
+
 /// The paper's fit of the reference curves to `report`.
 ReferenceFit fit_reference(const BenchReport& report);
 /// Writes one row per data point (header: variant,aggregates,objects,...). Throws std::runtime_error.
