@@ -109,6 +109,48 @@ void test_export_and_save_keys() {
   CHECK(vertices == 8);
 }
 
+void test_undo_redo_reset() {
+  // Undo after a press restores the state of before it (the hash at the
+  // boundary where the press went in); redo restores the state undo left.
+  std::ofstream("cli_u0.keys") << "0.02 end\n";
+  std::ofstream("cli_u1.keys") << "0.02 shift down\n0.02 3 down\n0.02 3 up\n0.02 right down\n"
+                                  "0.06 right up\n0.07 end\n";
+  std::ofstream("cli_u2.keys") << "0.02 shift down\n0.02 3 down\n0.02 3 up\n0.02 right down\n"
+                                  "0.06 right up\n0.07 undo\n0.07 end\n";
+  std::ofstream("cli_u3.keys") << "0.02 shift down\n0.02 3 down\n0.02 3 up\n0.02 right down\n"
+                                  "0.06 right up\n0.07 undo\n0.08 redo\n0.08 end\n";
+  const Result before = run("run --script cli_u0.keys --threads 1");
+  const Result after = run("run --script cli_u1.keys --threads 1");
+  const Result undone = run("run --script cli_u2.keys --threads 1 --record cli_u2_rec.keys");
+  const Result redone = run("run --script cli_u3.keys --threads 2");
+  CHECK(before.status == 0 && after.status == 0 && undone.status == 0 && redone.status == 0);
+  CHECK(!hash_of(before).empty() && hash_of(before) != hash_of(after));
+  CHECK(hash_of(undone) == hash_of(before));
+  CHECK(hash_of(redone) == hash_of(after));
+  CHECK(has(undone, "manipulator-3: centre 0.08000 0.00000"));
+  CHECK(has(redone, "manipulator-3: centre 0.08399 0.00000"));  // 0.1 m/s for 0.04 s (a step short)
+  // The record keeps the undo; its replay is the same state.
+  const Result replay = run("run --script cli_u2_rec.keys --threads 2");
+  CHECK(hash_of(replay) == hash_of(undone));
+  // Reset: back to the start (the material too); undoable.
+  std::ofstream("cli_u4.keys") << "0.02 3 down\n0.02 3 up\n0.02 up down\n0.05 up up\n0.05 g down\n"
+                                  "0.05 g up\n0.06 reset\n0.06 end\n";
+  const Result reset = run("run --script cli_u4.keys --threads 1");
+  std::ofstream("cli_u7.keys") << "0 end\n";
+  const Result start = run("run --script cli_u7.keys --threads 1");
+  CHECK(has(reset, "manipulator-3: centre 0.08000 0.00000 0.04000"));
+  CHECK(!hash_of(start).empty() && hash_of(reset) == hash_of(start));
+  // Bad commands are refused with the line.
+  std::ofstream("cli_u5.keys") << "0.01 speed -1\n";
+  Result bad = run("run --script cli_u5.keys");
+  CHECK(bad.status == 1);
+  CHECK(has(bad, "cli_u5.keys:1:"));
+  std::ofstream("cli_u6.keys") << "0.01 view 1.0\n";
+  bad = run("run --script cli_u6.keys");
+  CHECK(bad.status == 1);
+  CHECK(has(bad, "'view' takes 2 number(s), got 1"));
+}
+
 }  // namespace
 
 int main() {
@@ -116,5 +158,6 @@ int main() {
   RUN_TEST(test_bad_scripts);
   RUN_TEST(test_script_record_replay);
   RUN_TEST(test_export_and_save_keys);
+  RUN_TEST(test_undo_redo_reset);
   return check_exit_code();
 }

@@ -2,9 +2,14 @@
 // no display and Xvfb is installed, else SDL's offscreen driver), keys
 // injected into it with SDL_PushEvent move the selected manipulator, P saves
 // a frame that is not blank, and the recorded keys replayed headless give
-// the same final state. Exits 77 (skipped) when no window can be opened.
+// the same final state. Then, with real X events (xdotool under the X
+// display): holding Right for a second moves the selected tool right on
+// screen at the set speed in real seconds, whatever ratio the machine
+// achieves, and the replay of that session is exact; Ctrl+Z puts the tool
+// back. Exits 77 (skipped) when no window can be opened.
 #include "check.h"
 
+#include <sculpt/camera.h>
 #include <sculpt/key_script.h>
 #include <sculpt/manipulator.h>
 #include <sculpt/png_file.h>
@@ -22,6 +27,7 @@
 #include <cstdlib>
 #include <string>
 #include <thread>
+#include <vector>
 
 using namespace sculpt;
 
@@ -87,6 +93,91 @@ void stop_xvfb() {
 
 void sleep_s(double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
 
+// Runs an xdotool command on the session's window; false when it failed.
+bool xdotool(const std::string& args) {
+  const std::string cmd = "xdotool search --sync --name '^sculpt$' " + args + " >/dev/null 2>&1";
+  return std::system(cmd.c_str()) == 0;
+}
+
+// Runs a live session while another thread, once the window is open and has
+// drawn its first frames, runs each xdotool command 0.3 s apart, then Esc.
+int play_in_window(const World& start, const SessionOptions& o, const std::vector<std::string>& commands, bool& ok,
+                   World* final_world = nullptr) {
+  std::thread typist([&] {
+    for (int i = 0; i < 200 && !Window::is_open(); ++i) sleep_s(0.05);
+    sleep_s(1.0);
+    for (const std::string& c : commands) {
+      ok = xdotool(c) && ok;
+      sleep_s(0.3);
+    }
+    ok = xdotool("key Escape") && ok;
+  });
+  const int status = run_session(start, o, final_world);
+  typist.join();
+  return status;
+}
+
+// Real X key events into a live window at ratio 1: holding Right for about a
+// second moves tool 1 right on screen by kManipulatorSpeed per real second
+// (within 10%), whatever ratio the machine achieves; the recorded session
+// replays to the same state; a second session's Ctrl+Z brings the tool back.
+void test_real_x_events(const World& start) {
+  SessionOptions o;
+  o.window = true;
+  o.ratio = 1.0;
+  o.width = 640;
+  o.height = 360;
+  o.record_path = "window_test_x.keys";
+  o.quiet = true;
+  // One xdotool process holds the key for exactly a second (its own sleep
+  // between the two XTest events), whatever the load on the machine.
+  const double held = 1.0;
+  bool ok = true;
+  World live;
+  const int status =
+      play_in_window(start, o, {"windowfocus --sync key 1", "keydown Right sleep 1 keyup Right"}, ok, &live);
+  CHECK(status == 0);
+  CHECK(ok);
+  World probe = start;
+  const Index first = find_manipulators(probe)[0].members()[0];
+  const Vec3 moved = live.objects.position[first] - start.objects.position[first];
+  const MoveFrame frame = MoveFrame::of_view(kDefaultAzimuth, kDefaultElevation);
+  const double speed = moved.dot(frame.right) / held;
+  std::printf("real X events: Right held %.3f s moved tool 1 %.4f m right, %.2g m otherwise: %.4f m per "
+              "real s (asked %.4f) at ratio %.3f\n",
+              held, moved.dot(frame.right), (moved - moved.dot(frame.right) * frame.right).norm(), speed,
+              kManipulatorSpeed, live.time / std::max(1e-9, held + 2.0));
+  CHECK_NEAR(speed, kManipulatorSpeed, 0.1 * kManipulatorSpeed);
+  CHECK((moved - moved.dot(frame.right) * frame.right).norm() < 1e-6);
+  // On screen: right, not up or down.
+  Camera camera;
+  camera.target = Vec3(0.1, 0.0, 0.1);
+  camera.distance = 0.5;
+  const auto a = camera.project(start.objects.position[first], 640, 360);
+  const auto b = camera.project(live.objects.position[first], 640, 360);
+  CHECK(a && b && b->x - a->x > 5.0 && std::abs(b->y - a->y) < 0.05 * (b->x - a->x));
+
+  SessionOptions r;
+  r.window = false;
+  r.ratio = 0.0;
+  r.threads = 2;
+  r.quiet = true;
+  r.script = read_key_script("window_test_x.keys");
+  World replay;
+  CHECK(run_session(start, r, &replay) == 0);
+  CHECK(state_hash(replay) == state_hash(live));
+
+  // Ctrl+Z after a move: the tool is back where it was.
+  o.record_path.clear();
+  World undone;
+  CHECK(play_in_window(start, o, {"windowfocus --sync keydown Left sleep 0.4 keyup Left", "key ctrl+z"}, ok,
+                       &undone) == 0);
+  CHECK(ok);
+  std::printf("after Left and Ctrl+Z tool 1 is %.3g m from its start\n",
+              (undone.objects.position[first] - start.objects.position[first]).norm());
+  CHECK(undone.objects.position[first] == start.objects.position[first]);
+}
+
 }  // namespace
 
 int main() {
@@ -108,7 +199,7 @@ int main() {
   bool injected = true;
   std::thread injector([&] {
     for (int i = 0; i < 200 && !Window::is_open(); ++i) sleep_s(0.05);
-    sleep_s(0.5);
+    sleep_s(1.5);  // past the first frames (shaders compile)
     const auto key = [&](Key k, bool down) { injected = Window::inject_key(k, down) && injected; };
     key(Key::k1, true);
     key(Key::k1, false);
@@ -140,8 +231,11 @@ int main() {
   const Vec3 moved = live.objects.position[first] - start.objects.position[first];
   std::printf("manipulator 1 moved %.4f %.4f %.4f m in %.3f simulated s\n", moved.x(), moved.y(), moved.z(),
               live.time);
-  CHECK(moved.x() > 0.002);
-  CHECK(std::abs(moved.y()) < 1e-12 && std::abs(moved.z()) < 1e-12);
+  // Right moves along the view's right: in the default view (azimuth 60
+  // degrees), -x and +y, horizontal.
+  const Vec3 right = MoveFrame::of_view(kDefaultAzimuth, kDefaultElevation).right;
+  CHECK(moved.dot(right) > 0.002);
+  CHECK((moved - moved.dot(right) * right).norm() < 1e-9 * moved.norm() + 1e-12);
   // The others did not move.
   const Index other = m0[1].members()[0];
   CHECK((live.objects.position[other] - start.objects.position[other]).norm() == 0.0);
@@ -177,6 +271,15 @@ int main() {
   CHECK(run_session(start, r, &replay) == 0);
   CHECK(replay.step_count == live.step_count);
   CHECK(state_hash(replay) == state_hash(live));
+
+  if (g_xvfb > 0 || display.rfind("x11", 0) == 0) {
+    if (on_path("xdotool")) {
+      test_real_x_events(start);
+    } else {
+      std::printf("xdotool is not installed: the real-X-event checks did not run\n");
+      CHECK(std::getenv("CI") == nullptr);  // CI installs it (.ci/run)
+    }
+  }
   stop_xvfb();
   return check_exit_code();
 }

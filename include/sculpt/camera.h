@@ -54,6 +54,10 @@ struct Camera {
   /// Where world point p lands in a width x height image; empty behind the eye.
   std::optional<PixelPoint> project(const Vec3& p, int width, int height) const;
 
+  /// Unit direction from the eye through pixel (x, y) of a width x height image
+  /// (the inverse of project for the ray; x, y as PixelPoint's).
+  Vec3 pixel_ray(double x, double y, int width, int height) const;
+
   /// Turns the view about the target by the angles, radians; elevation stays within +-89 degrees.
   void orbit(double d_azimuth, double d_elevation);
   /// Moves the eye towards the target: distance /= factor (factor > 0; > 1 zooms in).

@@ -52,6 +52,31 @@ struct DrawLineVertex {
 };
 static_assert(sizeof(DrawLineVertex) == 16, "DrawLineVertex is uploaded as is");
 
+/// A vertex of the 2D overlay: three make a triangle drawn over everything
+/// (selection outlines, force arrows, the axis gizmo, the legend's bar).
+struct DrawOverlayVertex {
+  Eigen::Vector2f pixel;               ///< x right, y down, pixels from the top left
+  std::array<std::uint8_t, 4> color;   ///< sRGB 0..255 and alpha (255 opaque)
+};
+static_assert(sizeof(DrawOverlayVertex) == 12, "DrawOverlayVertex is uploaded as is");
+
+/// Text at a place in the image, drawn over everything.
+struct DrawLabel {
+  Eigen::Vector2f pixel;                ///< top left of the text, pixels
+  std::string text;                     ///< ASCII
+  std::array<std::uint8_t, 4> color{235, 235, 230, 255};  ///< sRGB and alpha
+};
+
+/// Appends a line from a to b, `width` pixels wide, as two overlay triangles.
+void overlay_line(std::vector<DrawOverlayVertex>& out, const Eigen::Vector2f& a, const Eigen::Vector2f& b,
+                  float width, const std::array<std::uint8_t, 4>& color);
+/// Appends an arrow from a to b: a shaft `width` wide and a head `head` pixels long.
+void overlay_arrow(std::vector<DrawOverlayVertex>& out, const Eigen::Vector2f& a, const Eigen::Vector2f& b,
+                   float width, float head, const std::array<std::uint8_t, 4>& color);
+/// Appends an axis-aligned rectangle.
+void overlay_rect(std::vector<DrawOverlayVertex>& out, const Eigen::Vector2f& min, const Eigen::Vector2f& max,
+                  const std::array<std::uint8_t, 4>& color);
+
 /// A triangle mesh (a surface of the material, when one exists).
 struct DrawMesh {
   std::vector<Eigen::Vector3f> positions;  ///< m
@@ -100,10 +125,16 @@ struct DrawScene {
   std::vector<DrawMesh> meshes;
   DrawGround ground;
   std::vector<std::string> text;       ///< overlay lines, top left, ASCII
+  std::vector<DrawOverlayVertex> overlay;  ///< 2D triangles over everything (three vertices each)
+  std::vector<DrawLabel> labels;       ///< text placed in the image
   Eigen::Vector3f background{0.16f, 0.17f, 0.19f};  ///< sRGB clear colour, 0..1
   Box bounds;                          ///< of every object, radii included, m
   Index culled = 0;                    ///< objects skipped as hidden
 };
+
+/// Appends the colour scale of `options.color_mode` (strain or load; nothing
+/// for material) as a bar with labels at the bottom right of a width x height image.
+void append_color_legend(DrawScene& out, const SceneOptions& options, int width, int height);
 
 /// Axis-aligned bounds of every object of `world`, radii included (a unit box
 /// at the origin when the world is empty).

@@ -3,10 +3,12 @@
 //
 // One event a line: "TIME KEY down|up", TIME in simulated seconds (so a
 // replay applies each event at the same step as the recording), KEY one of
-// key_name's names; or "TIME end", the end of the session. '#' starts a
+// key_name's names; "TIME COMMAND [NUMBERS]" for the commands (undo, redo,
+// reset, view, speed, grab, pull, release); or "TIME end", the end of the session. '#' starts a
 // comment; blank lines are ignored; times never decrease.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -34,16 +36,32 @@ enum class Key : std::uint8_t {
   kC,                               ///< camera: back to the fitted view
   kE,                               ///< export the deformed surface (or the objects as points)
   kK,                               ///< save the whole state (continue later with --load)
+  kM,                               ///< cycle the colouring: material, strain, load (view)
+  // Commands: no down/up; some carry numbers (KeyEvent::values).
+  kUndo,                            ///< back to the state before the last action (Ctrl+Z)
+  kRedo,                            ///< forward again (Ctrl+Y, Ctrl+Shift+Z)
+  kReset,                           ///< back to the scene's start (Home); undoable
+  kView,                            ///< values: azimuth, elevation (rad) of the view the arrows move in
+  kSpeed,                           ///< value: move speed, m per simulated second (before Shift)
+  kGrab,                            ///< values: object, x, y, z (m): a mouse spring from the object to the point
+  kPull,                            ///< values: x, y, z (m): the grabbed spring's point moves there
+  kRelease,                         ///< the mouse spring lets go
   kCount
 };
 
-/// A key going down or up at a simulated time.
+/// A key going down or up at a simulated time, or a command with its numbers.
 struct KeyEvent {
   double time = 0.0;   ///< simulated seconds, >= 0
   Key key = Key::k1;
-  bool down = true;    ///< false: released
+  bool down = true;    ///< false: released (always true for commands)
   std::uint64_t step = 0;  ///< steps taken when it was applied (written as a comment; not read back)
+  std::array<double, 4> values{};  ///< the numbers of a command (key_value_count of them)
 };
+
+/// True for the commands (undo .. release): written "TIME NAME [NUMBERS]", no down/up.
+bool is_command(Key key);
+/// How many numbers command `key` carries (0 for keys).
+int key_value_count(Key key);
 
 /// A parsed script: events in time order, and the end of the session.
 struct KeyScript {

@@ -34,26 +34,43 @@
 
 namespace sculpt {
 
-/// Speed of a manipulator while a move key is held, m/s.
+/// Speed of a manipulator while a move key is held, m per real second (what
+/// the user sees); in a script without `speed` lines, m per simulated second.
 inline constexpr double kManipulatorSpeed = 0.02;
 /// Speed factor while Shift is held.
 inline constexpr double kFastFactor = 5.0;
+/// Time over which the felt force is averaged, simulated s.
+inline constexpr double kForceSmoothing = 0.1;
+/// Undo keeps at most this many states, and at most kUndoBytes of them.
+inline constexpr std::size_t kUndoLevels = 64;
+inline constexpr std::size_t kUndoBytes = std::size_t(512) << 20;  ///< bytes
 /// The paper's bounds: simulated/real ratio and update rate below which the overlay warns.
 inline constexpr double kMinRatio = 0.1;
 inline constexpr double kMinUpdateHz = 10.0;  ///< updates per wall second
 
-/// True for the keys that change the world (select, move, Shift, R, F, G);
-/// the others only change the view or the session (pause, PNG, help, quit, camera).
+/// True for the keys and commands that change the world (select, move, Shift,
+/// R, F, G, undo, redo, reset, view, speed, grab, pull, release); the others
+/// only change the view or the session (pause, PNG, help, quit, camera, colours).
 bool is_simulation_key(Key key);
+
+/// The directions the arrow keys move a tool in for a view at these angles
+/// (radians, as Camera): right on screen, up on screen, toward the eye.
+struct MoveFrame {
+  Vec3 right = Vec3::UnitX(), up = Vec3::UnitY(), toward = Vec3::UnitZ();  ///< unit vectors
+  /// The frame of a camera at azimuth, elevation (rad).
+  static MoveFrame of_view(double azimuth, double elevation);
+};
 
 /// The simulation side of a session: deterministic given its key events.
 class SessionCore {
  public:
   /// Takes the world; finds its manipulators (find_manipulators); thread_count workers.
-  SessionCore(World world, int thread_count = 1, PairSchedule schedule = PairSchedule::kBalanced);
+  SessionCore(World world, int thread_count = 1, PairSchedule schedule = PairSchedule::kPartitioned);
 
-  /// Applies a simulation key event now, between steps (other keys are ignored).
-  void apply(Key key, bool down);
+  /// Applies a key event or command now, between steps (view keys are ignored).
+  void apply(const KeyEvent& event);
+  /// Applies a key going down or up (a command when `key` is one, with no numbers).
+  void apply(Key key, bool down) { apply(KeyEvent{0.0, key, down}); }
   /// One step of the world.
   StepStatus step();
 
@@ -69,13 +86,48 @@ class SessionCore {
   int selected() const { return m_manipulators.empty() ? -1 : m_selected; }
   /// Sum of the contact forces on manipulator m over the last step, N.
   Vec3 force(int m) const;
+  /// The same averaged over about kForceSmoothing simulated seconds, N.
+  Vec3 smoothed_force(int m) const;
+  /// Centre of manipulator m's objects, m.
+  Vec3 tool_center(int m) const;
   /// True while gravity is on.
   bool gravity_on() const { return m_gravity_on; }
-  /// What the last R, F or G did, for the overlay ("" when nothing yet).
+  /// What the last R, F, G, undo, redo or reset did, for the overlay ("" when nothing yet).
   const std::string& last_action() const { return m_last_action; }
+  /// World direction of the held move keys in the current frame: the sum of
+  /// their unit directions (zero when none; two keys at right angles: sqrt 2 long).
+  Vec3 move_direction() const;
+  /// Speed of a held move, m per simulated second, Shift included.
+  double move_speed() const;
+  /// The speed before Shift, m per simulated second (the last `speed` command).
+  double base_speed() const { return m_speed; }
+  /// True while Shift is held.
+  bool fast() const { return m_held[static_cast<std::size_t>(Key::kShift)]; }
+  /// The frame the arrow keys move in (world axes until a `view` command).
+  const MoveFrame& move_frame() const { return m_frame; }
+  /// States undo and redo can go back to / forward to.
+  std::size_t undo_levels() const { return m_undo.size(); }
+  std::size_t redo_levels() const { return m_redo.size(); }
+  /// The object the mouse holds (grab), or kNoIndex.
+  Index grabbed() const { return m_grab_object; }
+  /// Where the mouse spring pulls it, m.
+  const Vec3& grab_target() const { return m_grab_target; }
+  /// True when the last step's move of the selected tool was stopped by another tool.
+  bool blocked() const { return m_blocked; }
 
  private:
+  struct Saved {
+    World world;
+    std::vector<Manipulator> manipulators;
+    bool gravity_on = true;
+  };
   void update_velocity();
+  void push_undo();
+  Saved save() const;
+  void restore(Saved& saved);
+  void set_pick_springs();
+  Vec3 allowed_velocity(const Vec3& wanted, double dt) const;
+  Box tool_box(int m) const;
 
   World m_world;
   Stepper m_stepper;
@@ -85,6 +137,15 @@ class SessionCore {
   Vec3 m_scene_gravity = Vec3::Zero();
   bool m_gravity_on = true;
   std::string m_last_action;
+  double m_speed = kManipulatorSpeed;
+  MoveFrame m_frame;
+  std::vector<Vec3> m_smoothed;
+  Saved m_start;
+  std::vector<Saved> m_undo, m_redo;
+  Index m_grab_object = kNoIndex;
+  Vec3 m_grab_target = Vec3::Zero();
+  int m_grab_tool = -1;   // manipulator dragged by the mouse, -1 none
+  bool m_blocked = false;
 };
 
 /// Paces simulated time against wall time at a fixed ratio.
@@ -135,8 +196,16 @@ class RateMeter {
 /// What the view draws: a copy of the world and the session's numbers.
 struct SessionFrame {
   World world;
-  std::vector<Vec3> forces;       ///< per manipulator, N
+  std::vector<Vec3> forces;       ///< per manipulator, N, the last step's (raw)
+  std::vector<Vec3> smoothed;     ///< per manipulator, N, averaged over kForceSmoothing
+  Vec3 move_direction = Vec3::Zero();  ///< the selected tool's held move keys (SessionCore::move_direction)
+  double move_speed = 0.0;        ///< m per real second asked for the held move
+  bool blocked = false;           ///< the move is stopped by another tool
+  Index grabbed = kNoIndex;       ///< object held by the mouse spring
+  Vec3 grab_target = Vec3::Zero();///< where it is pulled, m
+  std::size_t undo_levels = 0, redo_levels = 0;
   std::vector<std::size_t> held;  ///< per manipulator, objects it holds fixed
+  std::vector<Vec3> centers;      ///< per manipulator, centre of its objects, m
   int selected = -1;
   bool paused = false;
   bool gravity = true;
@@ -155,8 +224,18 @@ class View {
   /// Images of width x height pixels.
   View(int width, int height);
   ~View();
-  /// Applies a view key (camera, H); returns false for other keys.
+  /// Applies a view key (camera, H, M); returns false for other keys.
   bool handle_key(Key key, bool down);
+  /// The nearest object under pixel (x, y) of `world` as drawn last, or kNoIndex;
+  /// `hit` receives the point hit, m.
+  Index pick(const World& world, double x, double y, Vec3& hit) const;
+  /// The point under pixel (x, y) on the plane through `through` facing the eye, m.
+  Vec3 point_on_view_plane(double x, double y, const Vec3& through) const;
+  /// The colouring in use (M cycles material, strain, load).
+  ColorMode color_mode() const { return m_color_mode; }
+  /// Image size, pixels.
+  int width() const { return m_width; }
+  int height() const { return m_height; }
   /// Orbits the camera by a mouse drag of (dx, dy) pixels.
   void drag(double dx, double dy);
   /// Zooms by wheel clicks (> 0 closer).
@@ -183,6 +262,8 @@ class View {
   Camera m_camera;
   bool m_fitted = false;
   bool m_help = false;
+  ColorMode m_color_mode = ColorMode::kMaterial;
+  void draw_tools(const SessionFrame& frame);
   const std::vector<Surface>* m_surfaces = nullptr;
   SurfaceDeformer m_deformer;
   double m_frame_seconds = 0.0;
@@ -193,6 +274,7 @@ struct SessionOptions {
   bool window = true;                  ///< an SDL window; false: headless
   double ratio = 1.0;                  ///< simulated/real; 0: as fast as possible (headless only)
   int threads = 1;                     ///< stepper workers
+  PairSchedule schedule = PairSchedule::kPartitioned;  ///< how the workers share the pair search
   std::optional<KeyScript> script;     ///< timed key events to play
   std::string script_name;             ///< for messages
   std::string record_path;             ///< write the session's keys here ("" none)

@@ -27,7 +27,7 @@ constexpr KeyCode kKeyCodes[] = {
     {SDLK_a, Key::kA},         {SDLK_d, Key::kD},          {SDLK_w, Key::kW},
     {SDLK_s, Key::kS},         {SDLK_EQUALS, Key::kPlus},  {SDLK_PLUS, Key::kPlus},
     {SDLK_KP_PLUS, Key::kPlus}, {SDLK_MINUS, Key::kMinus}, {SDLK_KP_MINUS, Key::kMinus},
-    {SDLK_c, Key::kC},
+    {SDLK_c, Key::kC},         {SDLK_m, Key::kM},          {SDLK_HOME, Key::kReset},
 };
 
 bool key_of(SDL_Keycode code, Key& key) {
@@ -54,7 +54,6 @@ struct Window::Impl {
   SDL_Renderer* renderer = nullptr;
   SDL_Texture* texture = nullptr;
   int texture_w = 0, texture_h = 0;
-  bool dragging = false;
 };
 
 Window::Window(int width, int height, const std::string& title) : m_impl(std::make_unique<Impl>()) {
@@ -101,22 +100,41 @@ void Window::poll(std::vector<WindowEvent>& out) {
       case SDL_KEYDOWN:
       case SDL_KEYUP:
         if (e.key.repeat) break;
+        if (e.key.keysym.mod & KMOD_CTRL) {
+          // Ctrl+Z undo, Ctrl+Y and Ctrl+Shift+Z redo: commands, on the press only.
+          const SDL_Keycode k = e.key.keysym.sym;
+          if (k != SDLK_z && k != SDLK_y) break;
+          if (e.type != SDL_KEYDOWN) break;
+          w.type = WindowEvent::Type::kKey;
+          w.key = (k == SDLK_y || (e.key.keysym.mod & KMOD_SHIFT)) ? Key::kRedo : Key::kUndo;
+          out.push_back(w);
+          break;
+        }
         if (!key_of(e.key.keysym.sym, w.key)) break;
+        if (is_command(w.key) && e.type != SDL_KEYDOWN) break;
         w.type = WindowEvent::Type::kKey;
         w.down = e.type == SDL_KEYDOWN;
         out.push_back(w);
         break;
       case SDL_MOUSEBUTTONDOWN:
-        if (e.button.button == SDL_BUTTON_LEFT) m_impl->dragging = true;
-        break;
       case SDL_MOUSEBUTTONUP:
-        if (e.button.button == SDL_BUTTON_LEFT) m_impl->dragging = false;
+        w.type = e.type == SDL_MOUSEBUTTONDOWN ? WindowEvent::Type::kMouseDown : WindowEvent::Type::kMouseUp;
+        w.button = e.button.button == SDL_BUTTON_LEFT ? 1 : e.button.button == SDL_BUTTON_MIDDLE ? 2 : 3;
+        w.x = e.button.x;
+        w.y = e.button.y;
+        SDL_GetWindowSize(m_impl->window, &w.width, &w.height);
+        out.push_back(w);
         break;
       case SDL_MOUSEMOTION:
-        if (!m_impl->dragging) break;
-        w.type = WindowEvent::Type::kDrag;
+        if (!(e.motion.state & (SDL_BUTTON_LMASK | SDL_BUTTON_RMASK | SDL_BUTTON_MMASK))) break;
+        w.type = WindowEvent::Type::kMouseMove;
+        w.button = ((e.motion.state & SDL_BUTTON_LMASK) ? 1 : 0) | ((e.motion.state & SDL_BUTTON_RMASK) ? 4 : 0) |
+                   ((e.motion.state & SDL_BUTTON_MMASK) ? 2 : 0);
+        w.x = e.motion.x;
+        w.y = e.motion.y;
         w.dx = e.motion.xrel;
         w.dy = e.motion.yrel;
+        SDL_GetWindowSize(m_impl->window, &w.width, &w.height);
         out.push_back(w);
         break;
       case SDL_MOUSEWHEEL:

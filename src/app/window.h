@@ -26,13 +26,16 @@ class WindowError : public std::runtime_error {
 
 /// An input event of the window.
 struct WindowEvent {
-  enum class Type { kKey, kDrag, kWheel, kQuit, kResize };
+  enum class Type { kKey, kMouseDown, kMouseUp, kMouseMove, kWheel, kQuit, kResize };
   Type type = Type::kQuit;
-  Key key = Key::k1;   ///< kKey: which key
+  Key key = Key::k1;   ///< kKey: which key or command (Ctrl+Z is Key::kUndo)
   bool down = true;    ///< kKey: pressed (true) or released
-  double dx = 0.0;     ///< kDrag: pixels right; kWheel: clicks (> 0 away from the user)
-  double dy = 0.0;     ///< kDrag: pixels down
-  int width = 0;       ///< kResize: new size, pixels
+  double x = 0.0;      ///< mouse events: pointer position, window pixels from the left
+  double y = 0.0;      ///< from the top
+  int button = 0;      ///< kMouseDown/Up: 1 left, 2 middle, 3 right; kMouseMove: buttons held (bit 0 left, bit 2 right)
+  double dx = 0.0;     ///< kMouseMove: pixels right; kWheel: clicks (> 0 away from the user)
+  double dy = 0.0;     ///< kMouseMove: pixels down
+  int width = 0;       ///< the window's size, pixels (kResize: the new one; mouse events: the current one)
   int height = 0;
 };
 

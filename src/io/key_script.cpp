@@ -15,7 +15,8 @@ namespace {
 
 constexpr std::array<const char*, static_cast<std::size_t>(Key::kCount)> kKeyNames{
     "1", "2", "3", "left", "right", "up", "down", "pageup", "pagedown", "shift", "r", "f", "g",
-    "space", "p", "h", "escape", "a", "d", "w", "s", "plus", "minus", "c", "e", "k"};
+    "space", "p", "h", "escape", "a", "d", "w", "s", "plus", "minus", "c", "e", "k", "m",
+    "undo", "redo", "reset", "view", "speed", "grab", "pull", "release"};
 
 std::string all_key_names() {
   std::string s;
@@ -27,6 +28,18 @@ std::string all_key_names() {
 }
 
 }  // namespace
+
+bool is_command(Key key) { return key >= Key::kUndo && key < Key::kCount; }
+
+int key_value_count(Key key) {
+  switch (key) {
+    case Key::kView: return 2;
+    case Key::kSpeed: return 1;
+    case Key::kGrab: return 4;
+    case Key::kPull: return 3;
+    default: return 0;
+  }
+}
 
 double KeyScript::last_time() const {
   double t = events.empty() ? 0.0 : events.back().time;
@@ -80,6 +93,28 @@ KeyScript parse_key_script(std::string_view text, const std::string& source) {
     }
     const std::optional<Key> key = key_from_name(key_text);
     if (!key) fail("unknown key '" + key_text + "' (keys: " + all_key_names() + ")");
+    if (is_command(*key)) {
+      KeyEvent e{time, *key, true};
+      const int n = key_value_count(*key);
+      for (int i = 0; i < n; ++i) {
+        std::string number;
+        if (!(fields >> number)) {
+          fail("'" + key_text + "' takes " + std::to_string(n) + " number(s), got " + std::to_string(i));
+        }
+        const double v = std::strtod(number.c_str(), &stop);
+        if (stop == number.c_str() || *stop != '\0' || !std::isfinite(v)) {
+          fail("expected a finite number after '" + key_text + "', got '" + number + "'");
+        }
+        e.values[static_cast<std::size_t>(i)] = v;
+      }
+      if (*key == Key::kGrab && (e.values[0] < 0.0 || e.values[0] != std::floor(e.values[0]))) {
+        fail("'grab' takes an object index (a whole number >= 0) first");
+      }
+      if (*key == Key::kSpeed && e.values[0] < 0.0) fail("'speed' must be >= 0 m/s");
+      if (fields >> extra) fail("unexpected '" + extra + "' at the end of the line");
+      script.events.push_back(e);
+      continue;
+    }
     if (!(fields >> state_text)) fail("expected 'down' or 'up' after the key '" + key_text + "'");
     if (state_text != "down" && state_text != "up") {
       fail("expected 'down' or 'up', got '" + state_text + "'");
@@ -95,9 +130,17 @@ KeyScript read_key_script(const std::string& path) {
 }
 
 std::string key_script_line(const KeyEvent& event) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g %s %s", event.time, key_name(event.key),
-                event.down ? "down" : "up");
+  char buf[256];
+  if (!is_command(event.key)) {
+    std::snprintf(buf, sizeof buf, "%.17g %s %s", event.time, key_name(event.key),
+                  event.down ? "down" : "up");
+    return buf;
+  }
+  int used = std::snprintf(buf, sizeof buf, "%.17g %s", event.time, key_name(event.key));
+  for (int i = 0; i < key_value_count(event.key); ++i) {
+    used += std::snprintf(buf + used, sizeof buf - static_cast<std::size_t>(used), " %.17g",
+                          event.values[static_cast<std::size_t>(i)]);
+  }
   return buf;
 }
 

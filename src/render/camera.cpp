@@ -59,6 +59,13 @@ std::optional<PixelPoint> Camera::project(const Vec3& p, int width, int height) 
   return PixelPoint{0.5 * (nx + 1.0) * width, 0.5 * (1.0 - ny) * height, 0.5 * (nz + 1.0)};
 }
 
+Vec3 Camera::pixel_ray(double x, double y, int width, int height) const {
+  const double t = std::tan(0.5 * fov_y);
+  const double aspect = static_cast<double>(width) / height;
+  const double nx = 2.0 * x / width - 1.0, ny = 1.0 - 2.0 * y / height;
+  return (forward() + nx * t * aspect * right() + ny * t * up()).normalized();
+}
+
 void Camera::orbit(double d_azimuth, double d_elevation) {
   azimuth = std::remainder(azimuth + d_azimuth, 2.0 * std::numbers::pi);
   elevation = std::clamp(elevation + d_elevation, -kMaxElevation, kMaxElevation);

@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
 namespace sculpt {
 namespace {
@@ -242,6 +243,8 @@ void SceneBuilder::build(const World& world, const SceneOptions& options, const 
   out.boxes.clear();
   out.lines.clear();
   out.text.clear();
+  out.overlay.clear();
+  out.labels.clear();
   out.culled = 0;
   out.bounds = world_bounds(world);
   if (!(keep_ground && out.ground.half_size > 0.0f)) out.ground = ground_for(out.bounds);
@@ -334,6 +337,70 @@ void SceneBuilder::build(const World& world, const SceneOptions& options, const 
       out.text.emplace_back("colour: tension/tolerance, green 0 .. yellow 0.5 .. red 1 (breaks)");
     }
   }
+}
+
+void overlay_line(std::vector<DrawOverlayVertex>& out, const Eigen::Vector2f& a, const Eigen::Vector2f& b,
+                  float width, const std::array<std::uint8_t, 4>& color) {
+  Eigen::Vector2f d = b - a;
+  const float len = d.norm();
+  if (!(len > 0.0f)) return;
+  d /= len;
+  const Eigen::Vector2f n = Eigen::Vector2f(-d.y(), d.x()) * (0.5f * width);
+  const Eigen::Vector2f q[4] = {a - n, a + n, b + n, b - n};
+  for (const int k : {0, 1, 2, 0, 2, 3}) out.push_back(DrawOverlayVertex{q[k], color});
+}
+
+void overlay_arrow(std::vector<DrawOverlayVertex>& out, const Eigen::Vector2f& a, const Eigen::Vector2f& b,
+                   float width, float head, const std::array<std::uint8_t, 4>& color) {
+  Eigen::Vector2f d = b - a;
+  const float len = d.norm();
+  if (!(len > 0.0f)) return;
+  d /= len;
+  const float h = std::min(head, len);
+  const Eigen::Vector2f base = b - d * h;
+  overlay_line(out, a, base, width, color);
+  const Eigen::Vector2f n(-d.y(), d.x());
+  out.push_back(DrawOverlayVertex{b, color});
+  out.push_back(DrawOverlayVertex{base + n * (0.45f * h), color});
+  out.push_back(DrawOverlayVertex{base - n * (0.45f * h), color});
+}
+
+void overlay_rect(std::vector<DrawOverlayVertex>& out, const Eigen::Vector2f& min, const Eigen::Vector2f& max,
+                  const std::array<std::uint8_t, 4>& color) {
+  const Eigen::Vector2f q[4] = {min, {max.x(), min.y()}, max, {min.x(), max.y()}};
+  for (const int k : {0, 1, 2, 0, 2, 3}) out.push_back(DrawOverlayVertex{q[k], color});
+}
+
+void append_color_legend(DrawScene& out, const SceneOptions& options, int width, int height) {
+  if (options.color_mode == ColorMode::kMaterial) return;
+  const bool strain = options.color_mode == ColorMode::kStrain;
+  const float scale = std::clamp(std::round(height / 400.0f), 1.0f, 6.0f);
+  const float bar_w = 0.25f * width, bar_h = 8.0f * scale;
+  const Eigen::Vector2f at(width - bar_w - 12.0f * scale, height - bar_h - 24.0f * scale);
+  const int pieces = 32;
+  for (int k = 0; k < pieces; ++k) {
+    const float t = (k + 0.5f) / pieces;
+    const Eigen::Vector3f lin = strain ? strain_color(2.0f * t - 1.0f) : load_color(t);
+    const std::array<std::uint8_t, 4> c{static_cast<std::uint8_t>(255.0f * std::sqrt(lin.x())),
+                                        static_cast<std::uint8_t>(255.0f * std::sqrt(lin.y())),
+                                        static_cast<std::uint8_t>(255.0f * std::sqrt(lin.z())), 255};
+    overlay_rect(out.overlay, at + Eigen::Vector2f(bar_w * k / pieces, 0.0f),
+                 at + Eigen::Vector2f(bar_w * (k + 1) / pieces + 0.5f, bar_h), c);
+  }
+  char lo[32], hi[32];
+  if (strain) {
+    std::snprintf(lo, sizeof lo, "-%g%%", 100.0 * options.strain_range);
+    std::snprintf(hi, sizeof hi, "+%g%%", 100.0 * options.strain_range);
+  } else {
+    std::snprintf(lo, sizeof lo, "0");
+    std::snprintf(hi, sizeof hi, "1 breaks");
+  }
+  const float below = at.y() + bar_h + 3.0f * scale;
+  out.labels.push_back(DrawLabel{Eigen::Vector2f(at.x(), below), lo});
+  out.labels.push_back(DrawLabel{Eigen::Vector2f(at.x() + 0.5f * bar_w - 3.0f * scale, below), strain ? "0" : "0.5"});
+  out.labels.push_back(DrawLabel{Eigen::Vector2f(at.x() + bar_w - 8.0f * scale * static_cast<float>(std::strlen(hi)) * 0.7f, below), hi});
+  out.labels.push_back(DrawLabel{Eigen::Vector2f(at.x(), at.y() - 11.0f * scale),
+                                 strain ? "strain (L - l) / l" : "tension / tolerance"});
 }
 
 }  // namespace sculpt

@@ -160,37 +160,51 @@ struct Renderer::Impl {
     overlay_prog = link_program("overlay", {kOverlayVs}, {kOverlayFs});
   }
 
+  // Text as glyph quads at (ox, oy), `scale` pixels per font pixel.
+  void append_text(const std::string& line, float ox, float oy, float scale, const std::uint8_t ink[4]) {
+    std::vector<char> text(line.begin(), line.end());
+    text.push_back('\0');
+    glyphs.resize(64 * 1024);
+    const int quads = stb_easy_font_print(0.0f, 0.0f, text.data(), nullptr, glyphs.data(),
+                                          static_cast<int>(glyphs.size()));
+    for (int q = 0; q < quads; ++q) {
+      float xy[4][2];
+      for (int k = 0; k < 4; ++k) {
+        std::memcpy(xy[k], glyphs.data() + (4 * q + k) * 16, 2 * sizeof(float));
+      }
+      // Glyph quads are axis-aligned rectangles of whole font pixels.
+      append_rect(ox + xy[0][0] * scale, oy + xy[0][1] * scale, ox + xy[2][0] * scale,
+                  oy + xy[2][1] * scale, ink, overlay);
+    }
+  }
+
   void draw_overlay(const DrawScene& scene) {
-    if (scene.text.empty()) return;
+    if (scene.text.empty() && scene.overlay.empty() && scene.labels.empty()) return;
     const int scale = std::clamp(static_cast<int>(std::lround(image.height / 400.0)), 1, 6);
     const float line_h = 10.0f * scale, margin = 6.0f * scale;
     overlay.clear();
-    float widest = 0.0f;
-    for (const std::string& line : scene.text) {
-      std::vector<char> text(line.begin(), line.end());
-      text.push_back('\0');
-      widest = std::max(widest, static_cast<float>(stb_easy_font_width(text.data())));
+    // Shapes first (outlines, arrows, gizmo), then placed labels, then the panel.
+    for (const DrawOverlayVertex& v : scene.overlay) {
+      overlay.push_back(OverlayVertex{{v.pixel.x(), v.pixel.y()}, {v.color[0], v.color[1], v.color[2], v.color[3]}});
     }
-    const std::uint8_t panel[4] = {0, 0, 0, 140};
-    append_rect(0.0f, 0.0f, margin * 2 + widest * scale,
-                margin * 2 + line_h * static_cast<float>(scene.text.size()) - 3.0f * scale, panel,
-                overlay);
-    const std::uint8_t ink[4] = {235, 235, 230, 255};
-    glyphs.resize(64 * 1024);
-    for (std::size_t l = 0; l < scene.text.size(); ++l) {
-      std::vector<char> text(scene.text[l].begin(), scene.text[l].end());
-      text.push_back('\0');
-      const int quads = stb_easy_font_print(0.0f, 0.0f, text.data(), nullptr, glyphs.data(),
-                                            static_cast<int>(glyphs.size()));
-      const float ox = margin, oy = margin + line_h * static_cast<float>(l);
-      for (int q = 0; q < quads; ++q) {
-        float xy[4][2];
-        for (int k = 0; k < 4; ++k) {
-          std::memcpy(xy[k], glyphs.data() + (4 * q + k) * 16, 2 * sizeof(float));
-        }
-        // Glyph quads are axis-aligned rectangles of whole font pixels.
-        append_rect(ox + xy[0][0] * scale, oy + xy[0][1] * scale, ox + xy[2][0] * scale,
-                    oy + xy[2][1] * scale, ink, overlay);
+    for (const DrawLabel& label : scene.labels) {
+      const std::uint8_t ink[4] = {label.color[0], label.color[1], label.color[2], label.color[3]};
+      append_text(label.text, label.pixel.x(), label.pixel.y(), static_cast<float>(scale), ink);
+    }
+    if (!scene.text.empty()) {
+      float widest = 0.0f;
+      for (const std::string& line : scene.text) {
+        std::vector<char> text(line.begin(), line.end());
+        text.push_back('\0');
+        widest = std::max(widest, static_cast<float>(stb_easy_font_width(text.data())));
+      }
+      const std::uint8_t panel[4] = {0, 0, 0, 140};
+      append_rect(0.0f, 0.0f, margin * 2 + widest * scale,
+                  margin * 2 + line_h * static_cast<float>(scene.text.size()) - 3.0f * scale, panel,
+                  overlay);
+      const std::uint8_t ink[4] = {235, 235, 230, 255};
+      for (std::size_t l = 0; l < scene.text.size(); ++l) {
+        append_text(scene.text[l], margin, margin + line_h * static_cast<float>(l), static_cast<float>(scale), ink);
       }
     }
     glDisable(GL_DEPTH_TEST);
