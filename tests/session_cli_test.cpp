@@ -11,7 +11,7 @@ namespace {
 
 using Result = CommandResult;
 
-Result run(const std::string& args) { return run_sculpt(args); }
+Result run(const std::string& args, const std::string& env = "") { return run_sculpt(args, env); }
 
 bool has(const Result& r, const std::string& part) {
   const bool ok = r.out.find(part) != std::string::npos;
@@ -151,6 +151,47 @@ void test_undo_redo_reset() {
   CHECK(has(bad, "'view' takes 2 number(s), got 1"));
 }
 
+void test_outputs_of_a_scripted_session() {
+  // Every output option with --script: the state to continue, frames coloured
+  // by strain, the points; the saved state continues to the hash of an
+  // uninterrupted session.
+  std::ofstream("cli_o1.keys") << "0.01 3 down\n0.01 3 up\n0.01 shift down\n0.01 up down\n0.03 up up\n"
+                                  "0.03 shift up\n0.04 end\n";
+  std::ofstream("cli_o2.keys") << "0.06 end\n";
+  std::ofstream("cli_o12.keys") << "0.01 3 down\n0.01 3 up\n0.01 shift down\n0.01 up down\n0.03 up up\n"
+                                   "0.03 shift up\n0.06 end\n";
+  std::remove("cli_o.state");
+  std::remove("cli_o.ply");
+  std::system("rm -rf cli_o_frames");
+  const Result a = run("run --script cli_o1.keys --save cli_o.state --frames cli_o_frames --color-by strain "
+                       "--export-points cli_o.ply --threads 1");
+  CHECK(a.status == 0);
+  CHECK(has(a, "frames: "));
+  CHECK(has(a, "state saved to cli_o.state"));
+  CHECK(has(a, "points written to cli_o.ply"));
+  std::ifstream frame("cli_o_frames/frame_000001.png");
+  CHECK(frame.good());
+  std::ifstream ply("cli_o.ply");
+  CHECK(ply.good());
+  const Result b = run("run --load cli_o.state --script cli_o2.keys --threads 1");
+  const Result whole = run("run --script cli_o12.keys --threads 1");
+  CHECK(b.status == 0 && whole.status == 0);
+  CHECK(!hash_of(whole).empty() && hash_of(b) == hash_of(whole));
+  // --quiet: nothing on stdout, for a plain run too.
+  const Result q = run("run --steps 5 --quiet --threads 1", "");
+  CHECK(q.status == 0 && q.out.empty());
+  const Result qs = run("run --script cli_o2.keys --quiet --threads 1");
+  CHECK(qs.status == 0 && qs.out.empty());
+  // Session-only options without a session are refused, not ignored.
+  const Result shots = run("run --steps 5 --shots x");
+  CHECK(shots.status == 2);
+  CHECK(has(shots, "--shots applies to a session"));
+  // --export with no mesh: refused before the session starts.
+  const Result ex = run("run --script cli_o2.keys --export out.obj");
+  CHECK(ex.status == 2);
+  CHECK(has(ex, "no mesh surface"));
+}
+
 }  // namespace
 
 int main() {
@@ -159,5 +200,6 @@ int main() {
   RUN_TEST(test_script_record_replay);
   RUN_TEST(test_export_and_save_keys);
   RUN_TEST(test_undo_redo_reset);
+  RUN_TEST(test_outputs_of_a_scripted_session);
   return check_exit_code();
 }

@@ -154,7 +154,12 @@ int command_render(const RenderCommandOptions& opt) {
 
 bool stderr_is_terminal() { return isatty(STDERR_FILENO) != 0; }
 
-int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool threads_given = true) {
+int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool threads_given = true,
+                bool quiet = false) {
+  // --quiet: nothing on stdout (errors still go to stderr).
+  const auto say = [quiet](const char* format, auto... args) {
+    if (!quiet) std::printf(format, args...);
+  };
   std::vector<Surface> surfaces;  // of imported meshes (mesh_cli.cpp)
   std::string scene_name;
   World world = load_run_world(opt.scene, opt.mesh, surfaces, scene_name);
@@ -167,8 +172,18 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
                            "--ratio, --headless); give --duration in simulated seconds\n");
       return 2;
     }
-    return command_session(std::move(world), *session, false, threads_given ? opt.threads : 1,
-                           opt.duration, opt.state_out, std::move(surfaces));
+    SessionRun run;  // the run's options that sessions take too (session_cli.h)
+    run.threads = threads_given ? opt.threads : 1;
+    run.schedule = *parse_name<PairSchedule>(opt.schedule);
+    run.duration = opt.duration;
+    run.state_out = opt.state_out;
+    run.surfaces = std::move(surfaces);
+    run.outputs = opt.mesh;
+    run.frames = opt.frames;
+    run.every = opt.every;
+    run.frame_size = opt.size;
+    run.color_by = kColorModeNames.at(opt.color_by);
+    return command_session(std::move(world), *session, std::move(run));
   }
 
   Stepper stepper(opt.threads, *parse_name<PairSchedule>(opt.schedule));
@@ -183,11 +198,11 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
 
   Index fixed = 0;
   for (std::uint8_t f : world.objects.fixed) fixed += f;
-  std::printf("scene: %s\n", scene_name.c_str());
-  std::printf("objects: %u (%u free, %u fixed)\n", world.objects.size(),
+  say("scene: %s\n", scene_name.c_str());
+  say("objects: %u (%u free, %u fixed)\n", world.objects.size(),
               world.objects.size() - fixed, fixed);
-  std::printf("connections: %u\n", world.connections.size());
-  std::printf("dt: %.6g s (%s)  integrator: %s  vicinity: %s  threads: %d\n", dt,
+  say("connections: %u\n", world.connections.size());
+  say("dt: %.6g s (%s)  integrator: %s  vicinity: %s  threads: %d\n", dt,
               world.settings.dt > 0.0 ? "fixed" : "auto", name_of(world.settings.integrator),
               name_of(world.settings.vicinity), stepper.thread_count());
   std::fflush(stdout);
@@ -244,27 +259,27 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
 
   const StepCounters& c = stepper.counters();
   const StepProfile& p = stepper.profile();
-  std::printf("steps: %lld\n", steps);
-  std::printf("simulated time: %.6g s\n", world.time);
-  std::printf("wall time: %.6g s\n", wall);
-  std::printf("steps per second: %.6g\n", wall > 0 ? steps / wall : 0.0);
-  std::printf("ratio simulated/real: %.6g\n", wall > 0 ? world.time / wall : 0.0);
-  std::printf("connections created: %llu  broken: %llu  final: %u\n",
+  say("steps: %lld\n", steps);
+  say("simulated time: %.6g s\n", world.time);
+  say("wall time: %.6g s\n", wall);
+  say("steps per second: %.6g\n", wall > 0 ? steps / wall : 0.0);
+  say("ratio simulated/real: %.6g\n", wall > 0 ? world.time / wall : 0.0);
+  say("connections created: %llu  broken: %llu  final: %u\n",
               static_cast<unsigned long long>(c.created), static_cast<unsigned long long>(c.broken),
               world.connections.size());
-  std::printf("components: %u\n", count_components(world));
-  std::printf("phase ms/step: vicinity %.4f  forces %.4f  integrate %.4f  total %.4f\n",
+  say("components: %u\n", count_components(world));
+  say("phase ms/step: vicinity %.4f  forces %.4f  integrate %.4f  total %.4f\n",
               1e3 * p.vicinity / steps, 1e3 * p.forces / steps, 1e3 * p.integrate / steps,
               1e3 * p.total / steps);
   if (recorder) {
     recorder->finish();
-    std::printf("frames: %lld written to %s (every %lld steps, %s)\n", recorder->frames(),
+    say("frames: %lld written to %s (every %lld steps, %s)\n", recorder->frames(),
                 opt.frames.c_str(), every, opt.size.c_str());
   }
-  finish_run(world, opt.mesh, surfaces, dt);
+  finish_run(world, opt.mesh, surfaces, dt, quiet);
   if (!opt.state_out.empty()) {
     write_state_csv(world, opt.state_out);
-    std::printf("state written to %s\n", opt.state_out.c_str());
+    say("state written to %s\n", opt.state_out.c_str());
   }
   return 0;
 }
@@ -404,13 +419,21 @@ int run_cli(int argc, char** argv) {
       std::string top_name;
       World top_world = top_file.empty() ? load_default_scene()
                                          : load_run_world(top_file, MeshCliOptions{}, top_surfaces, top_name);
-      return command_session(std::move(top_world), top_session, true, 1, std::nullopt, std::string(),
-                             std::move(top_surfaces));
+      SessionRun run;
+      run.window_default = true;
+      run.surfaces = std::move(top_surfaces);
+      return command_session(std::move(top_world), top_session, std::move(run));
     }
     if (session_requested(run_session_cli)) {
       return command_run(run, &run_session_cli, run_cmd->count("--threads") > 0);
     }
-    return command_run(run);  // `sculpt run`
+    const std::string session_only = session_only_option_given(*run_cmd);
+    if (!session_only.empty()) {
+      std::fprintf(stderr, "error: %s applies to a session: add --window, --headless or --script\n",
+                   session_only.c_str());
+      return 2;
+    }
+    return command_run(run, nullptr, true, run_session_cli.quiet);  // `sculpt run`
   } catch (const InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;

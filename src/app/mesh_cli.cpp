@@ -94,22 +94,23 @@ World load_run_world(const std::string& scene, const MeshCliOptions& o, std::vec
   return world;
 }
 
-void finish_run(const World& world, const MeshCliOptions& o, const std::vector<Surface>& surfaces, double time_step) {
+void finish_run(const World& world, const MeshCliOptions& o, const std::vector<Surface>& surfaces, double time_step,
+                bool quiet) {
   if (!o.export_surface.empty()) {
     if (surfaces.empty()) {
       throw InputError("--export " + o.export_surface + ": this run has no mesh surface (run a mesh, or use --export-points)");
     }
     export_surface(world, surfaces.front(), o.export_surface);
-    std::printf("surface written to %s (%zu vertices, %zu triangles)\n", o.export_surface.c_str(),
+    if (!quiet) std::printf("surface written to %s (%zu vertices, %zu triangles)\n", o.export_surface.c_str(),
                 surfaces.front().rest.positions.size(), surfaces.front().rest.triangles.size());
   }
   if (!o.export_points.empty()) {
     export_point_cloud(world, o.export_points);
-    std::printf("points written to %s (%u objects)\n", o.export_points.c_str(), world.objects.size());
+    if (!quiet) std::printf("points written to %s (%u objects)\n", o.export_points.c_str(), world.objects.size());
   }
   if (!o.save.empty()) {
     save_state(o.save, world, surfaces, time_step);
-    std::printf("state saved to %s (t = %.6g s, step %llu)\n", o.save.c_str(), world.time,
+    if (!quiet) std::printf("state saved to %s (t = %.6g s, step %llu)\n", o.save.c_str(), world.time,
                 static_cast<unsigned long long>(world.step_count));
   }
 }

@@ -42,7 +42,7 @@ World load_run_world(const std::string& scene, const MeshCliOptions& options,
 /// Writes what the options ask for at the end of a run: the deformed surface,
 /// the point cloud, the state (with `time_step`, the step in use, s).
 void finish_run(const World& world, const MeshCliOptions& options, const std::vector<Surface>& surfaces,
-                double time_step);
+                double time_step, bool quiet = false);
 
 /// The deformed surfaces as meshes to draw (frames of `run --frames`).
 std::vector<DrawMesh> surface_meshes(const World& world, const std::vector<Surface>& surfaces);

@@ -5,6 +5,7 @@
 #include "window.h"
 
 #include <sculpt/draw_surface.h>
+#include <sculpt/frame_recorder.h>
 #include <sculpt/mesh_export.h>
 #include <sculpt/png_file.h>
 #include <sculpt/errors.h>
@@ -718,6 +719,12 @@ class LiveSession {
   void window_loop(Window& window);
   void render_loop(View& view);
   void save_shot(const Image& image);
+  // --frames: a frame every m_frame_every steps, rendered on the simulation thread.
+  void record_frame();
+  std::unique_ptr<FrameRecorder> m_recorder;
+  long long m_frame_every = 1;
+  std::uint64_t m_first_step = 0;
+  SurfaceDeformer m_frame_deformer;
   // E and K: write the deformed surface (or the objects) and the state.
   void export_now(const World& world);
   void save_now(const World& world, double time_step);
@@ -813,6 +820,7 @@ void LiveSession::deliver(KeyEvent e) {
   if (!m_headless_view) {
     m_headless_view = std::make_unique<View>(m_options.width, m_options.height);
     m_headless_view->set_surfaces(&m_options.surfaces);
+    m_headless_view->set_color_mode(m_options.color_mode);
   }
   if (e.key == Key::kP && e.down) {
     SessionFrame f;
@@ -845,7 +853,10 @@ void LiveSession::boundary() {
 }
 
 bool LiveSession::step_once() {
-  if (m_core.step() == StepStatus::kOk) return true;
+  if (m_core.step() == StepStatus::kOk) {
+    if (m_recorder && (m_core.world().step_count - m_first_step) % m_frame_every == 0) record_frame();
+    return true;
+  }
   char line[256];
   std::snprintf(line, sizeof line,
                 "error: the simulation diverged at t = %.6g s (object %u got a non-finite state)",
@@ -977,6 +988,27 @@ void LiveSession::pace_tools(double now) {
   }
 }
 
+void LiveSession::record_frame() {
+  OverlayInfo info;
+  info.real_time = wall();
+  info.sim_real_ratio = m_sim_rate.rate(info.real_time);
+  info.steps_per_second = m_step_rate.rate(info.real_time);
+  if (!m_options.surfaces.empty()) {
+    std::vector<DrawMesh> meshes(m_options.surfaces.size());
+    for (std::size_t i = 0; i < meshes.size(); ++i) {
+      surface_draw_mesh(m_core.world(), m_options.surfaces[i], m_frame_deformer, meshes[i]);
+    }
+    m_recorder->set_meshes(std::move(meshes));
+  }
+  try {
+    m_recorder->record(m_core.world(), info);
+  } catch (const InputError& e) {
+    m_error = std::string("error: ") + e.what();
+    m_status = 1;
+    m_quit = true;
+  }
+}
+
 void LiveSession::save_shot(const Image& image) {
   char path[1024];
   std::snprintf(path, sizeof path, "%s-%03d.png", m_options.shot_prefix.c_str(), m_shots++);
@@ -1089,6 +1121,7 @@ void LiveSession::render_loop(View& view) {
 void LiveSession::window_loop(Window& window) {
   View view(m_options.width, m_options.height);
   view.set_surfaces(&m_options.surfaces);
+  view.set_color_mode(m_options.color_mode);
   std::vector<WindowEvent> events;
   const auto send = [this](const KeyEvent& e) {
     std::lock_guard<std::mutex> lock(m_in_mutex);
@@ -1249,14 +1282,41 @@ int LiveSession::finish(int status) {
     std::printf("connections: %u  components: %u\n", w.connections.size(), count_components(w));
     std::printf("state hash: %016llx\n", static_cast<unsigned long long>(state_hash(w)));
   }
-  if (!m_options.state_out.empty()) {
-    write_state_csv(w, m_options.state_out);
-    if (!m_options.quiet) std::printf("state written to %s\n", m_options.state_out.c_str());
+  // The run's outputs: frames, the end state CSV, --export/--export-points/--save.
+  try {
+    if (m_recorder) {
+      m_recorder->finish();
+      if (!m_options.quiet) {
+        std::printf("frames: %lld written to %s (every %lld steps, %dx%d)\n", m_recorder->frames(),
+                    m_options.frames_dir.c_str(), m_frame_every, m_options.frame_width, m_options.frame_height);
+      }
+    }
+    if (!m_options.state_out.empty()) {
+      write_state_csv(w, m_options.state_out);
+      if (!m_options.quiet) std::printf("state written to %s\n", m_options.state_out.c_str());
+    }
+    if (m_options.at_end) m_options.at_end(w, m_options.surfaces, m_core.stepper().last_time_step());
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    status = 1;
   }
   return status;
 }
 
 int LiveSession::run() {
+  if (!m_options.frames_dir.empty()) {
+    FrameRecorderOptions fo;
+    fo.directory = m_options.frames_dir;
+    fo.width = m_options.frame_width;
+    fo.height = m_options.frame_height;
+    fo.scene.color_mode = m_options.color_mode;
+    m_recorder = std::make_unique<FrameRecorder>(fo);  // throws InputError, RenderError
+    m_frame_every = m_options.frames_every > 0
+                        ? m_options.frames_every
+                        : std::max<long long>(1, std::llround(1.0 / (30.0 * m_core.time_step())));
+    m_first_step = m_core.world().step_count;
+    record_frame();
+  }
   if (!m_options.window) {
     if (m_options.ratio <= 0.0) {
       // As fast as possible: the same boundaries and steps, no clock, no thread.

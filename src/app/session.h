@@ -26,6 +26,7 @@
 
 #include <array>
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -73,6 +74,8 @@ class SessionCore {
   void apply(Key key, bool down) { apply(KeyEvent{0.0, key, down}); }
   /// One step of the world.
   StepStatus step();
+  /// The step length in use, s.
+  double time_step() { return m_stepper.time_step(m_world); }
 
   /// The world.
   World& world() { return m_world; }
@@ -233,6 +236,8 @@ class View {
   Vec3 point_on_view_plane(double x, double y, const Vec3& through) const;
   /// The colouring in use (M cycles material, strain, load).
   ColorMode color_mode() const { return m_color_mode; }
+  /// Sets the colouring.
+  void set_color_mode(ColorMode mode) { m_color_mode = mode; }
   /// Image size, pixels.
   int width() const { return m_width; }
   int height() const { return m_height; }
@@ -288,6 +293,13 @@ struct SessionOptions {
   std::vector<Surface> surfaces;       ///< surfaces of imported meshes, drawn deformed, exported by E
   std::string export_prefix = "sculpt-export";   ///< E writes PREFIX-NNN.obj (or .ply points)
   std::string save_prefix = "sculpt-session";    ///< K writes PREFIX-NNN.state
+  std::string frames_dir;              ///< PNG frames DIR/frame_NNNNNN.png of the run ("" none)
+  long long frames_every = 0;          ///< steps between frames; 0: about 30 a simulated second
+  int frame_width = 1280, frame_height = 720;  ///< frame size, pixels
+  ColorMode color_mode = ColorMode::kMaterial; ///< the frames' colouring and the window's first one
+  /// Writes the run's end outputs (--export, --export-points, --save) from the
+  /// final world, the surfaces and the step in use (s); throws InputError. May be empty.
+  std::function<void(const World&, const std::vector<Surface>&, double)> at_end;
 };
 
 /// Runs a session; returns the exit status (0, or 1 on divergence or bad output).

@@ -43,26 +43,47 @@ bool session_requested(const SessionCli& o) {
   return !o.script.empty() || !o.record.empty() || o.ratio || o.headless || o.window;
 }
 
-int command_session(World world, const SessionCli& o, bool window_default, int threads,
-                    std::optional<double> duration, const std::string& state_out,
-                    std::vector<Surface> surfaces) {
+std::string session_only_option_given(const CLI::App& cmd) {
+  for (const char* name : {"--shots", "--window-size", "--max-fps", "--wall-limit"}) {
+    if (cmd.count(name) > 0) return name;
+  }
+  return "";
+}
+
+int command_session(World world, const SessionCli& o, SessionRun run) {
+  if (!run.outputs.export_surface.empty() && run.surfaces.empty()) {
+    // Refused before the session, not after it: nothing of the session is lost.
+    std::fprintf(stderr, "error: --export %s: this run has no mesh surface (run a mesh, or use --export-points)\n",
+                 run.outputs.export_surface.c_str());
+    return 2;
+  }
   SessionOptions s;
-  s.surfaces = std::move(surfaces);
-  s.window = (window_default || o.window) && !o.headless;
-  s.ratio = o.ratio ? *o.ratio : (s.window || window_default ? 1.0 : 0.0);
-  s.threads = threads;
+  s.surfaces = std::move(run.surfaces);
+  s.window = (run.window_default || o.window) && !o.headless;
+  s.ratio = o.ratio ? *o.ratio : (s.window || run.window_default ? 1.0 : 0.0);
+  s.threads = run.threads;
+  s.schedule = run.schedule;
   if (!o.script.empty()) {
     s.script = read_key_script(o.script);
     s.script_name = o.script;
   }
   s.record_path = o.record;
-  s.duration = duration;
+  s.duration = run.duration;
   s.shot_prefix = o.shots;
   parse_image_size(o.size, s.width, s.height);
   s.quiet = o.quiet;
   s.wall_limit = o.wall_limit;
   s.max_frames_per_second = o.max_fps;
-  s.state_out = state_out;
+  s.state_out = run.state_out;
+  s.frames_dir = run.frames;
+  s.frames_every = run.every ? *run.every : 0;
+  parse_image_size(run.frame_size, s.frame_width, s.frame_height);
+  s.color_mode = run.color_by;
+  const MeshCliOptions outputs = run.outputs;
+  const bool quiet = o.quiet;
+  s.at_end = [outputs, quiet](const World& w, const std::vector<Surface>& surfaces, double time_step) {
+    finish_run(w, outputs, surfaces, time_step, quiet);  // mesh_cli.cpp
+  };
   if (!o.quiet) {
     std::printf("session: %s, %s, %u objects\n", s.window ? "window" : "headless",
                 s.ratio > 0 ? ("ratio " + std::to_string(s.ratio)).c_str() : "as fast as possible",

@@ -2,6 +2,10 @@
 // the default scene) and `sculpt run SCENE --script/--record/--window/--ratio`.
 #pragma once
 
+#include "mesh_cli.h"
+
+#include <sculpt/draw_scene.h>
+#include <sculpt/pair_search.h>
 #include <sculpt/surface_binding.h>
 #include <sculpt/world.h>
 
@@ -29,18 +33,33 @@ struct SessionCli {
   double max_fps = 30.0;             ///< --max-fps: the window draws at most this often
 };
 
+/// What the command around a session decides: the run's options that are
+/// not session options (threads, schedule, duration, outputs).
+struct SessionRun {
+  bool window_default = false;       ///< open a window unless --headless (the bare `sculpt`)
+  int threads = 1;                   ///< stepper workers
+  PairSchedule schedule = PairSchedule::kPartitioned;  ///< --schedule
+  std::optional<double> duration;    ///< simulated s; none: the script's end (or the scene's, headless)
+  std::string state_out;             ///< --state-out CSV at the end ("" none)
+  std::vector<Surface> surfaces;     ///< of imported meshes: drawn deformed, written by E and --export
+  MeshCliOptions outputs;            ///< --export, --export-points, --save: written at the end
+  std::string frames;                ///< --frames DIR ("" none)
+  std::optional<long long> every;    ///< --every: steps between frames (none: about 30 a simulated second)
+  std::string frame_size = "1280x720";  ///< --size of the frames
+  ColorMode color_by = ColorMode::kMaterial;  ///< --color-by: frames, and the window's first colouring
+};
+
 /// Adds the session options to `cmd`; `top_level` for the bare `sculpt` (a window by default).
 void add_session_options(CLI::App& cmd, SessionCli& options, bool top_level);
 
 /// True when a `run` command asked for a session (script, record, window, ratio, headless).
 bool session_requested(const SessionCli& options);
 
-/// Runs the session; `window_default`: open a window unless --headless.
-/// threads: stepper workers; duration: simulated seconds (none: the script's
-/// end, or the scene's duration when headless); surfaces: of imported meshes,
-/// drawn deformed and written by E. Returns the exit status.
-int command_session(World world, const SessionCli& options, bool window_default, int threads,
-                    std::optional<double> duration, const std::string& state_out,
-                    std::vector<Surface> surfaces = {});
+/// The first session-only option given to `cmd` (--shots, --window-size,
+/// --max-fps, --wall-limit, --quiet is not one), or "" when none was.
+std::string session_only_option_given(const CLI::App& cmd);
+
+/// Runs the session; returns the exit status (0; 1 bad input, divergence or a failed write; 3 no window).
+int command_session(World world, const SessionCli& options, SessionRun run);
 
 }  // namespace sculpt
