@@ -66,6 +66,7 @@ sculpt_module(core
   src/core/world.cpp
   src/core/lattice.cpp
   src/core/stepper.cpp
+  src/core/block_cg.cpp
   src/core/bench_suite.cpp
   src/core/mesh.cpp
   src/core/mesh_fill.cpp

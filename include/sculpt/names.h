@@ -43,6 +43,7 @@ struct EnumNames<Integrator> {
   static constexpr EnumName<Integrator> kRows[] = {
       {Integrator::kSymplecticEuler, "symplectic"},
       {Integrator::kForwardEuler, "euler"},
+      {Integrator::kImplicitEuler, "implicit"},
   };
 };
 

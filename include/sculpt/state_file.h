@@ -14,7 +14,7 @@
 namespace sculpt {
 
 /// Version written by save_state; load_state reads this version only.
-inline constexpr std::uint32_t kStateFormatVersion = 1;
+inline constexpr std::uint32_t kStateFormatVersion = 2;  // 2: floor, solver settings, plastic materials
 
 /// What a state file holds.
 struct SimulationState {

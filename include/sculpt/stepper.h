@@ -6,6 +6,8 @@
 // warmed-up world allocates nothing.
 #pragma once
 
+#include <sculpt/block_cg.h>
+
 #include <sculpt/pair_search.h>
 #include <sculpt/sphere_tree.h>
 #include <sculpt/world.h>
@@ -21,8 +23,9 @@ namespace sculpt {
 /// Wall-clock seconds spent in each phase, summed over the steps taken.
 struct StepProfile {
   double vicinity = 0.0;   ///< tree rebuild, pair search, create and remove connections
-  double forces = 0.0;     ///< connection forces and their gathering per object
-  double integrate = 0.0;  ///< velocity and position update
+  double forces = 0.0;     ///< connection forces and their gathering per object (implicit: and the system's blocks)
+  double solve = 0.0;      ///< implicit: the conjugate-gradient solve
+  double integrate = 0.0;  ///< velocity and position update, removal of broken connections
   double total = 0.0;      ///< the whole step
 };
 
@@ -32,12 +35,16 @@ struct StepCounters {
   std::uint64_t created = 0;  ///< contact connections created
   std::uint64_t broken = 0;   ///< connections broken (tension over tolerance)
   std::uint64_t pairs = 0;    ///< intersecting pairs found by the last vicinity phase
+  std::uint64_t substeps = 0;       ///< substeps taken (implicit: >= steps; explicit: = steps)
+  std::uint64_t cg_iterations = 0;  ///< implicit: CG iterations over all substeps
+  std::uint64_t unconverged = 0;    ///< implicit: substeps whose CG stopped at the iteration cap
+  std::uint64_t flowed = 0;         ///< connection updates by plastic flow
 };
 
 /// Outcome of a step.
 enum class StepStatus : std::uint8_t {
   kOk,
-  kDiverged,  ///< a new position or velocity was not finite; those objects kept their old state
+  kDiverged,  ///< a new position or velocity was not finite, or the energy grew without bound
 };
 
 /// Steps a World.
@@ -58,8 +65,13 @@ class Stepper {
   /// Forgets what was derived from the world (auto dt, adjacency); call after
   /// replacing the world or changing its objects or settings outside step().
   void reset();
-  /// Index of the object that diverged in the last failed step.
+  /// Index of the object that diverged in the last failed step (kNoIndex when
+  /// the energy grew without bound with every value still finite).
   Index diverged_object() const { return m_diverged_object; }
+  /// Why the last failed step failed, for messages ("" after a good step).
+  const std::string& diverged_reason() const { return m_diverged_reason; }
+  /// The last substep's CG solve (implicit only).
+  const SolveStats& last_solve() const { return m_last_solve; }
 
   /// Wall-clock time per phase so far.
   const StepProfile& profile() const { return m_profile; }
@@ -72,9 +84,16 @@ class Stepper {
 
  private:
   void prepare(World& world);
+  bool substep(World& world, double h, bool implicit);
+  int substep_count(const World& world, double dt);
   void vicinity_phase(World& world);
-  void force_phase(const World& world);
-  bool integrate_phase(World& world, double dt);
+  void force_phase(World& world, double h);
+  void implicit_force_phase(World& world, double h);
+  void implicit_contact_forces(const World& world, double h);
+  bool integrate_phase(World& world, double h, bool implicit);
+  bool energy_runs_away(double energy);
+  void lower_step_for_new_contacts(const World& world);
+  double object_step_bound(const World& world, Index i) const;
   void remove_broken(World& world);
   void rebuild_adjacency(const World& world);
   bool connected(Index i, Index j) const;
@@ -92,12 +111,28 @@ class Stepper {
   std::vector<Index> m_adj_other;          // (2 connections) the other object of m_adj
   std::vector<Vec3> m_force;               // (objects) total force; written by forces
   std::vector<Vec3> m_contact_force;       // (objects) contact part of m_force
-  std::vector<Index> m_part_diverged;      // (threads) first diverged object per part
-  std::vector<std::uint32_t> m_part_broken;  // (threads) connections broken per part
+  std::vector<Index> m_chunk_diverged;     // (object chunks) first diverged object per chunk
+  std::vector<double> m_chunk_value;       // (object chunks) kinetic energy, or max travel rate
+  std::vector<std::uint32_t> m_chunk_broken;  // (connection chunks) connections broken
+  std::vector<std::uint32_t> m_chunk_flowed;  // (connection chunks) connections that flowed
+  std::vector<double> m_chunk_elastic;     // (connection chunks) elastic energy
+  std::vector<double> m_material_yield;    // (materials) yield strain; 0 with no flow
+  std::vector<double> m_material_flow;     // (materials) flow rate, 1/s
+  // Implicit integrator: the system A dv = rhs of each substep.
+  BlockCG m_cg;
+  std::vector<Sym3> m_conn_block;          // (connections) C_c = h^2 K_c + h D_c
+  std::vector<Sym3> m_diag;                // (objects) mass, drag, floor, point springs
+  std::vector<Vec3> m_rhs;                 // (objects) h (f + h K v)
+  std::vector<Vec3> m_dv;                  // (objects) velocity change; the next solve's first guess
+  SolveStats m_last_solve;
+  // Divergence watch of the explicit integrators: energy growth per step.
+  double m_last_energy = 0.0;
+  int m_growth_steps = 0;
+  std::string m_diverged_reason;
   bool m_adjacency_valid = false;
   Index m_objects_seen = kNoIndex;         // object count the buffers were sized for
   Index m_connections_seen = kNoIndex;     // connection count left by the last step
-  double m_dt = 0.0;                       // step length; 0 until computed
+  double m_dt = 0.0;                       // explicit auto step; 0 until computed, lowered as contacts form
   double m_last_dt = 0.0;                  // step length of the last step
   Index m_diverged_object = kNoIndex;
   StepProfile m_profile;

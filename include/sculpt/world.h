@@ -19,7 +19,11 @@ namespace sculpt {
 enum class Integrator : std::uint8_t {
   kSymplecticEuler,  ///< v += dt a; p += dt v (default; energy stays bounded)
   kForwardEuler,     ///< p += dt v; v += dt a (the paper's; energy grows)
+  kImplicitEuler,    ///< backward Euler, linearized once per step, solved by CG: any step is stable
 };
+
+/// The step of the implicit integrator when WorldSettings::dt is 0 (auto): one frame at 60 Hz, s.
+inline constexpr double kImplicitFrameStep = 1.0 / 60.0;
 
 /// Split rule of the sphere tree used by the vicinity phase.
 enum class VicinityMethod : std::uint8_t {
@@ -44,12 +48,31 @@ struct Material {
   double drag = 0.0;              ///< drag d on each object, N s/m, >= 0
   double friction = 0.0;          ///< friction coefficient u of its bonds, >= 0
   double tolerance = 1.0;         ///< tension t at which a bond breaks, N, >= 0 (inf: never)
+  double adhesion = -1.0;         ///< tension at which its contacts let go, N (0: never sticks; inf: welds); < 0: the same as tolerance
+  double yield_strain = 0.0;      ///< strain |L - l| / l above which its bonds flow, >= 0
+  double flow_rate = 0.0;         ///< 1/s, >= 0: how fast the strain past the yield flows into the rest length; 0: elastic
   Eigen::Vector3f color{0.8f, 0.5f, 0.3f};  ///< display colour, linear RGB in [0, 1]
 };
 
-/// The clay of the default scene (assets/scenes/default.toml): soft, a little
-/// sticky, breaks at 4 N; 2000 kg/m^3, the density of real clay.
+/// The clay of the default scene (assets/scenes/default.toml): soft, plastic
+/// past 1% strain, a little sticky, breaks at 4 N; 2000 kg/m^3, the density
+/// of real clay. The same as material_preset("clay").
 Material default_clay();
+
+/// The names of the material presets: clay, plasticine, dough, rubber, steel.
+std::vector<std::string> material_preset_names();
+/// The preset of that name (docs/scene-format.md lists their values and
+/// behaviour); the name must be one of material_preset_names().
+Material material_preset(const std::string& name);
+
+/// A ground plane z = height that pushes objects up out of it, with friction.
+struct Floor {
+  bool enabled = false;
+  double height = 0.0;      ///< m, the plane's z
+  double stiffness = 2e4;   ///< N/m per object, per metre its sphere is below the plane, > 0
+  double damping = 2.0;     ///< N s/m against an object's downward speed while in contact, >= 0
+  double friction = 0.5;    ///< Coulomb coefficient against sliding on it, >= 0
+};
 
 /// Run-wide settings; constant while stepping.
 struct WorldSettings {
@@ -61,6 +84,11 @@ struct WorldSettings {
   double slip_velocity = 1e-4;   ///< friction direction is smoothed below this slip, m/s, > 0
   VicinityMethod vicinity = VicinityMethod::kHalf;
   int leaf_size = 4;             ///< spheres per tree leaf, >= 1
+  Floor floor;                   ///< the ground plane (off unless enabled)
+  int substeps = 1;              ///< implicit: each step is split into this many, >= 1
+  double solver_tolerance = 1e-3;  ///< implicit: CG stops at this relative residual, (0, 1)
+  int solver_iterations = 60;    ///< implicit: at most this many CG iterations a substep, >= 1
+  double max_travel = 0.4;       ///< implicit: a substep moves no object more than this fraction of its radius (more substeps are taken), (0, 1]
 };
 
 /// Marks an object as not belonging to any rigid group.
@@ -157,7 +185,12 @@ ContactParameters combine_contact(const ObjectStore& objects, Index i, Index j);
 /// stiffnesses and dampings of its connections (a Gershgorin bound).
 double auto_time_step(const World& world);
 
-/// The time step the stepper uses: settings.dt, or auto_time_step when it is 0.
+/// The explicit integrators' stability bound for the world as it is now,
+/// before dt_safety, s (Gershgorin over the current connections and the floor).
+double explicit_stability_limit(const World& world);
+
+/// The time step the stepper starts with: settings.dt; or when it is 0,
+/// kImplicitFrameStep for the implicit integrator and auto_time_step otherwise.
 double effective_time_step(const World& world);
 
 /// Sets the nominal length of every connection whose two objects both lie in

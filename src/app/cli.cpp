@@ -202,10 +202,23 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
   say("objects: %u (%u free, %u fixed)\n", world.objects.size(),
               world.objects.size() - fixed, fixed);
   say("connections: %u\n", world.connections.size());
+  const bool implicit = world.settings.integrator == Integrator::kImplicitEuler;
   say("dt: %.6g s (%s)  integrator: %s  vicinity: %s  threads: %d\n", dt,
-              world.settings.dt > 0.0 ? "fixed" : "auto", name_of(world.settings.integrator),
-              name_of(world.settings.vicinity), stepper.thread_count());
+              world.settings.dt > 0.0 ? "fixed" : (implicit ? "auto: one 60 Hz frame" : "auto"),
+              name_of(world.settings.integrator), name_of(world.settings.vicinity), stepper.thread_count());
   std::fflush(stdout);
+  if (!implicit && world.settings.dt > 0.0) {
+    // A fixed explicit step above the bound is likely to blow up: say so with the bound.
+    const double limit = explicit_stability_limit(world);
+    if (dt > limit) {
+      std::fprintf(stderr,
+                   "warning: the time step %.6g s is above the stability bound %.6g s of the %s "
+                   "integrator for this scene (x%.3g); the run will likely diverge. Use --dt auto "
+                   "(%.6g s), a smaller --dt, or --integrator implicit.\n",
+                   dt, limit, name_of(world.settings.integrator), dt / limit,
+                   world.settings.dt_safety * limit);
+    }
+  }
 
   const bool progress = stderr_is_terminal();
   const Clock::time_point start = Clock::now();
@@ -236,12 +249,13 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
   for (long long s = 0; s < steps; ++s) {
     if (stepper.step(world) != StepStatus::kOk) {
       const Index bad = stepper.diverged_object();
+      std::string where;
+      if (bad != kNoIndex) where = " (object " + std::to_string(bad) + ")";
       std::fprintf(stderr,
-                   "error: the simulation diverged at step %lld (t = %.6g s): object %u would get a "
-                   "non-finite position or velocity.\n"
+                   "error: the simulation diverged at step %lld (t = %.6g s): %s%s.\n"
                    "  The time step %.6g s is too long for the scene's stiffness and masses; use "
-                   "--dt auto or a smaller --dt.\n",
-                   s + 1, world.time, bad, dt);
+                   "--dt auto, a smaller --dt, or --integrator implicit.\n",
+                   s + 1, world.time, stepper.diverged_reason().c_str(), where.c_str(), stepper.last_time_step());
       return 1;
     }
     if (recorder && (s + 1) % every == 0) record_frame(s + 1);
@@ -268,9 +282,16 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
               static_cast<unsigned long long>(c.created), static_cast<unsigned long long>(c.broken),
               world.connections.size());
   say("components: %u\n", count_components(world));
-  say("phase ms/step: vicinity %.4f  forces %.4f  integrate %.4f  total %.4f\n",
-              1e3 * p.vicinity / steps, 1e3 * p.forces / steps, 1e3 * p.integrate / steps,
-              1e3 * p.total / steps);
+  say("phase ms/step: vicinity %.4f  forces %.4f  solve %.4f  integrate %.4f  total %.4f\n",
+              1e3 * p.vicinity / steps, 1e3 * p.forces / steps, 1e3 * p.solve / steps,
+              1e3 * p.integrate / steps, 1e3 * p.total / steps);
+  if (implicit) {
+    say("substeps: %llu (%.3g a step)  CG iterations: %.3g a substep  capped: %llu substeps\n",
+                static_cast<unsigned long long>(c.substeps), static_cast<double>(c.substeps) / steps,
+                c.substeps ? static_cast<double>(c.cg_iterations) / c.substeps : 0.0,
+                static_cast<unsigned long long>(c.unconverged));
+  }
+  if (c.flowed) say("plastic flow: %llu connection updates\n", static_cast<unsigned long long>(c.flowed));
   if (recorder) {
     recorder->finish();
     say("frames: %lld written to %s (every %lld steps, %s)\n", recorder->frames(),
@@ -335,9 +356,12 @@ int run_cli(int argc, char** argv) {
   run_cmd->add_option("--vicinity", run.vicinity, "Contact search: " + name_choices<VicinityMethod>())
       ->check(CLI::IsMember(names_of<VicinityMethod>()));
   run_cmd->add_option("--integrator", run.integrator,
-                      "Integrator: " + name_choices<Integrator>() + " (default: the scene's, symplectic when it names none)")
+                      "Integrator: " + name_choices<Integrator>() + ": implicit (large steps, any stiffness), or the paper's explicit symplectic and euler (default: the scene's; scene files default to implicit)")
       ->check(CLI::IsMember(names_of<Integrator>()));
-  run_cmd->add_option("--dt", run.dt, "Time step in seconds, or auto")->check(TimeStepValidator());
+  run_cmd->add_option("--dt", run.dt,
+                      "Time step in seconds, or auto (implicit: one 60 Hz frame; explicit: the "
+                      "stability bound times dt_safety)")
+      ->check(TimeStepValidator());
   run_cmd->add_option("--schedule", run.schedule,
                       "How threads share the contact search: partitioned (default, the paper's: one tree per object index range) or balanced (one split tree)")
       ->check(CLI::IsMember(names_of<PairSchedule>()));

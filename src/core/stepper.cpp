@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 namespace sculpt {
 
@@ -30,12 +31,9 @@ double seconds_since(Clock::time_point start) {
 constexpr double kConnectionHeadroom = 0.5;
 constexpr std::size_t kConnectionSlack = 4096;
 
-// An adjacency entry is a connection index with two flag bits: the object is
-// the connection's b (it receives the negated force), and the connection is a
-// contact. Connection indices stay below 2^30.
-constexpr Index kAdjSecond = Index{1} << 31;
-constexpr Index kAdjContact = Index{1} << 30;
-constexpr Index kAdjIndexMask = kAdjContact - 1;
+// An adjacency entry is a connection index with two flag bits (block_cg.h):
+// the object is the connection's b (it receives the negated force), and the
+// connection is a contact. Connection indices stay below 2^30.
 
 // Fewer connections than this: the adjacency is rebuilt on one thread.
 constexpr std::size_t kParallelAdjacencyMinimum = 8192;
@@ -46,8 +44,6 @@ Stepper::Stepper(int thread_count, PairSchedule schedule)
     : m_pool(std::max(thread_count, 1)), m_search(m_pool), m_schedule(schedule) {
   m_part_new.resize(static_cast<std::size_t>(m_pool.thread_count()));
   m_part_count.resize(static_cast<std::size_t>(m_pool.thread_count()));
-  m_part_diverged.resize(static_cast<std::size_t>(m_pool.thread_count()));
-  m_part_broken.resize(static_cast<std::size_t>(m_pool.thread_count()));
 }
 
 Stepper::~Stepper() = default;
@@ -61,6 +57,7 @@ void Stepper::reset() {
 
 double Stepper::time_step(const World& world) {
   if (world.settings.dt > 0.0) return world.settings.dt;
+  if (world.settings.integrator == Integrator::kImplicitEuler) return kImplicitFrameStep;
   if (m_dt <= 0.0) m_dt = auto_time_step(world);
   return m_dt;
 }
@@ -80,8 +77,23 @@ void Stepper::prepare(World& world) {
     for (auto& part : m_part_new) {
       if (part.capacity() < per_part) part.reserve(per_part);
     }
+    m_diag.assign(n, Sym3{});
+    m_rhs.assign(n, Vec3::Zero());
+    m_dv.assign(n, Vec3::Zero());
+    const std::size_t chunks = (n + BlockCG::kChunk - 1) / BlockCG::kChunk + 1;
+    m_chunk_diverged.assign(chunks, kNoIndex);
+    m_chunk_value.assign(chunks, 0.0);
     m_objects_seen = n;
     m_adjacency_valid = false;
+  }
+  // Plastic flow is looked up per material.
+  if (m_material_flow.size() != world.materials.size()) {
+    m_material_flow.resize(world.materials.size());
+    m_material_yield.resize(world.materials.size());
+  }
+  for (std::size_t m = 0; m < world.materials.size(); ++m) {
+    m_material_flow[m] = world.materials[m].flow_rate;
+    m_material_yield[m] = world.materials[m].yield_strain;
   }
   if (world.connections.size() != m_connections_seen) m_adjacency_valid = false;
   // Reserve every per-connection buffer with headroom for contacts, so the
@@ -94,6 +106,15 @@ void Stepper::prepare(World& world) {
   const std::size_t cap = world.connections.a.capacity();
   if (m_conn_force.capacity() < cap) m_conn_force.reserve(cap);
   if (m_keep.capacity() < cap) m_keep.reserve(cap);
+  if (world.settings.integrator == Integrator::kImplicitEuler && m_conn_block.capacity() < cap) {
+    m_conn_block.reserve(cap);
+  }
+  const std::size_t conn_chunks = cap / 8192 + 2;
+  if (m_chunk_broken.size() < conn_chunks) {
+    m_chunk_broken.assign(conn_chunks, 0);
+    m_chunk_flowed.assign(conn_chunks, 0);
+    m_chunk_elastic.assign(conn_chunks, 0.0);
+  }
   if (m_adj.capacity() < 2 * cap) {
     m_adj.reserve(2 * cap);
     m_adj_other.reserve(2 * cap);
@@ -203,20 +224,71 @@ void Stepper::vicinity_phase(World& world) {
   rebuild_adjacency(world);
 }
 
-void Stepper::force_phase(const World& world) {
+namespace {
+
+// Connections per task of the force phases: fixed, so per-chunk sums (the
+// elastic energy) do not depend on the thread count.
+constexpr Index kConnectionChunk = 8192;
+
+Index chunk_count(Index n, Index chunk) { return (n + chunk - 1) / chunk; }
+
+// The plastic flow of one connection (docs/model.md, "Plastic flow"): past
+// the yield strain y, the rest length moves toward the length at which the
+// strain would be exactly y, a fraction min(1, rate h) of the way per step.
+// Returns true when the rest length changed.
+inline bool flow(double& rest, double length, double yield, double rate, double h) {
+  const double strain = (length - rest) / rest;
+  if (!(std::fabs(strain) > yield)) return false;
+  const double target = length / (strain > 0.0 ? 1.0 + yield : 1.0 - yield);
+  rest += std::min(1.0, rate * h) * (target - rest);
+  return true;
+}
+
+// The floor's force on one object, and (implicit) its stiffness and damping
+// blocks. The plane pushes up with k d - b v_z (never pulls) where d is how
+// far the sphere is below it, and rubs with Coulomb friction on that push.
+struct FloorContact {
+  Vec3 force = Vec3::Zero();
+  double normal_stiffness = 0.0;  // N/m along z while in contact
+  double normal_damping = 0.0;    // N s/m along z while pushing
+  double slide = 0.0;             // the friction's viscous coefficient, N s/m
+  Vec3 slip = Vec3::Zero();       // the sliding velocity (x, y, 0)
+};
+
+inline FloorContact floor_contact(const Floor& floor, const Vec3& p, const Vec3& v, double radius,
+                                  double slip_velocity2) {
+  FloorContact c;
+  const double depth = floor.height - (p.z() - radius);
+  if (!(depth > 0.0)) return c;
+  const double push = floor.stiffness * depth - floor.damping * v.z();
+  c.normal_stiffness = floor.stiffness;
+  if (!(push > 0.0)) return c;
+  c.normal_damping = floor.damping;
+  c.force.z() = push;
+  if (floor.friction > 0.0) {
+    c.slip = Vec3(v.x(), v.y(), 0.0);
+    c.slide = floor.friction * push / std::sqrt(c.slip.squaredNorm() + slip_velocity2);
+  }
+  return c;
+}
+
+}  // namespace
+
+void Stepper::force_phase(World& world, double h) {
   const ObjectStore& obj = world.objects;
-  const ConnectionStore& con = world.connections;
+  ConnectionStore& con = world.connections;
   const Index nc = con.size();
   m_conn_force.resize(nc);
   m_keep.resize(nc);
   const double slip2 = world.settings.slip_velocity * world.settings.slip_velocity;
+  const Index chunks = chunk_count(nc, kConnectionChunk);
 
   // Per connection: the force on object a (b receives its negative).
-  m_pool.run(m_pool.thread_count(), [&](int part) {
-    const std::size_t parts = static_cast<std::size_t>(m_pool.thread_count());
-    const Index begin = static_cast<Index>(nc * static_cast<std::size_t>(part) / parts);
-    const Index end = static_cast<Index>(nc * static_cast<std::size_t>(part + 1) / parts);
-    std::uint32_t broken = 0;
+  m_pool.run(static_cast<int>(chunks), [&](int chunk) {
+    const Index begin = static_cast<Index>(chunk) * kConnectionChunk;
+    const Index end = std::min(nc, begin + kConnectionChunk);
+    std::uint32_t broken = 0, flowed = 0;
+    double elastic = 0.0;
     for (Index c = begin; c < end; ++c) {
       const Index a = con.a[c], b = con.b[c];
       if (obj.inv_mass[a] == 0.0 && obj.inv_mass[b] == 0.0) {
@@ -229,7 +301,8 @@ void Stepper::force_phase(const World& world) {
       }
       const Vec3 x = obj.position[a] - obj.position[b];
       const double length = x.norm();
-      const double tension = con.stiffness[c] * (length - con.rest_length[c]);
+      const double stretch = length - con.rest_length[c];
+      const double tension = con.stiffness[c] * stretch;
       if (tension > con.tolerance[c]) {  // fracture: the bond lets go now
         m_keep[c] = 0;
         m_conn_force[c].setZero();
@@ -237,6 +310,7 @@ void Stepper::force_phase(const World& world) {
         continue;
       }
       m_keep[c] = 1;
+      elastic += 0.5 * tension * stretch;
       if (!(length > 1e-12)) {  // coincident centres: no direction to push along
         m_conn_force[c].setZero();
         continue;
@@ -248,18 +322,32 @@ void Stepper::force_phase(const World& world) {
       Vec3 f = normal * n;
       if (con.friction[c] > 0.0) {
         // Coulomb friction against the tangential slip, its direction smoothed
-        // below the slip velocity so that it fades instead of chattering.
+        // below the slip velocity. Its viscous coefficient is capped so that
+        // one step at most cancels the slip of the pair even when every
+        // connection of both objects pulls the same way (a Gershgorin bound):
+        // a resting contact then comes to rest instead of chattering.
         const Vec3 w_t = w - w_n * n;
-        const double scale = con.friction[c] * std::fabs(normal) / std::sqrt(w_t.squaredNorm() + slip2);
+        const double degree_a = static_cast<double>(m_adj_offset[a + 1] - m_adj_offset[a]);
+        const double degree_b = static_cast<double>(m_adj_offset[b + 1] - m_adj_offset[b]);
+        const double cap = 1.0 / (h * (obj.inv_mass[a] * degree_a + obj.inv_mass[b] * degree_b));
+        const double scale = std::min(con.friction[c] * std::fabs(normal) / std::sqrt(w_t.squaredNorm() + slip2), cap);
         f -= scale * w_t;
       }
       m_conn_force[c] = f;
+      const Index m = obj.material[a];
+      if (m == obj.material[b] && m_material_flow[m] > 0.0 &&
+          flow(con.rest_length[c], length, m_material_yield[m], m_material_flow[m], h)) {
+        ++flowed;
+      }
     }
-    m_part_broken[static_cast<std::size_t>(part)] = broken;
+    m_chunk_broken[static_cast<std::size_t>(chunk)] = broken;
+    m_chunk_flowed[static_cast<std::size_t>(chunk)] = flowed;
+    m_chunk_elastic[static_cast<std::size_t>(chunk)] = elastic;
   });
 
   // Per object: gather in ascending connection order (fixed, thread-independent).
   const Vec3 g = world.settings.gravity;
+  const Floor& floor = world.settings.floor;
   m_pool.parallel_for(obj.size(), [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       Vec3 f = obj.mass[i] * g - obj.drag[i] * obj.velocity[i];
@@ -275,6 +363,14 @@ void Stepper::force_phase(const World& world) {
           if (entry & kAdjContact) contact += fc;
         }
       }
+      if (floor.enabled) {
+        FloorContact fl = floor_contact(floor, obj.position[i], obj.velocity[i], obj.radius[i], slip2);
+        if (fl.slide > 0.0 && obj.inv_mass[i] > 0.0) {
+          // The same cap as for connections: one step stops the slide at most.
+          fl.slide = std::min(fl.slide, obj.mass[i] / h);
+        }
+        f += fl.force - fl.slide * fl.slip;
+      }
       m_force[i] = f;
       m_contact_force[i] = contact;
     }
@@ -286,81 +382,359 @@ void Stepper::force_phase(const World& world) {
   }
 }
 
-bool Stepper::integrate_phase(World& world, double dt) {
+void Stepper::implicit_force_phase(World& world, double h) {
+  // Backward Euler linearized at the start of the substep (docs/model.md):
+  //   (M - h df/dv - h^2 df/dx) dv = h (f + h (df/dx) v)
+  // Per connection, -df_a/dx_a = K_c = k (n n^T + g (I - n n^T)) with
+  // g = max(0, 1 - l/L): the geometric part is dropped under compression so
+  // that K_c stays positive semi-definite; -df_a/dv_a = D_c = b n n^T plus the
+  // friction's derivative. Its slot gets g_c = f_c - h K_c w, its block
+  // C_c = h^2 K_c + h D_c.
+  const ObjectStore& obj = world.objects;
+  ConnectionStore& con = world.connections;
+  const Index nc = con.size();
+  m_conn_force.resize(nc);
+  m_keep.resize(nc);
+  if (m_conn_block.capacity() < con.a.capacity()) m_conn_block.reserve(con.a.capacity());
+  m_conn_block.resize(nc);
+  const double slip2 = world.settings.slip_velocity * world.settings.slip_velocity;
+  const double h2 = h * h;
+  const Index chunks = chunk_count(nc, kConnectionChunk);
+
+  m_pool.run(static_cast<int>(chunks), [&](int chunk) {
+    const Index begin = static_cast<Index>(chunk) * kConnectionChunk;
+    const Index end = std::min(nc, begin + kConnectionChunk);
+    std::uint32_t broken = 0, flowed = 0;
+    for (Index c = begin; c < end; ++c) {
+      const Index a = con.a[c], b = con.b[c];
+      Sym3& block = m_conn_block[c];
+      block = Sym3{};
+      m_conn_force[c].setZero();
+      m_keep[c] = 1;
+      if (obj.inv_mass[a] == 0.0 && obj.inv_mass[b] == 0.0) continue;  // inert, as in force_phase
+      const Vec3 x = obj.position[a] - obj.position[b];
+      const double length = x.norm();
+      const double rest = con.rest_length[c];
+      const double k = con.stiffness[c];
+      const double tension = k * (length - rest);
+      if (tension > con.tolerance[c]) {
+        m_keep[c] = 0;
+        ++broken;
+        continue;
+      }
+      if (!(length > 1e-12)) continue;
+      const Vec3 n = x * (1.0 / length);
+      const Vec3 w = obj.velocity[a] - obj.velocity[b];
+      const double w_n = w.dot(n);
+      const double normal = -tension - con.damping[c] * w_n;
+      Vec3 f = normal * n;
+      // Stiffness: k g I + k (1 - g) n n^T.
+      const double geometric = std::max(0.0, 1.0 - rest / length);
+      block.add_identity(h2 * k * geometric);
+      block.add_outer(h2 * k * (1.0 - geometric), n);
+      const Vec3 k_w = k * geometric * w + k * (1.0 - geometric) * w_n * n;
+      // Damping along n.
+      block.add_outer(h * con.damping[c], n);
+      if (con.friction[c] > 0.0) {
+        // f = -c w_t with c = u |N| / sqrt(|w_t|^2 + s^2), integrated as a
+        // viscous force whose coefficient c is frozen at the start of the
+        // substep: its block is h c P, P = I - n n^T. The slip then shrinks by
+        // 1 / (1 + h c / m) or so and never reverses, so a resting contact
+        // stops instead of chattering, and the force stays within u |N|.
+        // (The exact derivative, c (P - w_t w_t^T / (|w_t|^2 + s^2)), has
+        // almost no stiffness along a fast slip: a large step then overshoots
+        // the stop and the slip flips sign every step.)
+        const Vec3 w_t = w - w_n * n;
+        const double viscous = con.friction[c] * std::fabs(normal) / std::sqrt(w_t.squaredNorm() + slip2);
+        f -= viscous * w_t;
+        block.add_identity(h * viscous);
+        block.add_outer(-h * viscous, n);
+      }
+      m_conn_force[c] = f - h * k_w;
+      const Index m = obj.material[a];
+      if (m == obj.material[b] && m_material_flow[m] > 0.0 &&
+          flow(con.rest_length[c], length, m_material_yield[m], m_material_flow[m], h)) {
+        ++flowed;
+      }
+    }
+    m_chunk_broken[static_cast<std::size_t>(chunk)] = broken;
+    m_chunk_flowed[static_cast<std::size_t>(chunk)] = flowed;
+  });
+
+  // Per object: the right-hand side and the diagonal block.
+  const Vec3 g = world.settings.gravity;
+  const Floor& floor = world.settings.floor;
+  const Vec3 ez = Vec3::UnitZ();
+  m_pool.parallel_for(obj.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const Vec3& v = obj.velocity[i];
+      Vec3 f = obj.mass[i] * g - obj.drag[i] * v;
+      Sym3 d;
+      d.add_identity(obj.mass[i] + h * obj.drag[i]);
+      for (Index k = m_adj_offset[i]; k < m_adj_offset[i + 1]; ++k) {
+        const Index entry = m_adj[k];
+        const Vec3& fc = m_conn_force[entry & kAdjIndexMask];
+        if (entry & kAdjSecond) {
+          f -= fc;
+        } else {
+          f += fc;
+        }
+      }
+      if (floor.enabled) {
+        const FloorContact fl = floor_contact(floor, obj.position[i], v, obj.radius[i], slip2);
+        f += fl.force - h * fl.normal_stiffness * v.z() * ez;
+        d.add_outer(h2 * fl.normal_stiffness + h * fl.normal_damping, ez);
+        if (fl.slide > 0.0) {  // frozen viscous friction, as for connections
+          f -= fl.slide * fl.slip;
+          d.add_identity(h * fl.slide);
+          d.add_outer(-h * fl.slide, ez);
+        }
+      }
+      m_rhs[i] = h * f;
+      m_diag[i] = d;
+    }
+  });
+  for (const PointSpring& s : world.point_springs) {
+    if (s.object >= obj.size() || obj.inv_mass[s.object] == 0.0) continue;
+    const Vec3& v = obj.velocity[s.object];
+    const Vec3 f = s.stiffness * (s.target - obj.position[s.object]) - s.damping * v;
+    m_rhs[s.object] += h * (f - h * s.stiffness * v);
+    m_diag[s.object].add_identity(h2 * s.stiffness + h * s.damping);
+  }
+}
+
+void Stepper::implicit_contact_forces(const World& world, double h) {
+  // The contact force each object felt over the substep, at its end: the
+  // linearized connection force g_c - C_c (dv_a - dv_b) / h.
+  const ObjectStore& obj = world.objects;
+  const double inv_h = 1.0 / h;
+  m_pool.parallel_for(obj.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      Vec3 contact = Vec3::Zero();
+      for (Index k = m_adj_offset[i]; k < m_adj_offset[i + 1]; ++k) {
+        const Index entry = m_adj[k];
+        if (!(entry & kAdjContact)) continue;
+        const Index c = entry & kAdjIndexMask;
+        const Vec3 dw = m_dv[i] - m_dv[m_adj_other[k]];  // (dv of this end) - (dv of the other)
+        // For this object as a: g - C (dv_a - dv_b)/h; as b: -(g - C (dv_a - dv_b)/h).
+        if (entry & kAdjSecond) {
+          contact -= m_conn_force[c] + m_conn_block[c] * dw * inv_h;
+        } else {
+          contact += m_conn_force[c] - m_conn_block[c] * dw * inv_h;
+        }
+      }
+      m_contact_force[i] = contact;
+      m_force[i] = obj.mass[i] * m_dv[i] * inv_h;  // the mean force of the substep
+    }
+  });
+}
+
+bool Stepper::integrate_phase(World& world, double h, bool implicit) {
   ObjectStore& obj = world.objects;
   const bool symplectic = world.settings.integrator == Integrator::kSymplecticEuler;
-  const std::size_t parts = static_cast<std::size_t>(m_pool.thread_count());
-  const std::size_t n = obj.size();
-  m_pool.run(m_pool.thread_count(), [&](int part) {
-    const std::size_t begin = n * static_cast<std::size_t>(part) / parts;
-    const std::size_t end = n * static_cast<std::size_t>(part + 1) / parts;
+  const Index n = obj.size();
+  const Index chunks = chunk_count(n, BlockCG::kChunk);
+  m_pool.run(static_cast<int>(chunks), [&](int chunk) {
+    const Index begin = static_cast<Index>(chunk) * BlockCG::kChunk;
+    const Index end = std::min(n, begin + BlockCG::kChunk);
     Index first_bad = kNoIndex;
-    for (std::size_t i = begin; i < end; ++i) {
+    double kinetic = 0.0;
+    for (Index i = begin; i < end; ++i) {
       // Fixed and kinematic objects (inverse mass 0) move with their
       // prescribed velocity, which is zero for fixed ones.
-      const Vec3 a = m_force[i] * obj.inv_mass[i];
       Vec3 v = obj.velocity[i];
       Vec3 p = obj.position[i];
-      if (symplectic) {
-        v += dt * a;
-        p += dt * v;
+      if (implicit) {
+        if (obj.inv_mass[i] != 0.0) v += m_dv[i];
+        p += h * v;
       } else {
-        p += dt * v;
-        v += dt * a;
+        const Vec3 a = m_force[i] * obj.inv_mass[i];
+        if (symplectic) {
+          v += h * a;
+          p += h * v;
+        } else {
+          p += h * v;
+          v += h * a;
+        }
       }
       if (!(v.allFinite() && p.allFinite())) {
-        if (first_bad == kNoIndex) first_bad = static_cast<Index>(i);
+        if (first_bad == kNoIndex) first_bad = i;
         continue;  // keep the old, finite state
       }
       obj.velocity[i] = v;
       obj.position[i] = p;
+      if (obj.inv_mass[i] != 0.0) kinetic += 0.5 * obj.mass[i] * v.squaredNorm();
     }
-    m_part_diverged[static_cast<std::size_t>(part)] = first_bad;
+    m_chunk_diverged[static_cast<std::size_t>(chunk)] = first_bad;
+    m_chunk_value[static_cast<std::size_t>(chunk)] = kinetic;
   });
   m_diverged_object = kNoIndex;
-  for (Index bad : m_part_diverged) {
-    if (bad != kNoIndex) {
-      m_diverged_object = bad;
-      break;
+  for (Index c = 0; c < chunks; ++c) {
+    if (m_chunk_diverged[c] != kNoIndex) {
+      m_diverged_object = m_chunk_diverged[c];
+      m_diverged_reason = "a position or velocity is no longer finite";
+      return false;
     }
   }
-  return m_diverged_object == kNoIndex;
+  if (!implicit) {
+    // Sums in chunk order: the same whatever the thread count.
+    double energy = 0.0;
+    for (Index c = 0; c < chunks; ++c) energy += m_chunk_value[c];
+    const Index conn_chunks = chunk_count(static_cast<Index>(m_keep.size()), kConnectionChunk);
+    for (Index c = 0; c < conn_chunks; ++c) energy += m_chunk_elastic[c];
+    if (energy_runs_away(energy)) {
+      m_diverged_reason = "the energy grows without bound (x1.5 or more in each of the last 8 steps)";
+      return false;
+    }
+  }
+  return true;
+}
+
+bool Stepper::energy_runs_away(double energy) {
+  // An explicit step above the stability limit makes the energy grow
+  // geometrically, by (w h)^2 or so a step; physical motion grows it
+  // polynomially, with ratios that fall toward 1 (a fall from rest, a new
+  // contact pressed further). Eight steps in a row of 1.5x or more is the
+  // first; values overflow long after.
+  constexpr double kGrowth = 1.5;
+  constexpr int kSteps = 8;
+  const bool grew = m_last_energy > 0.0 && energy > kGrowth * m_last_energy;
+  m_growth_steps = grew ? m_growth_steps + 1 : 0;
+  m_last_energy = energy;
+  return m_growth_steps >= kSteps;
 }
 
 void Stepper::remove_broken(World& world) {
-  std::uint64_t broken = 0;
-  for (std::uint32_t b : m_part_broken) broken += b;
+  std::uint64_t broken = 0, flowed = 0;
+  const Index chunks = chunk_count(static_cast<Index>(m_keep.size()), kConnectionChunk);
+  for (Index c = 0; c < chunks; ++c) {
+    broken += m_chunk_broken[c];
+    flowed += m_chunk_flowed[c];
+  }
+  m_counters.flowed += flowed;
   if (broken == 0) return;
   world.connections.compact(m_keep);
   m_counters.broken += broken;
   m_adjacency_valid = false;
 }
 
-StepStatus Stepper::step(World& world) {
-  const Clock::time_point start = Clock::now();
-  prepare(world);
-  const double dt = time_step(world);
-  m_last_dt = dt;
+double Stepper::object_step_bound(const World& world, Index i) const {
+  // The symplectic bound of auto_time_step for one object, from its
+  // connections as they are now (docs/model.md, "Automatic time step").
+  const ObjectStore& obj = world.objects;
+  const ConnectionStore& con = world.connections;
+  if (obj.inv_mass[i] == 0.0) return std::numeric_limits<double>::infinity();
+  double k = 0.0, b = 0.0;
+  for (Index e = m_adj_offset[i]; e < m_adj_offset[i + 1]; ++e) {
+    const Index c = m_adj[e] & kAdjIndexMask;
+    k += con.stiffness[c];
+    b += con.damping[c];
+  }
+  k = std::max(k, obj.stiffness[i]);
+  b = std::max(b, obj.bond_damping[i]) + obj.drag[i];
+  if (world.settings.floor.enabled) {
+    k += world.settings.floor.stiffness;
+    b += world.settings.floor.damping;
+  }
+  const double w2 = 2.0 * k * obj.inv_mass[i];
+  const double c = 2.0 * b * obj.inv_mass[i];
+  return 4.0 / (c + std::sqrt(c * c + 4.0 * w2));
+}
 
+void Stepper::lower_step_for_new_contacts(const World& world) {
+  // The auto step was computed for the connections of the first step; new
+  // contacts stiffen their objects (a light sphere pinched between two stiff
+  // ones gets two), so each object a new contact touches is bounded again.
+  if (world.settings.dt > 0.0 || m_dt <= 0.0) return;
+  double limit = m_dt / world.settings.dt_safety;
+  for (const SpherePair& pair : m_new_contacts) {
+    limit = std::min(limit, object_step_bound(world, pair.first));
+    limit = std::min(limit, object_step_bound(world, pair.second));
+  }
+  m_dt = std::min(m_dt, world.settings.dt_safety * limit);
+}
+
+int Stepper::substep_count(const World& world, double dt) {
+  // Bound each substep's travel to settings.max_travel of a radius, so a fast
+  // tool or a falling piece cannot pass through a layer of objects between
+  // two vicinity phases.
+  const ObjectStore& obj = world.objects;
+  const Index n = obj.size();
+  const Index chunks = chunk_count(n, BlockCG::kChunk);
+  m_pool.run(static_cast<int>(chunks), [&](int chunk) {
+    const Index begin = static_cast<Index>(chunk) * BlockCG::kChunk;
+    const Index end = std::min(n, begin + BlockCG::kChunk);
+    double rate = 0.0;
+    for (Index i = begin; i < end; ++i) rate = std::max(rate, obj.velocity[i].norm() / obj.radius[i]);
+    m_chunk_value[static_cast<std::size_t>(chunk)] = rate;
+  });
+  double rate = 0.0;
+  for (Index c = 0; c < chunks; ++c) rate = std::max(rate, m_chunk_value[c]);
+  constexpr int kMaxSubsteps = 64;
+  const double needed = std::ceil(rate * dt / world.settings.max_travel);
+  const int travel = needed > 1.0 ? static_cast<int>(std::min(needed, double{kMaxSubsteps})) : 1;
+  return std::min(kMaxSubsteps, std::max(world.settings.substeps, 1) * travel);
+}
+
+bool Stepper::substep(World& world, double h, bool implicit) {
+  prepare(world);
   Clock::time_point t = Clock::now();
   vicinity_phase(world);
+  if (!implicit && !m_new_contacts.empty()) lower_step_for_new_contacts(world);
   m_profile.vicinity += seconds_since(t);
 
   t = Clock::now();
-  force_phase(world);
-  m_profile.forces += seconds_since(t);
+  if (implicit) {
+    implicit_force_phase(world, h);
+    m_profile.forces += seconds_since(t);
+    t = Clock::now();
+    BlockSystem system;
+    system.object_count = world.objects.size();
+    system.connection_count = world.connections.size();
+    system.a = world.connections.a.data();
+    system.b = world.connections.b.data();
+    system.connection_block = m_conn_block.data();
+    system.diagonal = m_diag.data();
+    system.inv_mass = world.objects.inv_mass.data();
+    system.adj_offset = m_adj_offset.data();
+    system.adj = m_adj.data();
+    system.rhs = m_rhs.data();
+    m_last_solve = m_cg.solve(m_pool, system, m_dv, world.settings.solver_tolerance,
+                              world.settings.solver_iterations);
+    m_counters.cg_iterations += static_cast<std::uint64_t>(m_last_solve.iterations);
+    if (!m_last_solve.converged) ++m_counters.unconverged;
+    implicit_contact_forces(world, h);
+    m_profile.solve += seconds_since(t);
+  } else {
+    force_phase(world, h);
+    m_profile.forces += seconds_since(t);
+  }
 
   t = Clock::now();
-  const bool finite = integrate_phase(world, dt);
+  const bool ok = integrate_phase(world, h, implicit);
   remove_broken(world);
   m_profile.integrate += seconds_since(t);
-
   m_connections_seen = world.connections.size();
+  ++m_counters.substeps;
+  return ok;
+}
+
+StepStatus Stepper::step(World& world) {
+  const Clock::time_point start = Clock::now();
+  prepare(world);
+  const bool implicit = world.settings.integrator == Integrator::kImplicitEuler;
+  const double dt = time_step(world);
+  m_last_dt = dt;
+  m_diverged_reason.clear();
+  const int substeps = implicit ? substep_count(world, dt) : 1;
+  const double h = dt / substeps;
+  bool ok = true;
+  for (int s = 0; s < substeps && ok; ++s) ok = substep(world, h, implicit);
   world.time += dt;
   ++world.step_count;
   ++m_counters.steps;
   m_profile.total += seconds_since(start);
-  return finite ? StepStatus::kOk : StepStatus::kDiverged;
+  return ok ? StepStatus::kOk : StepStatus::kDiverged;
 }
 
 }  // namespace sculpt

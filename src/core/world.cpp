@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <numeric>
 
 namespace sculpt {
@@ -23,7 +24,7 @@ Index ObjectStore::add(const Vec3& p, const Vec3& v, double mass_kg, double radi
   bond_damping.push_back(m.bond_damping);
   drag.push_back(m.drag);
   friction.push_back(m.friction);
-  tolerance.push_back(m.tolerance);
+  tolerance.push_back(m.adhesion >= 0.0 ? m.adhesion : m.tolerance);
   fixed.push_back(is_fixed ? 1 : 0);
   material.push_back(material_index);
   group.push_back(group_index);
@@ -110,17 +111,66 @@ void ConnectionStore::clear() {
   kind.clear();
 }
 
-Material default_clay() {
-  Material clay;
-  clay.name = "clay";
-  clay.density = 2000.0;
-  clay.stiffness = 5000.0;
-  clay.bond_damping = 0.3;
-  clay.drag = 0.001;
-  clay.friction = 0.3;
-  clay.tolerance = 4.0;
-  clay.color = Eigen::Vector3f(0.85f, 0.55f, 0.35f);
-  return clay;
+Material default_clay() { return material_preset("clay"); }
+
+std::vector<std::string> material_preset_names() { return {"clay", "plasticine", "dough", "rubber", "steel"}; }
+
+Material material_preset(const std::string& name) {
+  // Measured behaviour of each in docs/scene-format.md ("Material presets").
+  Material m;
+  m.name = name;
+  if (name == "clay") {  // soft, flows past 1% strain, a little sticky
+    m.density = 2000.0;
+    m.stiffness = 5000.0;
+    m.bond_damping = 0.3;
+    m.drag = 0.001;
+    m.friction = 0.3;
+    m.tolerance = 4.0;
+    m.yield_strain = 0.01;
+    m.flow_rate = 30.0;
+    m.color = Eigen::Vector3f(0.85f, 0.55f, 0.35f);
+  } else if (name == "plasticine") {  // stiffer and tougher than clay, flows more slowly
+    m.density = 1800.0;
+    m.stiffness = 8000.0;
+    m.bond_damping = 0.4;
+    m.drag = 0.001;
+    m.friction = 0.4;
+    m.tolerance = 8.0;
+    m.adhesion = 2.0;
+    m.yield_strain = 0.015;
+    m.flow_rate = 15.0;
+    m.color = Eigen::Vector3f(0.35f, 0.55f, 0.8f);
+  } else if (name == "dough") {  // very plastic and sticky
+    m.density = 1200.0;
+    m.stiffness = 2000.0;
+    m.bond_damping = 0.4;
+    m.drag = 0.002;
+    m.friction = 0.6;
+    m.tolerance = 3.0;
+    m.adhesion = 3.0;
+    m.yield_strain = 0.005;
+    m.flow_rate = 80.0;
+    m.color = Eigen::Vector3f(0.93f, 0.85f, 0.65f);
+  } else if (name == "rubber") {  // elastic, springs back, does not stick
+    m.density = 1100.0;
+    m.stiffness = 3000.0;
+    m.bond_damping = 0.1;
+    m.drag = 0.0;
+    m.friction = 0.8;
+    m.tolerance = 20.0;
+    m.adhesion = 0.0;
+    m.color = Eigen::Vector3f(0.25f, 0.25f, 0.28f);
+  } else {  // steel: tools and walls; stiff, never breaks, never sticks
+    m.density = 8000.0;
+    m.stiffness = 20000.0;
+    m.bond_damping = 1.0;
+    m.drag = 0.0;
+    m.friction = 0.3;
+    m.tolerance = std::numeric_limits<double>::infinity();
+    m.adhesion = 0.0;
+    m.color = Eigen::Vector3f(0.55f, 0.6f, 0.68f);
+  }
+  return m;
 }
 
 Index World::find_material(const std::string& name) const {
@@ -154,6 +204,10 @@ ContactParameters combine_contact(const ObjectStore& objects, Index i, Index j) 
 }
 
 double auto_time_step(const World& world) {
+  return world.settings.dt_safety * explicit_stability_limit(world);
+}
+
+double explicit_stability_limit(const World& world) {
   const ObjectStore& obj = world.objects;
   const ConnectionStore& con = world.connections;
   const Index n = obj.size();
@@ -172,8 +226,12 @@ double auto_time_step(const World& world) {
   double limit = 1.0;  // s; a world with nothing that moves
   for (Index i = 0; i < n; ++i) {
     if (obj.fixed[i]) continue;
-    const double k = std::max(k_sum[i], obj.stiffness[i]);
-    const double b = std::max(b_sum[i], obj.bond_damping[i]) + obj.drag[i];
+    double k = std::max(k_sum[i], obj.stiffness[i]);
+    double b = std::max(b_sum[i], obj.bond_damping[i]) + obj.drag[i];
+    if (world.settings.floor.enabled) {  // the floor is one more spring to an immovable point
+      k += world.settings.floor.stiffness;
+      b += world.settings.floor.damping;
+    }
     // Block Gershgorin: every connection adds at most 2k/m to the largest
     // eigenvalue of M^-1 K in the rows of its two objects (and 2b/m to M^-1 B).
     const double w2 = 2.0 * k * obj.inv_mass[i];
@@ -181,11 +239,13 @@ double auto_time_step(const World& world) {
     const double h = 4.0 / (c + std::sqrt(c * c + 4.0 * w2));
     if (h > 0.0) limit = std::min(limit, h);
   }
-  return world.settings.dt_safety * limit;
+  return limit;
 }
 
 double effective_time_step(const World& world) {
-  return world.settings.dt > 0.0 ? world.settings.dt : auto_time_step(world);
+  if (world.settings.dt > 0.0) return world.settings.dt;
+  if (world.settings.integrator == Integrator::kImplicitEuler) return kImplicitFrameStep;
+  return auto_time_step(world);
 }
 
 Index renormalize(World& world, const Box* region) {

@@ -14,6 +14,9 @@
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <algorithm>
+#include <cmath>
+#include <limits>
 
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -21,6 +24,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <limits>
 #include <cerrno>
 #include <cmath>
 #include <csignal>
@@ -263,6 +267,16 @@ World world_from_mesh(const std::string& path, const MeshMaterialOptions& option
   o.fill.material = 0;
   surface = add_mesh_material(world, path, o);
   surface.color = clay.color;
+  // The implicit integrator at a frame's step, on a floor under the mesh.
+  world.settings.integrator = Integrator::kImplicitEuler;
+  double lowest = std::numeric_limits<double>::infinity();
+  for (Index i = 0; i < world.objects.size(); ++i) {
+    lowest = std::min(lowest, world.objects.position[i].z() - world.objects.radius[i]);
+  }
+  if (std::isfinite(lowest)) {
+    world.settings.floor.enabled = true;
+    world.settings.floor.height = lowest;
+  }
   return world;
 }
 

@@ -42,11 +42,15 @@ constexpr long long kMaxSceneObjects = 20'000'000;
 /// Largest accepted world.leaf_size.
 constexpr long long kMaxLeafSize = 1'000'000;
 
-constexpr std::string_view kTopKeys[] = {"world", "material", "block", "object", "connection", "import"};
+constexpr std::string_view kTopKeys[] = {"world", "floor", "material", "block", "object", "connection", "import"};
 constexpr std::string_view kWorldKeys[] = {"dt",       "dt_safety", "integrator",   "gravity",
-                                           "duration", "vicinity",  "leaf_size",    "slip_velocity"};
-constexpr std::string_view kMaterialKeys[] = {"name",     "density",   "stiffness", "bond_damping",
-                                              "drag",     "friction",  "tolerance", "color"};
+                                           "duration", "vicinity",  "leaf_size",    "slip_velocity",
+                                           "substeps", "solver_tolerance", "solver_iterations",
+                                           "max_travel"};
+constexpr std::string_view kFloorKeys[] = {"enabled", "height", "stiffness", "damping", "friction"};
+constexpr std::string_view kMaterialKeys[] = {"name",     "preset",   "density",   "stiffness", "bond_damping",
+                                              "drag",     "friction", "tolerance", "adhesion",  "yield_strain",
+                                              "flow_rate", "color"};
 constexpr std::string_view kBlockKeys[] = {"name",     "material",    "counts",      "spacing",
                                            "radius",   "center",      "rotation",    "velocity",
                                            "fixed",    "fixed_faces", "fixed_boxes", "connect",
@@ -112,7 +116,10 @@ struct ImportEntry {
 class SceneReader : private CheckedToml {
  public:
   explicit SceneReader(std::string source, std::vector<Surface>* surfaces = nullptr)
-      : CheckedToml(std::move(source), section_of), surfaces_(surfaces) {}
+      : CheckedToml(std::move(source), section_of), surfaces_(surfaces) {
+    // Scene files run on the implicit integrator unless [world] says otherwise.
+    world_.settings.integrator = Integrator::kImplicitEuler;
+  }
 
   World read(std::string_view text) {
     const toml::table root = parse(text);
@@ -123,6 +130,7 @@ class SceneReader : private CheckedToml {
     check_keys(root, "", kTopKeys);
 
     if (const toml::node* w = root.get("world")) read_world(*w);
+    if (const toml::node* f = root.get("floor")) read_floor(*f);
     const auto materials = table_array(root, "material");
     for (std::size_t i = 0; i < materials.size(); ++i) read_material(*materials[i], indexed("material", i));
     const auto blocks = table_array(root, "block");
@@ -243,11 +251,47 @@ class SceneReader : private CheckedToml {
     if (const toml::node* v = t->get("slip_velocity")) {
       s.slip_velocity = number(*v, "world.slip_velocity", Range::kPositive, "m/s");
     }
+    if (const toml::node* v = t->get("substeps")) {
+      s.substeps = static_cast<int>(integer(*v, "world.substeps", 1, 64, "an integer in [1, 64]"));
+    }
+    if (const toml::node* v = t->get("solver_tolerance")) {
+      s.solver_tolerance = number(*v, "world.solver_tolerance", Range::kFraction);
+      if (s.solver_tolerance >= 1.0) fail(*v, "world.solver_tolerance", "expected a number in (0, 1), got 1");
+    }
+    if (const toml::node* v = t->get("solver_iterations")) {
+      s.solver_iterations = static_cast<int>(integer(*v, "world.solver_iterations", 1, 100000,
+                                                     "an integer in [1, 100000]"));
+    }
+    if (const toml::node* v = t->get("max_travel")) {
+      s.max_travel = number(*v, "world.max_travel", Range::kFraction);
+    }
+  }
+
+  void read_floor(const toml::node& n) {
+    const toml::table* t = n.as_table();
+    if (t == nullptr) fail(n, "floor", "expected a table written as [floor], got " + describe(n));
+    check_keys(*t, "floor", kFloorKeys);
+    Floor& f = world_.settings.floor;
+    f.enabled = true;
+    if (const toml::node* v = t->get("enabled")) f.enabled = boolean(*v, "floor.enabled");
+    if (const toml::node* v = t->get("height")) f.height = number(*v, "floor.height", Range::kFinite, "m");
+    if (const toml::node* v = t->get("stiffness")) {
+      f.stiffness = number(*v, "floor.stiffness", Range::kPositive, "N/m");
+    }
+    if (const toml::node* v = t->get("damping")) {
+      f.damping = number(*v, "floor.damping", Range::kNonNegative, "N s/m");
+    }
+    if (const toml::node* v = t->get("friction")) f.friction = number(*v, "floor.friction", Range::kNonNegative);
   }
 
   void read_material(const toml::table& t, const std::string& path) {
     check_keys(t, path, kMaterialKeys);
     Material m;
+    if (const toml::node* v = t.get("preset")) {
+      const std::vector<std::string> names = material_preset_names();
+      std::vector<std::string_view> choices(names.begin(), names.end());
+      m = material_preset(names[choice(*v, path + ".preset", choices)]);
+    }
     const toml::node& name = require(t, "name", path, "a unique non-empty string");
     m.name = string(name, path + ".name");
     for (std::size_t i = 0; i < world_.materials.size(); ++i) {
@@ -273,6 +317,13 @@ class SceneReader : private CheckedToml {
       m.friction = number(*v, path + ".friction", Range::kNonNegative);
     }
     if (const toml::node* v = t.get("tolerance")) m.tolerance = tolerance(*v, path + ".tolerance");
+    if (const toml::node* v = t.get("adhesion")) m.adhesion = tolerance(*v, path + ".adhesion");
+    if (const toml::node* v = t.get("yield_strain")) {
+      m.yield_strain = number(*v, path + ".yield_strain", Range::kNonNegative);
+    }
+    if (const toml::node* v = t.get("flow_rate")) {
+      m.flow_rate = number(*v, path + ".flow_rate", Range::kNonNegative, "1/s");
+    }
     if (const toml::node* v = t.get("color")) {
       m.color = vec3(*v, path + ".color", {}, Range::kUnit, "[r, g, b]").cast<float>();
     }

@@ -122,6 +122,12 @@ void save_state(const std::string& path, const World& world, const std::vector<S
   w.put(s.slip_velocity);
   w.put(static_cast<std::uint8_t>(s.vicinity));
   w.put(static_cast<std::int32_t>(s.leaf_size));
+  w.put(static_cast<std::uint8_t>(s.floor.enabled ? 1 : 0));
+  for (double v : {s.floor.height, s.floor.stiffness, s.floor.damping, s.floor.friction}) w.put(v);
+  w.put(static_cast<std::int32_t>(s.substeps));
+  w.put(s.solver_tolerance);
+  w.put(static_cast<std::int32_t>(s.solver_iterations));
+  w.put(s.max_travel);
   w.put(world.time);
   w.put(world.step_count);
   w.put(time_step);
@@ -129,7 +135,10 @@ void save_state(const std::string& path, const World& world, const std::vector<S
   w.put(static_cast<std::uint32_t>(world.materials.size()));
   for (const Material& m : world.materials) {
     w.put_string(m.name);
-    for (double v : {m.density, m.stiffness, m.bond_damping, m.drag, m.friction, m.tolerance}) w.put(v);
+    for (double v : {m.density, m.stiffness, m.bond_damping, m.drag, m.friction, m.tolerance, m.adhesion,
+                     m.yield_strain, m.flow_rate}) {
+      w.put(v);
+    }
     for (int k = 0; k < 3; ++k) w.put(m.color[k]);
   }
   w.put(static_cast<std::uint32_t>(world.group_names.size()));
@@ -244,7 +253,7 @@ SimulationState load_state(const std::string& path) {
   s.dt = r.get<double>("settings");
   s.dt_safety = r.get<double>("settings");
   const auto integrator = r.get<std::uint8_t>("settings");
-  if (integrator > 1) r.fail("settings: unknown integrator " + std::to_string(integrator));
+  if (integrator > 2) r.fail("settings: unknown integrator " + std::to_string(integrator));
   s.integrator = static_cast<Integrator>(integrator);
   for (int k = 0; k < 3; ++k) s.gravity[k] = r.get<double>("settings");
   s.duration = r.get<double>("settings");
@@ -254,11 +263,28 @@ SimulationState load_state(const std::string& path) {
   s.vicinity = static_cast<VicinityMethod>(vicinity);
   s.leaf_size = r.get<std::int32_t>("settings");
   if (s.leaf_size < 1) r.fail("settings: leaf size below 1");
+  s.floor.enabled = r.get<std::uint8_t>("settings") != 0;
+  s.floor.height = r.get<double>("settings");
+  s.floor.stiffness = r.get<double>("settings");
+  s.floor.damping = r.get<double>("settings");
+  s.floor.friction = r.get<double>("settings");
+  if (!std::isfinite(s.floor.height) || !(s.floor.stiffness > 0.0) || !(s.floor.damping >= 0.0) ||
+      !(s.floor.friction >= 0.0) || !std::isfinite(s.floor.stiffness + s.floor.damping + s.floor.friction)) {
+    r.fail("settings: floor height, stiffness, damping or friction out of range");
+  }
+  s.substeps = r.get<std::int32_t>("settings");
+  s.solver_tolerance = r.get<double>("settings");
+  s.solver_iterations = r.get<std::int32_t>("settings");
+  s.max_travel = r.get<double>("settings");
+  if (s.substeps < 1 || s.substeps > 64 || !(s.solver_tolerance > 0.0 && s.solver_tolerance < 1.0) ||
+      s.solver_iterations < 1 || !(s.max_travel > 0.0 && s.max_travel <= 1.0)) {
+    r.fail("settings: substeps, solver tolerance, solver iterations or max travel out of range");
+  }
   world.time = r.get<double>("time");
   world.step_count = r.get<std::uint64_t>("step count");
   state.time_step = r.get<double>("time step");
 
-  const std::uint32_t nm = r.count("materials", 4 + 6 * 8 + 12);
+  const std::uint32_t nm = r.count("materials", 4 + 9 * 8 + 12);
   for (std::uint32_t i = 0; i < nm; ++i) {
     Material m;
     m.name = r.get_string("material name");
@@ -268,6 +294,12 @@ SimulationState load_state(const std::string& path) {
     m.drag = r.get<double>("materials");
     m.friction = r.get<double>("materials");
     m.tolerance = r.get<double>("materials");
+    m.adhesion = r.get<double>("materials");
+    m.yield_strain = r.get<double>("materials");
+    m.flow_rate = r.get<double>("materials");
+    if (!(m.yield_strain >= 0.0) || !(m.flow_rate >= 0.0) || !std::isfinite(m.yield_strain + m.flow_rate)) {
+      r.fail("material " + m.name + ": yield strain or flow rate out of range");
+    }
     for (int k = 0; k < 3; ++k) m.color[k] = r.get<float>("materials");
     world.materials.push_back(std::move(m));
   }

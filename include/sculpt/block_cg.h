@@ -1,0 +1,119 @@
+// The linear solve of the implicit step: conjugate gradients on a sparse
+// symmetric positive definite system with 3x3 blocks, matrix-free.
+//
+// The system is A x = rhs with
+//   A = D + sum over connections c of  C_c on the pattern [[+1, -1], [-1, +1]]
+// where D is a symmetric 3x3 block per object (mass, drag, floor, point
+// springs) and C_c one per connection (the connection's stiffness and damping
+// times the step). A x is computed in two passes that mirror the force phase:
+// per connection u_c = C_c (x_a - x_b), written to its own slot; per object
+// (A x)_i = D_i x_i + the signed sum of its connections' u_c in ascending
+// connection order. Objects that are not active (immovable) keep x_i = 0.
+//
+// Why a CG of our own rather than Eigen's ConjugateGradient: Eigen's solve()
+// allocates its work vectors on every call (the step must not allocate once
+// warmed up), runs its products and dot products on one thread, and its
+// reductions are not split in a way we control. Here every dot product is a
+// sum of fixed chunks of objects (kChunk, independent of the thread count)
+// added in chunk order, so the result is bit-identical for any number of
+// workers, and the work vectors live as long as the solver.
+#pragma once
+
+#include <sculpt/types.h>
+#include <sculpt/worker_pool.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace sculpt {
+
+/// A symmetric 3x3 matrix stored by its six distinct entries.
+struct Sym3 {
+  double xx = 0, yy = 0, zz = 0, xy = 0, xz = 0, yz = 0;
+
+  /// This matrix times v.
+  Vec3 operator*(const Vec3& v) const {
+    return Vec3(xx * v.x() + xy * v.y() + xz * v.z(), xy * v.x() + yy * v.y() + yz * v.z(),
+                xz * v.x() + yz * v.y() + zz * v.z());
+  }
+  /// Adds s times the identity.
+  void add_identity(double s) {
+    xx += s;
+    yy += s;
+    zz += s;
+  }
+  /// Adds s n n^T.
+  void add_outer(double s, const Vec3& n) {
+    xx += s * n.x() * n.x();
+    yy += s * n.y() * n.y();
+    zz += s * n.z() * n.z();
+    xy += s * n.x() * n.y();
+    xz += s * n.x() * n.z();
+    yz += s * n.y() * n.z();
+  }
+  /// Adds another matrix.
+  Sym3& operator+=(const Sym3& o) {
+    xx += o.xx;
+    yy += o.yy;
+    zz += o.zz;
+    xy += o.xy;
+    xz += o.xz;
+    yz += o.yz;
+    return *this;
+  }
+  /// The inverse (the matrix must be positive definite).
+  Sym3 inverse() const;
+};
+
+/// Adjacency entries (Stepper's CSR lists): a connection index with flags.
+inline constexpr Index kAdjSecond = Index{1} << 31;   ///< the object is the connection's b
+inline constexpr Index kAdjContact = Index{1} << 30;  ///< the connection is a contact
+inline constexpr Index kAdjIndexMask = kAdjContact - 1;
+
+/// What the solver reads; every array is borrowed for the duration of solve().
+struct BlockSystem {
+  Index object_count = 0;
+  Index connection_count = 0;
+  const Index* a = nullptr;             ///< (connections) first object
+  const Index* b = nullptr;             ///< (connections) second object
+  const Sym3* connection_block = nullptr;  ///< (connections) C_c
+  const Sym3* diagonal = nullptr;       ///< (objects) D_i
+  const double* inv_mass = nullptr;     ///< (objects) 0 marks an inactive object
+  const Index* adj_offset = nullptr;    ///< (objects + 1) CSR offsets
+  const Index* adj = nullptr;           ///< CSR entries (kAdjSecond flag, index)
+  const Vec3* rhs = nullptr;            ///< (objects) right-hand side
+};
+
+/// Outcome of a solve.
+struct SolveStats {
+  int iterations = 0;        ///< CG iterations taken
+  double residual = 0.0;     ///< final preconditioned residual relative to the rhs's
+  bool converged = false;    ///< residual <= tolerance
+};
+
+/// Block-Jacobi preconditioned conjugate gradients over the worker pool.
+class BlockCG {
+ public:
+  /// Objects per reduction chunk: fixed, so sums do not depend on the threads.
+  static constexpr Index kChunk = 512;
+
+  /// Solves A x = rhs. x holds the initial guess (its inactive entries are
+  /// zeroed) and receives the solution. Stops when the preconditioned residual
+  /// is below `tolerance` times the rhs's, or after max_iterations.
+  SolveStats solve(WorkerPool& pool, const BlockSystem& system, std::vector<Vec3>& x,
+                   double tolerance, int max_iterations);
+
+ private:
+  void resize(const BlockSystem& system);
+  // u_c = C_c (v_a - v_b), or with v = z + beta p computed on the fly when fused.
+  void connection_products(WorkerPool& pool, const BlockSystem& s, const Vec3* v);
+  double sum_chunks(int which) const;
+
+  std::vector<Vec3> m_r, m_z, m_p, m_q;  // (objects) residual, preconditioned, direction, A p
+  std::vector<Vec3> m_u;                 // (connections) C_c (p_a - p_b)
+  std::vector<Sym3> m_inverse;           // (objects) inverse diagonal blocks of A
+  std::vector<double> m_partial;         // (3 x chunks) per-chunk partial sums
+  Index m_chunks = 0;
+};
+
+}  // namespace sculpt

@@ -1,0 +1,199 @@
+// Block-Jacobi preconditioned conjugate gradients (block_cg.h explains why
+// it is our own). Each iteration is four passes over the pool: connection
+// products, A p with its dot product, the x/r/z update with its dot product,
+// the new direction. Dot products are summed per fixed chunk of objects and
+// the chunk sums added in order, so nothing depends on the thread count.
+#include <sculpt/block_cg.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace sculpt {
+
+Sym3 Sym3::inverse() const {
+  // Cofactors of a symmetric matrix; the inverse is symmetric too.
+  const double c_xx = yy * zz - yz * yz;
+  const double c_xy = xz * yz - xy * zz;
+  const double c_xz = xy * yz - xz * yy;
+  const double c_yy = xx * zz - xz * xz;
+  const double c_yz = xy * xz - xx * yz;
+  const double c_zz = xx * yy - xy * xy;
+  const double det = xx * c_xx + xy * c_xy + xz * c_xz;
+  const double s = 1.0 / det;
+  Sym3 inv;
+  inv.xx = c_xx * s;
+  inv.yy = c_yy * s;
+  inv.zz = c_zz * s;
+  inv.xy = c_xy * s;
+  inv.xz = c_xz * s;
+  inv.yz = c_yz * s;
+  return inv;
+}
+
+namespace {
+
+// The signed sum of an object's connection products, in adjacency order.
+inline Vec3 gather(const BlockSystem& s, const Vec3* u, Index i) {
+  Vec3 sum = Vec3::Zero();
+  for (Index k = s.adj_offset[i]; k < s.adj_offset[i + 1]; ++k) {
+    const Index entry = s.adj[k];
+    const Vec3& v = u[entry & kAdjIndexMask];
+    if (entry & kAdjSecond) {
+      sum -= v;
+    } else {
+      sum += v;
+    }
+  }
+  return sum;
+}
+
+}  // namespace
+
+void BlockCG::resize(const BlockSystem& s) {
+  const std::size_t n = s.object_count;
+  if (m_r.size() != n) {
+    m_r.assign(n, Vec3::Zero());
+    m_z.assign(n, Vec3::Zero());
+    m_p.assign(n, Vec3::Zero());
+    m_q.assign(n, Vec3::Zero());
+    m_inverse.assign(n, Sym3{});
+    m_chunks = static_cast<Index>((n + kChunk - 1) / kChunk);
+    m_partial.assign(3 * static_cast<std::size_t>(m_chunks), 0.0);
+  }
+  // Connections come and go: grow to the capacity, then only set the size.
+  if (m_u.capacity() < s.connection_count) m_u.reserve(s.connection_count + s.connection_count / 2);
+  m_u.resize(s.connection_count);
+}
+
+double BlockCG::sum_chunks(int which) const {
+  double sum = 0.0;
+  const double* part = m_partial.data() + static_cast<std::size_t>(which) * m_chunks;
+  for (Index c = 0; c < m_chunks; ++c) sum += part[c];
+  return sum;
+}
+
+void BlockCG::connection_products(WorkerPool& pool, const BlockSystem& s, const Vec3* v) {
+  const std::size_t nc = s.connection_count;
+  const std::size_t parts = static_cast<std::size_t>(pool.thread_count());
+  pool.run(pool.thread_count(), [&](int part) {
+    const std::size_t begin = nc * static_cast<std::size_t>(part) / parts;
+    const std::size_t end = nc * static_cast<std::size_t>(part + 1) / parts;
+    for (std::size_t c = begin; c < end; ++c) {
+      m_u[c] = s.connection_block[c] * (v[s.a[c]] - v[s.b[c]]);
+    }
+  });
+}
+
+SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Vec3>& x,
+                          double tolerance, int max_iterations) {
+  resize(s);
+  const Index n = s.object_count;
+  const auto chunk_range = [&](int chunk) {
+    const Index begin = static_cast<Index>(chunk) * kChunk;
+    return std::pair<Index, Index>(begin, std::min<Index>(n, begin + kChunk));
+  };
+  double* const part_a = m_partial.data();
+  double* const part_b = m_partial.data() + m_chunks;
+
+  // Preconditioner (inverse diagonal blocks of A) and the initial guess's
+  // inactive entries zeroed.
+  pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+    const auto [begin, end] = chunk_range(chunk);
+    for (Index i = begin; i < end; ++i) {
+      if (s.inv_mass[i] == 0.0) {
+        m_inverse[i] = Sym3{};
+        x[i].setZero();
+        continue;
+      }
+      Sym3 block = s.diagonal[i];
+      for (Index k = s.adj_offset[i]; k < s.adj_offset[i + 1]; ++k) {
+        block += s.connection_block[s.adj[k] & kAdjIndexMask];
+      }
+      m_inverse[i] = block.inverse();
+    }
+  });
+
+  // r = rhs - A x, z = P r, p = z.
+  connection_products(pool, s, x.data());
+  pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+    const auto [begin, end] = chunk_range(chunk);
+    double rz = 0.0, bb = 0.0;
+    for (Index i = begin; i < end; ++i) {
+      if (s.inv_mass[i] == 0.0) {
+        m_r[i].setZero();
+        m_z[i].setZero();
+        m_p[i].setZero();
+        continue;
+      }
+      const Vec3 ax = s.diagonal[i] * x[i] + gather(s, m_u.data(), i);
+      m_r[i] = s.rhs[i] - ax;
+      m_z[i] = m_inverse[i] * m_r[i];
+      m_p[i] = m_z[i];
+      rz += m_r[i].dot(m_z[i]);
+      bb += s.rhs[i].dot(m_inverse[i] * s.rhs[i]);
+    }
+    part_a[chunk] = rz;
+    part_b[chunk] = bb;
+  });
+  double rz = sum_chunks(0);
+  const double bb = sum_chunks(1);
+  SolveStats stats;
+  const double goal = tolerance * tolerance * bb;
+  if (!(bb > 0.0) || rz <= goal) {
+    stats.converged = true;
+    stats.residual = bb > 0.0 ? std::sqrt(rz / bb) : 0.0;
+    return stats;
+  }
+
+  for (int it = 1; it <= max_iterations; ++it) {
+    // q = A p, and p . q.
+    connection_products(pool, s, m_p.data());
+    pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+      const auto [begin, end] = chunk_range(chunk);
+      double pq = 0.0;
+      for (Index i = begin; i < end; ++i) {
+        if (s.inv_mass[i] == 0.0) continue;
+        m_q[i] = s.diagonal[i] * m_p[i] + gather(s, m_u.data(), i);
+        pq += m_p[i].dot(m_q[i]);
+      }
+      part_a[chunk] = pq;
+    });
+    const double pq = sum_chunks(0);
+    if (!(pq > 0.0)) break;  // A is positive definite; a zero direction means done
+    const double alpha = rz / pq;
+
+    // x += alpha p, r -= alpha q, z = P r, and r . z.
+    pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+      const auto [begin, end] = chunk_range(chunk);
+      double sum = 0.0;
+      for (Index i = begin; i < end; ++i) {
+        if (s.inv_mass[i] == 0.0) continue;
+        x[i] += alpha * m_p[i];
+        m_r[i] -= alpha * m_q[i];
+        m_z[i] = m_inverse[i] * m_r[i];
+        sum += m_r[i].dot(m_z[i]);
+      }
+      part_a[chunk] = sum;
+    });
+    const double rz_next = sum_chunks(0);
+    stats.iterations = it;
+    stats.residual = std::sqrt(std::max(rz_next, 0.0) / bb);
+    if (rz_next <= goal) {
+      stats.converged = true;
+      return stats;
+    }
+
+    // p = z + beta p.
+    const double beta = rz_next / rz;
+    rz = rz_next;
+    pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+      const auto [begin, end] = chunk_range(chunk);
+      for (Index i = begin; i < end; ++i) {
+        if (s.inv_mass[i] != 0.0) m_p[i] = m_z[i] + beta * m_p[i];
+      }
+    });
+  }
+  return stats;
+}
+
+}  // namespace sculpt
