@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+#include <cstdlib>
 #include <string>
 
 #include "check.h"
@@ -101,8 +102,16 @@ void test_divergence_is_reported() {
              "[[object]]\nposition = [0.0, 0.0, 0.0]\nradius = 0.001\nmass = 0.001\n"
              "[[object]]\nposition = [0.011, 0.0, 0.0]\nradius = 0.001\nmass = 0.001\n"
              "[[connection]]\na = 0\nb = 1\nrest_length = 0.01\n");
-  const CommandResult r = run_sculpt("run cli_diverge.toml --dt 0.01 --steps 100000 --threads 1");
+  const CommandResult r = run_sculpt("run cli_diverge.toml --integrator symplectic --dt 0.01 --steps 100000 --threads 1");
   CHECK(r.status == 1);
+  // Warned up front, with the bound named.
+  CHECK_CONTAINS(r.out, "above the stability bound");
+  // Stopped within a few steps, not after values overflowed.
+  CHECK_CONTAINS(r.out, "diverged at step ");
+  const std::size_t at = r.out.find("diverged at step ");
+  const long step = at == std::string::npos ? -1 : std::atol(r.out.c_str() + at + 17);
+  std::printf("  --dt 0.01 (symplectic): stopped at step %ld\n", step);
+  CHECK(step >= 1 && step <= 10);
   CHECK_CONTAINS(r.out, "diverged");
   CHECK_CONTAINS(r.out, "--dt");
   CHECK(!contains(r.out, "nan"));

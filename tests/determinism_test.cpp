@@ -161,7 +161,7 @@ World large_collision() {
   m.stiffness = 2000.0;
   m.bond_damping = 0.02;
   m.friction = 0.3;
-  m.tolerance = 0.5;
+  m.tolerance = 1.5;  // most bonds survive: the scene stays above the parallel thresholds
   w.materials = {m};
   BlockDesc d;
   d.counts = {9, 9, 9};

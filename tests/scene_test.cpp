@@ -71,8 +71,12 @@ void test_default_scene() {
   CHECK(w.settings.dt == 0.0);  // "auto"
   CHECK_NEAR(w.settings.dt_safety, 0.9, 0.0);
   CHECK_NEAR(w.settings.gravity.z(), -9.81, 0.0);
-  CHECK(w.settings.integrator == Integrator::kSymplecticEuler);
+  CHECK(w.settings.integrator == Integrator::kImplicitEuler);
   CHECK(w.settings.vicinity == VicinityMethod::kHalf);
+  CHECK(w.settings.floor.enabled);
+  CHECK(w.settings.floor.height == 0.0);
+  CHECK(w.materials[0].flow_rate > 0.0);  // the clay is plastic
+  CHECK(w.materials[1].flow_rate == 0.0);
   CHECK(w.group_names.size() == 4u);
 
   // The bar (the first 425 objects) spans x in [0, 0.16]; exactly the 25

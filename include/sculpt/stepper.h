@@ -65,8 +65,9 @@ class Stepper {
   /// Forgets what was derived from the world (auto dt, adjacency); call after
   /// replacing the world or changing its objects or settings outside step().
   void reset();
-  /// Index of the object that diverged in the last failed step (kNoIndex when
-  /// the energy grew without bound with every value still finite).
+  /// Index of the object that diverged in the last failed step: the first that
+  /// became non-finite, or the one that jumped farthest (kNoIndex when the
+  /// energy grew without bound).
   Index diverged_object() const { return m_diverged_object; }
   /// Why the last failed step failed, for messages ("" after a good step).
   const std::string& diverged_reason() const { return m_diverged_reason; }
@@ -84,7 +85,7 @@ class Stepper {
 
  private:
   void prepare(World& world);
-  bool substep(World& world, double h, bool implicit);
+  bool substep(World& world, double& h, bool implicit);
   int substep_count(const World& world, double dt);
   void vicinity_phase(World& world);
   void force_phase(World& world, double h);
@@ -113,6 +114,8 @@ class Stepper {
   std::vector<Vec3> m_contact_force;       // (objects) contact part of m_force
   std::vector<Index> m_chunk_diverged;     // (object chunks) first diverged object per chunk
   std::vector<double> m_chunk_value;       // (object chunks) kinetic energy, or max travel rate
+  std::vector<double> m_chunk_travel;      // (object chunks) largest step of a free object, radii
+  std::vector<Index> m_chunk_farthest;     // (object chunks) the object that took it
   std::vector<std::uint32_t> m_chunk_broken;  // (connection chunks) connections broken
   std::vector<std::uint32_t> m_chunk_flowed;  // (connection chunks) connections that flowed
   std::vector<double> m_chunk_elastic;     // (connection chunks) elastic energy
@@ -123,7 +126,6 @@ class Stepper {
   std::vector<Sym3> m_conn_block;          // (connections) C_c = h^2 K_c + h D_c
   std::vector<Sym3> m_diag;                // (objects) mass, drag, floor, point springs
   std::vector<Vec3> m_rhs;                 // (objects) h (f + h K v)
-  std::vector<Vec3> m_dv;                  // (objects) velocity change; the next solve's first guess
   SolveStats m_last_solve;
   // Divergence watch of the explicit integrators: energy growth per step.
   double m_last_energy = 0.0;

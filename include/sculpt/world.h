@@ -163,6 +163,10 @@ struct World {
   ConnectionStore connections;
   std::vector<std::string> group_names;  ///< name of each rigid group, by group index
   std::vector<PointSpring> point_springs;  ///< set between steps (picking); applied every step
+  /// (objects, or empty) the implicit solve's last velocity change, m/s: the
+  /// next solve's first guess. Part of the state, so that a saved or copied
+  /// world continues bit-identically; written by the stepper.
+  std::vector<Vec3> velocity_change;
   double time = 0.0;                     ///< simulated time, s
   std::uint64_t step_count = 0;          ///< steps taken
 

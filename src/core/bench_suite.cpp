@@ -68,8 +68,11 @@ void check_params(const BenchSuiteParams& p) {
 Material bench_clay() {
   // The suite was measured (docs/benchmarks.md) with this clay at half the
   // default scene's density.
+  // Elastic, as the paper's material (the default clay now flows plastically).
   Material clay = default_clay();
   clay.density = 1000.0;
+  clay.flow_rate = 0.0;
+  clay.yield_strain = 0.0;
   return clay;
 }
 

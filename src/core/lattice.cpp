@@ -79,7 +79,7 @@ BlockRange add_block(World& world, const BlockDesc& desc) {
                 const Index j = index_of(qx, qy, qz);
                 const double rest = desc.spacing * std::sqrt(double(dx * dx + dy * dy + dz * dz));
                 world.connections.add(i, j, rest, material.stiffness, material.bond_damping,
-                                      material.friction, material.tolerance,
+                                      0.0 /* friction: contacts only (docs/model.md) */, material.tolerance,
                                       ConnectionKind::kLattice);
               }
             }

@@ -331,7 +331,7 @@ MeshFill fill_mesh(World& world, const TriangleMesh& mesh, const MeshFillOptions
               if (j == kNoIndex) continue;
               const double rest = spacing * std::sqrt(double(dx * dx + dy * dy + dz * dz));
               world.connections.add(i, j, rest, material.stiffness, material.bond_damping,
-                                    material.friction, material.tolerance, ConnectionKind::kLattice);
+                                    0.0 /* friction: contacts only (docs/model.md) */, material.tolerance, ConnectionKind::kLattice);
             }
           }
         }

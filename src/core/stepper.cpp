@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 namespace sculpt {
@@ -79,10 +80,11 @@ void Stepper::prepare(World& world) {
     }
     m_diag.assign(n, Sym3{});
     m_rhs.assign(n, Vec3::Zero());
-    m_dv.assign(n, Vec3::Zero());
     const std::size_t chunks = (n + BlockCG::kChunk - 1) / BlockCG::kChunk + 1;
     m_chunk_diverged.assign(chunks, kNoIndex);
     m_chunk_value.assign(chunks, 0.0);
+    m_chunk_travel.assign(chunks, 0.0);
+    m_chunk_farthest.assign(chunks, kNoIndex);
     m_objects_seen = n;
     m_adjacency_valid = false;
   }
@@ -401,6 +403,7 @@ void Stepper::implicit_force_phase(World& world, double h) {
   const double h2 = h * h;
   const Index chunks = chunk_count(nc, kConnectionChunk);
 
+  if (world.velocity_change.size() != obj.size()) world.velocity_change.assign(obj.size(), Vec3::Zero());
   m_pool.run(static_cast<int>(chunks), [&](int chunk) {
     const Index begin = static_cast<Index>(chunk) * kConnectionChunk;
     const Index end = std::min(nc, begin + kConnectionChunk);
@@ -515,7 +518,7 @@ void Stepper::implicit_contact_forces(const World& world, double h) {
         const Index entry = m_adj[k];
         if (!(entry & kAdjContact)) continue;
         const Index c = entry & kAdjIndexMask;
-        const Vec3 dw = m_dv[i] - m_dv[m_adj_other[k]];  // (dv of this end) - (dv of the other)
+        const Vec3 dw = world.velocity_change[i] - world.velocity_change[m_adj_other[k]];  // (dv of this end) - (dv of the other)
         // For this object as a: g - C (dv_a - dv_b)/h; as b: -(g - C (dv_a - dv_b)/h).
         if (entry & kAdjSecond) {
           contact -= m_conn_force[c] + m_conn_block[c] * dw * inv_h;
@@ -524,7 +527,7 @@ void Stepper::implicit_contact_forces(const World& world, double h) {
         }
       }
       m_contact_force[i] = contact;
-      m_force[i] = obj.mass[i] * m_dv[i] * inv_h;  // the mean force of the substep
+      m_force[i] = obj.mass[i] * world.velocity_change[i] * inv_h;  // the mean force of the substep
     }
   });
 }
@@ -538,14 +541,15 @@ bool Stepper::integrate_phase(World& world, double h, bool implicit) {
     const Index begin = static_cast<Index>(chunk) * BlockCG::kChunk;
     const Index end = std::min(n, begin + BlockCG::kChunk);
     Index first_bad = kNoIndex;
-    double kinetic = 0.0;
+    double kinetic = 0.0, travel = 0.0;
+    Index farthest = kNoIndex;
     for (Index i = begin; i < end; ++i) {
       // Fixed and kinematic objects (inverse mass 0) move with their
       // prescribed velocity, which is zero for fixed ones.
       Vec3 v = obj.velocity[i];
       Vec3 p = obj.position[i];
       if (implicit) {
-        if (obj.inv_mass[i] != 0.0) v += m_dv[i];
+        if (obj.inv_mass[i] != 0.0) v += world.velocity_change[i];
         p += h * v;
       } else {
         const Vec3 a = m_force[i] * obj.inv_mass[i];
@@ -561,12 +565,21 @@ bool Stepper::integrate_phase(World& world, double h, bool implicit) {
         if (first_bad == kNoIndex) first_bad = i;
         continue;  // keep the old, finite state
       }
+      if (!implicit && obj.inv_mass[i] != 0.0) {
+        const double t = (p - obj.position[i]).norm() / obj.radius[i];
+        if (t > travel) {
+          travel = t;
+          farthest = i;
+        }
+      }
       obj.velocity[i] = v;
       obj.position[i] = p;
       if (obj.inv_mass[i] != 0.0) kinetic += 0.5 * obj.mass[i] * v.squaredNorm();
     }
     m_chunk_diverged[static_cast<std::size_t>(chunk)] = first_bad;
     m_chunk_value[static_cast<std::size_t>(chunk)] = kinetic;
+    m_chunk_travel[static_cast<std::size_t>(chunk)] = travel;
+    m_chunk_farthest[static_cast<std::size_t>(chunk)] = farthest;
   });
   m_diverged_object = kNoIndex;
   for (Index c = 0; c < chunks; ++c) {
@@ -577,6 +590,23 @@ bool Stepper::integrate_phase(World& world, double h, bool implicit) {
     }
   }
   if (!implicit) {
+    // A free object that jumped by more than two radii in one step: the step
+    // is far too long for this motion (contacts can no longer be found), the
+    // first sign of a step above the stability bound.
+    double travel = 0.0;
+    for (Index c = 0; c < chunks; ++c) {
+      if (m_chunk_travel[c] > travel) {
+        travel = m_chunk_travel[c];
+        m_diverged_object = m_chunk_farthest[c];
+      }
+    }
+    if (travel > 2.0) {
+      char line[160];
+      std::snprintf(line, sizeof line, "an object moved %.3g radii in one step", travel);
+      m_diverged_reason = line;
+      return false;
+    }
+    m_diverged_object = kNoIndex;
     // Sums in chunk order: the same whatever the thread count.
     double energy = 0.0;
     for (Index c = 0; c < chunks; ++c) energy += m_chunk_value[c];
@@ -651,7 +681,10 @@ void Stepper::lower_step_for_new_contacts(const World& world) {
     limit = std::min(limit, object_step_bound(world, pair.first));
     limit = std::min(limit, object_step_bound(world, pair.second));
   }
-  m_dt = std::min(m_dt, world.settings.dt_safety * limit);
+  // Only a real drop counts: a bound that rounds to the same step leaves it,
+  // so that worlds equal up to rounding (or a unit change) keep equal steps.
+  const double lowered = world.settings.dt_safety * limit;
+  if (lowered < m_dt * (1.0 - 1e-9)) m_dt = lowered;
 }
 
 int Stepper::substep_count(const World& world, double dt) {
@@ -676,11 +709,15 @@ int Stepper::substep_count(const World& world, double dt) {
   return std::min(kMaxSubsteps, std::max(world.settings.substeps, 1) * travel);
 }
 
-bool Stepper::substep(World& world, double h, bool implicit) {
+bool Stepper::substep(World& world, double& h, bool implicit) {
   prepare(world);
   Clock::time_point t = Clock::now();
   vicinity_phase(world);
-  if (!implicit && !m_new_contacts.empty()) lower_step_for_new_contacts(world);
+  if (!implicit) {
+    // The explicit step is taken after the contacts it must stay stable with.
+    if (!m_new_contacts.empty()) lower_step_for_new_contacts(world);
+    h = time_step(world);
+  }
   m_profile.vicinity += seconds_since(t);
 
   t = Clock::now();
@@ -699,7 +736,7 @@ bool Stepper::substep(World& world, double h, bool implicit) {
     system.adj_offset = m_adj_offset.data();
     system.adj = m_adj.data();
     system.rhs = m_rhs.data();
-    m_last_solve = m_cg.solve(m_pool, system, m_dv, world.settings.solver_tolerance,
+    m_last_solve = m_cg.solve(m_pool, system, world.velocity_change, world.settings.solver_tolerance,
                               world.settings.solver_iterations);
     m_counters.cg_iterations += static_cast<std::uint64_t>(m_last_solve.iterations);
     if (!m_last_solve.converged) ++m_counters.unconverged;
@@ -723,13 +760,14 @@ StepStatus Stepper::step(World& world) {
   const Clock::time_point start = Clock::now();
   prepare(world);
   const bool implicit = world.settings.integrator == Integrator::kImplicitEuler;
-  const double dt = time_step(world);
-  m_last_dt = dt;
+  double dt = time_step(world);
   m_diverged_reason.clear();
   const int substeps = implicit ? substep_count(world, dt) : 1;
-  const double h = dt / substeps;
+  double h = dt / substeps;
   bool ok = true;
   for (int s = 0; s < substeps && ok; ++s) ok = substep(world, h, implicit);
+  if (!implicit) dt = h;  // lowered by new contacts, perhaps
+  m_last_dt = dt;
   world.time += dt;
   ++world.step_count;
   ++m_counters.steps;

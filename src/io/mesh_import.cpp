@@ -274,8 +274,16 @@ World world_from_mesh(const std::string& path, const MeshMaterialOptions& option
     lowest = std::min(lowest, world.objects.position[i].z() - world.objects.radius[i]);
   }
   if (std::isfinite(lowest)) {
+    // A free mesh stands on the floor; one held by fixed objects hangs above
+    // it with room to bend by its own height.
+    double highest = lowest;
+    bool held = false;
+    for (Index i = 0; i < world.objects.size(); ++i) {
+      highest = std::max(highest, world.objects.position[i].z() + world.objects.radius[i]);
+      held = held || world.objects.fixed[i] != 0;
+    }
     world.settings.floor.enabled = true;
-    world.settings.floor.height = lowest;
+    world.settings.floor.height = held ? lowest - (highest - lowest) : lowest;
   }
   return world;
 }

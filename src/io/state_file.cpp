@@ -171,6 +171,10 @@ void save_state(const std::string& path, const World& world, const std::vector<S
   w.put_array(c.tolerance);
   w.put_array(c.kind);
 
+  // The implicit solve's first guess (empty unless the implicit integrator ran).
+  w.put(static_cast<std::uint32_t>(world.velocity_change.size()));
+  w.put_array(world.velocity_change);
+
   w.put(static_cast<std::uint32_t>(surfaces.size()));
   for (const Surface& sf : surfaces) {
     w.put(static_cast<std::uint32_t>(sf.rest.positions.size()));
@@ -345,6 +349,13 @@ SimulationState load_state(const std::string& path) {
   for (std::uint32_t k = 0; k < m; ++k) {
     if (!(c.a[k] < c.b[k]) || c.b[k] >= n) r.fail("connection " + std::to_string(k) + ": object indices out of range");
     if (static_cast<unsigned>(c.kind[k]) > 2) r.fail("connection " + std::to_string(k) + ": unknown kind");
+  }
+
+  const std::uint32_t nv = r.count("solver guess", 24);
+  if (nv != 0 && nv != n) r.fail("solver guess: " + std::to_string(nv) + " entries for " + std::to_string(n) + " objects");
+  if (nv != 0) {
+    r.get_array(world.velocity_change, nv, "solver guess");
+    check_finite(r, world.velocity_change, "solver guess");
   }
 
   const std::uint32_t ns = r.count("surfaces", 8);

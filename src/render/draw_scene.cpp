@@ -248,6 +248,8 @@ void SceneBuilder::build(const World& world, const SceneOptions& options, const 
   out.culled = 0;
   out.bounds = world_bounds(world);
   if (!(keep_ground && out.ground.half_size > 0.0f)) out.ground = ground_for(out.bounds);
+  // A simulated floor is drawn where it is: the grid is the plane that holds the material.
+  if (world.settings.floor.enabled) out.ground.z = static_cast<float>(world.settings.floor.height);
   out.ground.enabled = options.ground;
   out.ground.shadows = options.shadows;
 
