@@ -49,6 +49,7 @@ sculpt_add_test(mesh_test LABEL unit LIBS sculpt::io)
 sculpt_add_test(state_test LABEL unit LIBS sculpt::io)
 # The names of the enums: the tables, the scene loader and the command line.
 sculpt_add_test(names_test LABEL unit LIBS sculpt::io BINARY)
+sculpt_add_test(plastic_test LABEL unit LIBS sculpt::io)
 
 # The command line, run as a user would run it.
 sculpt_add_test(cli_test LABEL cli BINARY)

@@ -55,10 +55,11 @@ void test_bad_scripts() {
 }
 
 void test_script_record_replay() {
-  std::ofstream("cli_moves.keys") << "0.01 2 down\n0.01 2 up\n0.01 left down\n0.05 left up\n0.06 end\n";
+  // Key events apply at step boundaries: the default scene's steps are 1/60 s.
+  std::ofstream("cli_moves.keys") << "0 2 down\n0 2 up\n0 left down\n0.0333 left up\n0.06 end\n";
   const Result a = run("run --script cli_moves.keys --record cli_rec.keys --threads 1");
   CHECK(a.status == 0);
-  CHECK(has(a, "manipulator-2: centre 0.07920"));  // 0.02 m/s for 0.04 s along -x
+  CHECK(has(a, "manipulator-2: centre 0.07933"));  // 0.02 m/s for two steps (1/30 s) along -x
   CHECK(has(a, "keys recorded: cli_rec.keys (4 events)"));
   const Result b = run("run --script cli_rec.keys --threads 2");
   CHECK(b.status == 0);

@@ -174,7 +174,9 @@ void test_scripted_adhesion() {
 }
 
 void test_renormalize_keeps_the_bend() {
-  const World start = load_default_scene();
+  // R matters where the clay does not flow by itself: an elastic version of it.
+  World start = load_default_scene();
+  start.materials[0].flow_rate = 0.0;
   const World with_r = play(start, kDemos + "renormalize.keys");
   // The same session without R.
   std::ifstream in(kDemos + "renormalize.keys");
@@ -186,9 +188,14 @@ void test_renormalize_keeps_the_bend() {
   const World without_r = play(start, "session_no_r.keys");
   const double kept = mean_z_of_layer(start, 16) - mean_z_of_layer(with_r, 16);
   const double back = mean_z_of_layer(start, 16) - mean_z_of_layer(without_r, 16);
-  std::printf("re-normalized bar: free end down %.4f m, without R %.4f m\n", kept, back);
+  // The default, plastic clay keeps the bend without R.
+  const World plastic = play(load_default_scene(), "session_no_r.keys");
+  const double flowed = mean_z_of_layer(start, 16) - mean_z_of_layer(plastic, 16);
+  std::printf("re-normalized elastic bar: free end down %.4f m, without R %.4f m; plastic clay without R %.4f m\n",
+              kept, back, flowed);
   CHECK(kept > 0.03);
   CHECK(kept > 2.0 * back);
+  CHECK(flowed > 0.5 * kept);
 }
 
 void test_record_then_replay() {

@@ -96,6 +96,9 @@ class BlockCG {
  public:
   /// Objects per reduction chunk: fixed, so sums do not depend on the threads.
   static constexpr Index kChunk = 512;
+  /// m/s: the solve also stops once its error is below tolerance times this
+  /// speed (rms over the moving mass): 1e-8 m/s at the default tolerance.
+  static constexpr double kVelocityScale = 1e-5;
 
   /// Solves A x = rhs. x holds the initial guess (its inactive entries are
   /// zeroed) and receives the solution. Stops when the preconditioned residual

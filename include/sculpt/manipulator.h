@@ -40,6 +40,10 @@ class Manipulator {
 
   /// Gives every object of the block velocity v (m/s); zero stops it.
   void set_velocity(World& world, const Vec3& v);
+  /// Before a step of dt seconds: lowers the block's downward speed so that its
+  /// lowest sphere stops on the floor instead of passing into it (the
+  /// velocity set by set_velocity is kept and applies again once it rises).
+  void keep_above_floor(World& world, double dt) const;
   /// The velocity last set, m/s.
   const Vec3& velocity() const { return m_velocity; }
 

@@ -324,6 +324,8 @@ StepStatus SessionCore::step() {
     m_blocked = v != wanted;
     if (v != tool.velocity()) tool.set_velocity(m_world, v);
   }
+  // Tools stop on the floor (the material is held by it through the stepper).
+  for (const Manipulator& m : m_manipulators) m.keep_above_floor(m_world, dt);
   const StepStatus status = m_stepper.step(m_world);
   const double alpha = dt / (kForceSmoothing + dt);
   for (std::size_t m = 0; m < m_smoothed.size(); ++m) {

@@ -94,24 +94,29 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
   };
   double* const part_a = m_partial.data();
   double* const part_b = m_partial.data() + m_chunks;
+  double* const part_m = m_partial.data() + 2 * static_cast<std::size_t>(m_chunks);
 
   // Preconditioner (inverse diagonal blocks of A) and the initial guess's
   // inactive entries zeroed.
   pool.run(static_cast<int>(m_chunks), [&](int chunk) {
     const auto [begin, end] = chunk_range(chunk);
+    double mass = 0.0;
     for (Index i = begin; i < end; ++i) {
       if (s.inv_mass[i] == 0.0) {
         m_inverse[i] = Sym3{};
         x[i].setZero();
         continue;
       }
+      mass += 1.0 / s.inv_mass[i];
       Sym3 block = s.diagonal[i];
       for (Index k = s.adj_offset[i]; k < s.adj_offset[i + 1]; ++k) {
         block += s.connection_block[s.adj[k] & kAdjIndexMask];
       }
       m_inverse[i] = block.inverse();
     }
+    part_m[chunk] = mass;
   });
+  const double mass = sum_chunks(2);
 
   // r = rhs - A x, z = P r, p = z.
   connection_products(pool, s, x.data());
@@ -138,7 +143,11 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
   double rz = sum_chunks(0);
   const double bb = sum_chunks(1);
   SolveStats stats;
-  const double goal = tolerance * tolerance * bb;
+  // Relative to the right-hand side, but never finer than a velocity error
+  // of tolerance x kVelocityScale over the moving mass: near rest the
+  // right-hand side vanishes, and a relative goal alone would chase rounding.
+  const double floor_velocity = tolerance * kVelocityScale;
+  const double goal = std::max(tolerance * tolerance * bb, mass * floor_velocity * floor_velocity);
   if (!(bb > 0.0) || rz <= goal) {
     stats.converged = true;
     stats.residual = bb > 0.0 ? std::sqrt(rz / bb) : 0.0;

@@ -2,6 +2,7 @@
 #include <sculpt/manipulator.h>
 
 #include <algorithm>
+#include <limits>
 #include <cstring>
 
 namespace sculpt {
@@ -20,6 +21,19 @@ Manipulator::Manipulator(World& world, Index group) : m_group(group) {
 
 void Manipulator::set_velocity(World& world, const Vec3& v) {
   m_velocity = v;
+  for (Index i : m_members) world.objects.velocity[i] = v;
+}
+
+void Manipulator::keep_above_floor(World& world, double dt) const {
+  const Floor& floor = world.settings.floor;
+  if (!floor.enabled || m_members.empty() || !(dt > 0.0)) return;
+  Vec3 v = m_velocity;
+  if (v.z() < 0.0) {
+    double bottom = std::numeric_limits<double>::infinity();
+    for (Index i : m_members) bottom = std::min(bottom, world.objects.position[i].z() - world.objects.radius[i]);
+    const double room = std::max(0.0, bottom - floor.height);
+    v.z() = std::max(v.z(), -room / dt);
+  }
   for (Index i : m_members) world.objects.velocity[i] = v;
 }
 

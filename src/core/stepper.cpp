@@ -257,13 +257,24 @@ struct FloorContact {
   Vec3 slip = Vec3::Zero();       // the sliding velocity (x, y, 0)
 };
 
+// `h` > 0 (the implicit step) makes the contact speculative: it is taken as
+// active when the sphere is in the plane now or would be after a step at its
+// present speed, and its force is then the linear law k d - b v_z even where
+// that is still negative, so that the linearized step lands the object on the
+// plane. (Switched on only once in contact, an object would fall through a
+// whole step into the plane, be thrown out by the next, and so on.)
 inline FloorContact floor_contact(const Floor& floor, const Vec3& p, const Vec3& v, double radius,
-                                  double slip_velocity2) {
+                                  double slip_velocity2, double h = 0.0) {
   FloorContact c;
   const double depth = floor.height - (p.z() - radius);
-  if (!(depth > 0.0)) return c;
+  const double reach = std::max(depth, depth - h * v.z());
+  if (!(reach > 0.0)) return c;
   const double push = floor.stiffness * depth - floor.damping * v.z();
   c.normal_stiffness = floor.stiffness;
+  if (h > 0.0) {
+    c.normal_damping = floor.damping;
+    c.force.z() = push;
+  }
   if (!(push > 0.0)) return c;
   c.normal_damping = floor.damping;
   c.force.z() = push;
@@ -484,7 +495,7 @@ void Stepper::implicit_force_phase(World& world, double h) {
         }
       }
       if (floor.enabled) {
-        const FloorContact fl = floor_contact(floor, obj.position[i], v, obj.radius[i], slip2);
+        const FloorContact fl = floor_contact(floor, obj.position[i], v, obj.radius[i], slip2, h);
         f += fl.force - h * fl.normal_stiffness * v.z() * ez;
         d.add_outer(h2 * fl.normal_stiffness + h * fl.normal_damping, ez);
         if (fl.slide > 0.0) {  // frozen viscous friction, as for connections

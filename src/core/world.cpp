@@ -127,7 +127,7 @@ Material material_preset(const std::string& name) {
     m.friction = 0.3;
     m.tolerance = 4.0;
     m.yield_strain = 0.01;
-    m.flow_rate = 30.0;
+    m.flow_rate = 10.0;
     m.color = Eigen::Vector3f(0.85f, 0.55f, 0.35f);
   } else if (name == "plasticine") {  // stiffer and tougher than clay, flows more slowly
     m.density = 1800.0;
@@ -162,7 +162,7 @@ Material material_preset(const std::string& name) {
     m.color = Eigen::Vector3f(0.25f, 0.25f, 0.28f);
   } else {  // steel: tools and walls; stiff, never breaks, never sticks
     m.density = 8000.0;
-    m.stiffness = 20000.0;
+    m.stiffness = 2e6;  // 400x clay: a bar of it sags under 0.1 mm where clay's sags 9 mm
     m.bond_damping = 1.0;
     m.drag = 0.0;
     m.friction = 0.3;

@@ -1,0 +1,226 @@
+// Clay that keeps its shape (docs/model.md, "Plastic flow"; the presets of
+// docs/scene-format.md): on the default scene a bend stays bent without R, a
+// press of the tip stays, a fast pull still tears the bar and a slow one makes
+// it flow; the floor holds a dropped piece and stops a tool driven into it;
+// rubber springs back and steel does not visibly deform.
+#include <sculpt/lattice.h>
+#include <sculpt/manipulator.h>
+#include <sculpt/scene_loader.h>
+#include <sculpt/stepper.h>
+#include <sculpt/world.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "check.h"
+
+using namespace sculpt;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr Index kBar = 425;  // the default scene's bar: objects 0..424, x fastest (17), then y (5), then z (5)
+
+// Steps until the world's clock has advanced by `seconds`, tools kept above the floor.
+void run_for(World& world, Stepper& stepper, std::vector<Manipulator>& tools, double seconds) {
+  const double end = world.time + seconds - 1e-9;
+  while (world.time < end) {
+    for (Manipulator& m : tools) m.keep_above_floor(world, stepper.time_step(world));
+    CHECK(stepper.step(world) == StepStatus::kOk);
+  }
+}
+
+// Mean position of the bar's cross-section at lattice column x (0..16).
+Vec3 section(const World& world, int x) {
+  Vec3 sum = Vec3::Zero();
+  for (int k = 0; k < 25; ++k) sum += world.objects.position[static_cast<std::size_t>(k * 17 + x)];
+  return sum / 25.0;
+}
+
+// Lattice bonds left (contacts come and go; bonds only break).
+Index bonds(const World& world) {
+  Index n = 0;
+  for (ConnectionKind k : world.connections.kind) n += k == ConnectionKind::kLattice;
+  return n;
+}
+
+// The angle of the bar's free end below the horizontal, degrees.
+double end_angle(const World& world) {
+  const Vec3 d = section(world, 16) - section(world, 12);
+  return std::atan2(-d.z(), d.x()) * 180.0 / kPi;
+}
+
+void test_bend_stays() {
+  World world = load_default_scene();
+  world.settings.floor.enabled = false;  // room below the bar for a right-angle bend
+  std::vector<Manipulator> tools = find_manipulators(world);
+  Stepper stepper(2);
+  Manipulator& tool = tools[0];  // above the free end
+  run_for(world, stepper, tools, 0.3);
+  const Index bonds_before = bonds(world);
+  // Down onto the tip and on, then down and toward the wall so that the tip keeps being pushed round.
+  tool.set_velocity(world, Vec3(0.0, 0.0, -0.05));
+  run_for(world, stepper, tools, 1.6);
+  tool.set_velocity(world, Vec3(-0.035, 0.0, -0.035));
+  run_for(world, stepper, tools, 1.6);
+  tool.set_velocity(world, Vec3::Zero());
+  run_for(world, stepper, tools, 0.3);
+  const double bent = end_angle(world);
+  // Withdraw away from the bar and let it be.
+  tool.set_velocity(world, Vec3(0.1, 0.0, 0.0));
+  run_for(world, stepper, tools, 0.6);
+  tool.set_velocity(world, Vec3::Zero());
+  run_for(world, stepper, tools, 1.5);
+  const double after = end_angle(world);
+  std::printf("  bend: the free end at %.1f degrees while held, %.1f degrees 1.5 s after the tool left (springs back %.1f%%); %u of %u bonds broken\n",
+              bent, after, 100.0 * (bent - after) / bent, bonds_before - bonds(world), bonds_before);
+  CHECK(bent >= 80.0);
+  CHECK(after >= 0.9 * bent);
+}
+
+void test_pull_tears_fast_flows_slow() {
+  for (double speed : {0.5, 0.005}) {
+    World world = load_default_scene();
+    world.settings.gravity = Vec3::Zero();
+    // The free end's section held and pulled along the bar.
+    for (int k = 0; k < 25; ++k) {
+      const Index i = static_cast<Index>(k * 17 + 16);
+      world.objects.set_fixed(i, true);
+      world.objects.velocity[i] = Vec3(speed, 0.0, 0.0);
+    }
+    std::vector<Manipulator> tools;
+    Stepper stepper(2);
+    run_for(world, stepper, tools, 0.01 / speed * 1.5);  // 1.5 cm of pull
+    std::printf("  pull at %.3f m/s for 1.5 cm: %llu connections broken, %llu rest-length updates by flow\n", speed,
+                static_cast<unsigned long long>(stepper.counters().broken),
+                static_cast<unsigned long long>(stepper.counters().flowed));
+    if (speed > 0.1) {
+      CHECK(stepper.counters().broken > 0);
+      CHECK(count_components(world) >= 1);
+    } else {
+      CHECK(stepper.counters().broken == 0);
+      CHECK(stepper.counters().flowed > 0);
+    }
+  }
+}
+
+void test_floor_holds() {
+  // A piece of clay dropped from 5 cm comes to rest on the floor.
+  World world = load_default_scene();
+  const Material clay = world.materials[0];
+  World drop;
+  drop.settings = world.settings;
+  drop.materials = {clay};
+  BlockDesc d;
+  d.counts = {4, 4, 3};
+  d.center = Vec3(0.0, 0.0, 0.05);
+  add_block(drop, d);
+  std::vector<Manipulator> none;
+  Stepper stepper(1);
+  run_for(drop, stepper, none, 2.0);
+  double lowest = 1.0, fastest = 0.0;
+  for (Index i = 0; i < drop.objects.size(); ++i) {
+    lowest = std::min(lowest, drop.objects.position[i].z());
+    fastest = std::max(fastest, drop.objects.velocity[i].norm());
+  }
+  std::printf("  floor: a dropped piece rests with its lowest centre at %.2f mm (radius 5.5 mm), speed %.2e m/s\n",
+              1e3 * lowest, fastest);
+  CHECK(lowest > 0.0);  // no object more than a radius below the floor
+  CHECK(fastest < 1e-3);
+
+  // A tool driven into the floor stops on it.
+  std::vector<Manipulator> tools = find_manipulators(world);
+  Stepper s2(1);
+  tools[2].set_velocity(world, Vec3(0.0, 0.0, -0.05));  // the block below the bar, 2.5 cm above the floor
+  run_for(world, s2, tools, 1.5);
+  double bottom = 1.0;
+  for (Index i : tools[2].members()) bottom = std::min(bottom, world.objects.position[i].z() - world.objects.radius[i]);
+  std::printf("  floor: a tool driven down for 7.5 cm stops with its bottom at %.3f mm\n", 1e3 * bottom);
+  CHECK(bottom >= -1e-9);
+  CHECK(bottom < 1e-3);
+}
+
+// The bar of the default scene in another material, its tip pressed down 2 cm
+// and released: how much of the press stays.
+double kept_fraction(const char* preset, double* pressed_mm) {
+  World world = load_default_scene();
+  const Index m = 0;
+  const Material steel = world.materials[1];
+  Material mat = material_preset(preset);
+  world.materials[m] = mat;
+  for (Index i = 0; i < kBar; ++i) {
+    world.objects.stiffness[i] = mat.stiffness;
+    world.objects.bond_damping[i] = mat.bond_damping;
+  }
+  // The bar's bonds take the preset's values (density too).
+  for (Index c = 0; c < world.connections.size(); ++c) {
+    if (world.connections.a[c] < kBar && world.connections.b[c] < kBar) {
+      world.connections.stiffness[c] = mat.stiffness;
+      world.connections.damping[c] = mat.bond_damping;
+      world.connections.tolerance[c] = mat.tolerance;
+    }
+  }
+  for (Index i = 0; i < kBar; ++i) {
+    world.objects.mass[i] = mat.density * 1e-6;
+    if (!world.objects.fixed[i]) world.objects.inv_mass[i] = 1.0 / world.objects.mass[i];
+  }
+  (void)steel;
+  std::vector<Manipulator> tools = find_manipulators(world);
+  Stepper stepper(2);
+  run_for(world, stepper, tools, 1.0);
+  const double rest = section(world, 16).z();
+  tools[0].set_velocity(world, Vec3(0.0, 0.0, -0.03));
+  run_for(world, stepper, tools, 0.3 + 0.02 / 0.03);  // 9 mm of gap, then 2 cm down
+  tools[0].set_velocity(world, Vec3::Zero());
+  run_for(world, stepper, tools, 0.3);
+  const double pressed = section(world, 16).z();
+  tools[0].set_velocity(world, Vec3(0.0, 0.0, 0.1));
+  run_for(world, stepper, tools, 0.5);
+  tools[0].set_velocity(world, Vec3::Zero());
+  run_for(world, stepper, tools, 2.0);
+  const double after = section(world, 16).z();
+  *pressed_mm = 1e3 * (rest - pressed);
+  return (rest - after) / (rest - pressed);
+}
+
+void test_presets() {
+  double pressed = 0.0;
+  const double rubber = kept_fraction("rubber", &pressed);
+  std::printf("  rubber: tip pressed %.1f mm, %.2f%% of it kept after release\n", pressed, 100.0 * rubber);
+  CHECK(pressed > 15.0);
+  CHECK(std::fabs(rubber) <= 0.02);
+  const double clay = kept_fraction("clay", &pressed);
+  std::printf("  clay: tip pressed %.1f mm, %.1f%% of it kept after release\n", pressed, 100.0 * clay);
+  CHECK(clay > 0.5);
+
+  // Steel: a cantilever of the bar's size under its own weight sags invisibly.
+  World world;
+  world.settings.integrator = Integrator::kImplicitEuler;
+  world.settings.gravity = Vec3(0.0, 0.0, -9.81);
+  world.settings.solver_tolerance = 1e-8;
+  world.settings.solver_iterations = 1000;
+  world.materials = {material_preset("steel")};
+  BlockDesc d;
+  d.counts = {17, 5, 5};
+  d.center = Vec3(0.08, 0.0, 0.1);
+  d.fixed_faces = kFaceMinX;
+  add_block(world, d);
+  std::vector<Manipulator> none;
+  Stepper stepper(2);
+  const double z0 = section(world, 16).z();
+  run_for(world, stepper, none, 1.0);
+  const double sag = z0 - section(world, 16).z();
+  std::printf("  steel: the bar's tip sags %.4f mm under its own weight\n", 1e3 * sag);
+  CHECK(sag > 0.0 && sag < 1e-4);  // under a tenth of a millimetre: a pixel at most
+}
+
+}  // namespace
+
+int main() {
+  RUN_TEST(test_floor_holds);
+  RUN_TEST(test_pull_tears_fast_flows_slow);
+  RUN_TEST(test_presets);
+  RUN_TEST(test_bend_stays);
+  return check_exit_code();
+}
