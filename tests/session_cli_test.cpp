@@ -129,7 +129,8 @@ void test_undo_redo_reset() {
   CHECK(hash_of(undone) == hash_of(before));
   CHECK(hash_of(redone) == hash_of(after));
   CHECK(has(undone, "manipulator-3: centre 0.08000 0.00000"));
-  CHECK(has(redone, "manipulator-3: centre 0.08399 0.00000"));  // 0.1 m/s for 0.04 s (a step short)
+  // 0.1 m/s from the step boundary after 0.02 s (2/60) to the one after 0.06 s (4/60): 1/30 s.
+  CHECK(has(redone, "manipulator-3: centre 0.08333 0.00000"));
   // The record keeps the undo; its replay is the same state.
   const Result replay = run("run --script cli_u2_rec.keys --threads 2");
   CHECK(hash_of(replay) == hash_of(undone));
