@@ -7,7 +7,7 @@ project(sculpt VERSION 0.1.0 LANGUAGES CXX)
 # links toml++ and assimp, only png links libpng, only render links OSMesa,
 # only the session library links SDL2, only app links CLI11.
 #
-#   sculpt::parallel <- sculpt::vicinity <- sculpt::core <- sculpt::io, sculpt::png
+#   sculpt::parallel <- sculpt::vicinity <- sculpt::core <- sculpt::io <- sculpt::png (its output files)
 #   sculpt::png <- sculpt::render;  io, png, render <- sculpt::session <- sculpt::app <- sculpt
 
 set(CMAKE_CXX_STANDARD 20)
@@ -31,6 +31,17 @@ if(SCULPT_SANITIZE)
   # A sanitizer report is a failure: stop at the first one, with a stack.
   add_compile_options(-fsanitize=${SCULPT_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${SCULPT_SANITIZE})
+endif()
+option(SCULPT_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; use with SCULPT_SANITIZE=address,undefined)" OFF)
+if(SCULPT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "SCULPT_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  # Coverage for libFuzzer in every library; the fuzz targets link libFuzzer.
+  # FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION (the usual name) lets the state
+  # parser's mutations past its checksum.
+  add_compile_options(-fsanitize=fuzzer-no-link)
+  add_compile_definitions(FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION)
 endif()
 
 include(GNUInstallDirs)
@@ -89,6 +100,8 @@ sculpt_module(io
   src/io/sphere_file.cpp
   src/io/text_file.cpp
   src/io/data_path.cpp
+  src/io/output_file.cpp
+  src/io/world_check.cpp
   src/io/mesh_import.cpp
   src/io/mesh_export.cpp
   src/io/state_file.cpp
@@ -104,7 +117,7 @@ set_source_files_properties(src/io/data_path.cpp PROPERTIES
 
 # png: PNG images (libpng); used by the renderer's frames and by sessions.
 sculpt_module(png src/io/png_file.cpp)
-target_link_libraries(sculpt_png PUBLIC sculpt::core PRIVATE PNG::PNG)
+target_link_libraries(sculpt_png PUBLIC sculpt::core PRIVATE sculpt::io PNG::PNG)  # io: output_file
 
 # render: the only code that sees GL (OSMesa, linked alone: never -lGL,
 # which would take the gl* symbols and leave the frames empty).
@@ -151,4 +164,6 @@ install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 include(CTest)
 if(BUILD_TESTING)
   add_subdirectory(tests)
+elseif(SCULPT_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -74,3 +74,11 @@ add_test(NAME install_test
          COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_test
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
 set_tests_properties(install_test PROPERTIES LABELS cli TIMEOUT 300)
+
+# Output files: devices written not replaced, a full disk reported, no partial files (io/output_file).
+sculpt_add_test(output_test LABEL cli LIBS sculpt::io sculpt::png BINARY)
+# Input checks: loaders read regular files only, numbers from every source finite and in range.
+sculpt_add_test(input_test LABEL cli LIBS sculpt::io BINARY)
+
+# Fuzz targets (tests/fuzz): each loader's seeds and regressions replayed in every build.
+add_subdirectory(fuzz)

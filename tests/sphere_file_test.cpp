@@ -144,8 +144,8 @@ void test_write_state_csv() {
     write_state_csv(w, "/nonexistent/dir/state.csv");
     CHECK(false);
   } catch (const IoError& e) {
-    CHECK(std::string(e.what()).find("cannot write state file '/nonexistent/dir/state.csv'") !=
-          std::string::npos);
+    CHECK(message_has_all(e.what(), {"cannot write state CSV '/nonexistent/dir/state.csv'",
+                                     "the directory does not exist"}));
   }
 }
 

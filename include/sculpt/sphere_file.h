@@ -5,6 +5,7 @@
 #include <sculpt/world.h>
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace sculpt {
@@ -19,6 +20,9 @@ struct SphereSet {
 /// Throws InputError naming the file and line of any malformed, non-finite
 /// or negative value, and for a missing or empty file.
 SphereSet read_sphere_file(const std::string& path);
+
+/// Parses sphere lines from `text`; `source` names it in errors. Throws InputError.
+SphereSet parse_sphere_text(std::string_view text, const std::string& source);
 
 /// Writes one line per object, "id,x,y,z,vx,vy,vz", with a header line,
 /// at full precision (17 significant digits). Throws InputError when the

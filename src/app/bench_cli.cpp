@@ -2,6 +2,7 @@
 // take, and the command that runs the experiment and writes its files (the
 // run is bench_run.cpp, the files bench_files.cpp, the report bench_report.cpp).
 #include "bench.h"
+#include "cli_checks.h"
 
 #include <sculpt/names.h>
 
@@ -178,10 +179,10 @@ BenchCommand::BenchCommand(CLI::App& app) {
   m_command->add_option("--time-scale", m_options.time_scale,
                         "Run the suite this many times slower: stiffness / s^2, damping / s, speeds / s; "
                         "the stable step grows s times (87.4 gives the paper's 3.4 ms)")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
   m_command->add_option("--speed", m_options.speed, "Mean speed of a bar, m/s (each draws 0.5 to 1.5 times it)")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 100.0));
+      ->check(finite_range(0.0, 100.0));
   m_command->add_option("--seed", m_options.seed, "Seed of the suite (the same seed: the same bars)")
       ->capture_default_str();
 }

@@ -2,6 +2,7 @@
 // frames), `render` (one image of a scene), `pairs` (the vicinity search on a
 // sphere file, timed). Argument parsing is CLI11's.
 #include "cli.h"
+#include "cli_checks.h"
 
 #include "bench.h"
 #include "data_file_check.h"
@@ -18,6 +19,7 @@
 #include <sculpt/frame_recorder.h>
 #include <sculpt/png_file.h>
 #include <sculpt/renderer.h>
+#include <sculpt/world_check.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -110,6 +112,7 @@ struct RenderCommandOptions {
 
 int command_render(const RenderCommandOptions& opt) {
   World world = opt.scene.empty() ? load_default_scene() : load_scene_file(opt.scene);
+  check_world_values(world, opt.scene.empty() ? "<default scene>" : opt.scene);
   int width = 0, height = 0;
   parse_image_size(opt.size, width, height);
   SceneOptions scene_options;
@@ -154,6 +157,45 @@ int command_render(const RenderCommandOptions& opt) {
 
 bool stderr_is_terminal() { return isatty(STDERR_FILENO) != 0; }
 
+/// Runs of more steps are refused (the --steps limit too).
+constexpr double kMaxRunSteps = 1e12;
+/// Runs of more steps say so before they start.
+constexpr long long kLongRunSteps = 10'000'000;
+/// Seconds between progress lines when stderr is not a terminal (the first after 1 s).
+constexpr double kProgressLineSeconds = 10.0;
+
+// The step the world will use must be a positive finite number: an overflowed
+// mass or stiffness (a huge spacing or radius) gives 0, inf or NaN.
+void check_time_step(double dt) {
+  if (!(std::isfinite(dt) && dt > 0.0)) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%g", dt);
+    throw InputError(std::string("the time step is ") + buf +
+                     " s, not a positive finite number: the scene's masses, radii or stiffness are out of range "
+                     "(an object's mass or a spring's stiffness overflows or is 0)");
+  }
+}
+
+// Steps to simulate `duration` s at `dt` s, computed in floating point so a
+// huge duration cannot overflow; refused beyond kMaxRunSteps.
+long long steps_for_duration(double duration, double dt, const char* source) {
+  const double steps = std::round(duration / dt);
+  if (!(steps <= kMaxRunSteps)) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "%s %.6g s at a time step of %.6g s needs %.3g steps, more than the limit of %.0e; "
+                  "give a shorter --duration, --steps N or a longer --dt", source, duration, dt, steps, kMaxRunSteps);
+    throw InputError(buf);
+  }
+  return std::max<long long>(1, static_cast<long long>(steps));
+}
+
+// A run of more than kLongRunSteps says so before it starts.
+void note_long_run(long long steps, double dt) {
+  if (steps <= kLongRunSteps) return;
+  std::fprintf(stderr, "note: this run takes %lld steps of %.3g s (%.3g s simulated); it may run for hours "
+               "(Ctrl-C stops it; --duration or --steps shortens it)\n", steps, dt, steps * dt);
+}
+
 int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool threads_given = true,
                 bool quiet = false) {
   // --quiet: nothing on stdout (errors still go to stderr).
@@ -172,6 +214,11 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
                            "--ratio, --headless); give --duration in simulated seconds\n");
       return 2;
     }
+    if (opt.duration) {  // the session steps until --duration: the same bounds as a plain run
+      const double dt = effective_time_step(world);
+      check_time_step(dt);
+      note_long_run(steps_for_duration(*opt.duration, dt, "--duration"), dt);
+    }
     SessionRun run;  // the run's options that sessions take too (session_cli.h)
     run.threads = threads_given ? opt.threads : 1;
     run.schedule = *parse_name<PairSchedule>(opt.schedule);
@@ -188,13 +235,11 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
 
   Stepper stepper(opt.threads, *parse_name<PairSchedule>(opt.schedule));
   const double dt = stepper.time_step(world);
-  long long steps = 0;
-  if (opt.steps) {
-    steps = *opt.steps;
-  } else {
-    const double duration = opt.duration ? *opt.duration : world.settings.duration;
-    steps = std::max<long long>(1, std::llround(duration / dt));
-  }
+  check_time_step(dt);
+  const long long steps =
+      opt.steps ? *opt.steps : steps_for_duration(opt.duration ? *opt.duration : world.settings.duration, dt,
+                                                  opt.duration ? "--duration" : "the scene's duration");
+  note_long_run(steps, dt);
 
   Index fixed = 0;
   for (std::uint8_t f : world.objects.fixed) fixed += f;
@@ -252,18 +297,32 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
       std::string where;
       if (bad != kNoIndex) where = " (object " + std::to_string(bad) + ")";
       std::fprintf(stderr,
-                   "error: the simulation diverged at step %lld (t = %.6g s): %s%s.\n"
-                   "  The time step %.6g s is too long for the scene's stiffness and masses; use "
-                   "--dt auto, a smaller --dt, or --integrator implicit.\n",
-                   s + 1, world.time, stepper.diverged_reason().c_str(), where.c_str(), stepper.last_time_step());
+                   "error: the simulation diverged at step %lld (t = %.6g s): %s%s.\n",
+                   s + 1, world.time, stepper.diverged_reason().c_str(), where.c_str());
+      if (world.settings.dt > 0.0) {
+        std::fprintf(stderr, "  The time step %.6g s is too long for the scene's stiffness and masses; use "
+                             "--dt auto, a smaller --dt, or --integrator implicit.\n", stepper.last_time_step());
+      } else {  // already the automatic step: the scene's values are the trouble
+        std::fprintf(stderr, "  The automatic time step %.6g s did not keep it stable: check the scene's "
+                             "stiffness, masses and sizes for extreme values, give a smaller --dt, or use "
+                             "--integrator implicit.\n", stepper.last_time_step());
+      }
       return 1;
     }
     if (recorder && (s + 1) % every == 0) record_frame(s + 1);
-    if (progress && (s & 255) == 0) {
+    if ((s & 255) == 0) {
+      // On a terminal a line redrawn twice a second; otherwise (a log, a pipe)
+      // a line after 1 s and then every kProgressLineSeconds.
       const Clock::time_point now = Clock::now();
-      if (std::chrono::duration<double>(now - last_report).count() > 0.5) {
+      const double since = std::chrono::duration<double>(now - last_report).count();
+      if (progress && since > 0.5) {
         std::fprintf(stderr, "\rstep %lld / %lld (%.0f%%)", s + 1, steps, 100.0 * (s + 1) / steps);
         if (recorder) std::fprintf(stderr, "  frames: %lld", recorder->frames());
+        last_report = now;
+      } else if (!progress && since > (last_report == start ? 1.0 : kProgressLineSeconds)) {
+        const double elapsed = std::chrono::duration<double>(now - start).count();
+        std::fprintf(stderr, "step %lld / %lld (%.1f%%), t = %.6g s, %.0f s elapsed\n", s + 1, steps,
+                     100.0 * (s + 1) / steps, world.time, elapsed);
         last_report = now;
       }
     }
@@ -349,7 +408,7 @@ int run_cli(int argc, char** argv) {
                                ->check(CLI::Range(1LL, 1000000000000LL));
   CLI::Option* duration_opt =
       run_cmd->add_option("--duration", run.duration, "Simulated time in seconds (default: the scene's)")
-          ->check(CLI::PositiveNumber);
+          ->check(finite_positive());
   steps_opt->excludes(duration_opt);
   run_cmd->add_option("--threads", run.threads, "Worker threads (default: hardware threads)")
       ->check(CLI::Range(1, 256));
@@ -392,11 +451,11 @@ int run_cli(int argc, char** argv) {
       ->check(CLI::IsMember({"material", "strain", "load"}));
   render_cmd->add_flag("--connections", render.connections, "Draw the connections as lines (smaller spheres)");
   render_cmd->add_option("--azimuth", render.azimuth, "Camera angle about +z from +x, degrees (default 60)")
-      ->check(CLI::Range(-360.0, 360.0));
+      ->check(finite_range(-360.0, 360.0));
   render_cmd->add_option("--elevation", render.elevation, "Camera angle above the horizon, degrees (default 28)")
-      ->check(CLI::Range(-89.0, 89.0));
+      ->check(finite_range(-89.0, 89.0));
   render_cmd->add_option("--zoom", render.zoom, "Zoom factor on the fitted view (> 1 closer)")
-      ->check(CLI::Range(0.01, 100.0));
+      ->check(finite_range(0.01, 100.0));
 
   PairsOptions pairs;
   CLI::App* pairs_cmd =

@@ -1,11 +1,14 @@
 // `sculpt run` with meshes and state files (mesh_cli.h).
 #include "mesh_cli.h"
 
+#include "cli_checks.h"
+
 #include <sculpt/draw_surface.h>
 #include <sculpt/mesh_export.h>
 #include <sculpt/mesh_import.h>
 #include <sculpt/scene_loader.h>
 #include <sculpt/state_file.h>
+#include <sculpt/world_check.h>
 
 #include <chrono>
 #include <cstdio>
@@ -16,11 +19,11 @@ namespace sculpt {
 void add_mesh_options(CLI::App& run, MeshCliOptions& o) {
   CLI::Option* mesh = run.add_option("--mesh", o.mesh, "Mesh file to fill with material (OBJ, STL, PLY, glTF, 3DS, FBX, OFF, ...)");
   CLI::Option* size = run.add_option("--mesh-size", o.mesh_size, "Scale the mesh so its largest extent is this, m")
-                          ->check(CLI::PositiveNumber);
+                          ->check(finite_positive());
   CLI::Option* scale = run.add_option("--mesh-scale", o.mesh_scale, "Scale the mesh's coordinates by this factor (e.g. 0.001 for mm)")
-                           ->check(CLI::PositiveNumber);
+                           ->check(finite_positive());
   size->excludes(scale);
-  CLI::Option* spacing = run.add_option("--spacing", o.spacing, "Lattice spacing of the fill, m")->check(CLI::PositiveNumber);
+  CLI::Option* spacing = run.add_option("--spacing", o.spacing, "Lattice spacing of the fill, m")->check(finite_positive());
   CLI::Option* objects = run.add_option("--objects", o.objects, "Target object count of the fill (default 4000)")
                              ->check(CLI::Range(1LL, 5000000LL));
   spacing->excludes(objects);
@@ -53,7 +56,31 @@ struct Progress {
 
 }  // namespace
 
+namespace {
+
+World load_unchecked(const std::string& scene, const MeshCliOptions& o, std::vector<Surface>& surfaces,
+                     std::string& name);
+
+}  // namespace
+
 World load_run_world(const std::string& scene, const MeshCliOptions& o, std::vector<Surface>& surfaces,
+                     std::string& name) {
+  World world = load_unchecked(scene, o, surfaces, name);
+  // Values in range one by one can still overflow together (a spacing of
+  // 1e308 m gives a mass of inf kg): the built world is checked as a whole.
+  std::string source = name;
+  if (o.spacing && o.load.empty()) {
+    char spacing[48];
+    std::snprintf(spacing, sizeof spacing, " at --spacing %g m", *o.spacing);
+    source += spacing;
+  }
+  check_world_values(world, source);
+  return world;
+}
+
+namespace {
+
+World load_unchecked(const std::string& scene, const MeshCliOptions& o, std::vector<Surface>& surfaces,
                      std::string& name) {
   if (!o.load.empty()) {
     if (!scene.empty()) throw InputError("--load " + o.load + " continues a saved state; do not name a scene too");
@@ -93,6 +120,8 @@ World load_run_world(const std::string& scene, const MeshCliOptions& o, std::vec
   name = mesh;
   return world;
 }
+
+}  // namespace
 
 void finish_run(const World& world, const MeshCliOptions& o, const std::vector<Surface>& surfaces, double time_step,
                 bool quiet) {

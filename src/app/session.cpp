@@ -7,6 +7,7 @@
 #include <sculpt/draw_surface.h>
 #include <sculpt/frame_recorder.h>
 #include <sculpt/mesh_export.h>
+#include <sculpt/output_file.h>
 #include <sculpt/png_file.h>
 #include <sculpt/errors.h>
 #include <sculpt/sphere_file.h>
@@ -18,7 +19,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
-#include <fstream>
+#include <sstream>
 #include <thread>
 
 namespace sculpt {
@@ -1247,16 +1248,19 @@ int LiveSession::finish(int status) {
   const World& w = m_core.world();
   if (!m_error.empty()) std::fprintf(stderr, "%s\n", m_error.c_str());
   if (!m_options.record_path.empty()) {
-    std::ofstream out(m_options.record_path);
+    std::ostringstream out;
     out << "# sculpt key script: TIME KEY down|up (TIME in simulated seconds); TIME end\n";
     out << "# recorded over " << w.step_count << " steps\n";
     for (const KeyEvent& e : m_log) out << key_script_line(e) << "  # step " << e.step << "\n";
     out << key_script_end_line(w.time) << "\n";
-    if (!out) {
-      std::fprintf(stderr, "error: cannot write the key record '%s'\n", m_options.record_path.c_str());
+    try {
+      write_output_file(m_options.record_path, out.str(), "key record");  // checked after close
+      if (!m_options.quiet) {
+        std::printf("keys recorded: %s (%zu events)\n", m_options.record_path.c_str(), m_log.size());
+      }
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "error: %s\n", e.what());
       status = 1;
-    } else if (!m_options.quiet) {
-      std::printf("keys recorded: %s (%zu events)\n", m_options.record_path.c_str(), m_log.size());
     }
   }
   if (!m_options.quiet) {

@@ -1,6 +1,8 @@
 // Session options on the command line (src/app/session_cli.h).
 #include "session_cli.h"
 
+#include "cli_checks.h"
+
 #include "session.h"
 
 #include <sculpt/key_script.h>
@@ -18,7 +20,7 @@ void add_session_options(CLI::App& cmd, SessionCli& o, bool top_level) {
   cmd.add_option("--record", o.record, "Write the session's key events to KEYS.txt in the --script format");
   cmd.add_option("--ratio", o.ratio,
                  "Simulated seconds per real second (default 1 with a window and for bare --headless; run without a window: as fast as possible)")
-      ->check(CLI::Range(1e-6, 1e6));
+      ->check(finite_range(1e-6, 1e6));
   cmd.add_option("--shots", o.shots, "P saves the frame as PREFIX-NNN.png (default sculpt-shot)");
   cmd.add_option("--window-size", o.size, "Window and shot size in pixels (default 1280x720)")
       ->check([](const std::string& s) {
@@ -33,10 +35,10 @@ void add_session_options(CLI::App& cmd, SessionCli& o, bool top_level) {
   cmd.add_flag("--quiet", o.quiet, "No summary on stdout");
   cmd.add_option("--max-fps", o.max_fps,
                  "The window draws at most this many frames a second (default 30; the rest of the CPU steps)")
-      ->check(CLI::Range(1.0, 1000.0));
+      ->check(finite_range(1.0, 1000.0));
   cmd.add_option("--wall-limit", o.wall_limit,
                  "End a paced session after this many real seconds (for benchmarks; not reproducible)")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
 }
 
 bool session_requested(const SessionCli& o) {

@@ -1,32 +1,20 @@
 // Mesh export through assimp's exporter; point clouds as ASCII PLY.
-// Files are written next to their target and renamed into place, so a failed
-// export leaves an existing file as it was.
+// assimp exports to memory (ExportToBlob) and the bytes go through an
+// OutputFile (output_file.h): a failed export leaves an existing file as it
+// was, and a device is written, not replaced. A .gltf's buffer is the blob
+// assimp names "bin": written as NAME.bin beside it, with the JSON's
+// placeholder uri "$blobfile.bin" replaced by that name.
 #include "text_file.h"
 #include <sculpt/mesh_export.h>
 #include <sculpt/errors.h>
+#include <sculpt/output_file.h>
 
 #include <assimp/Exporter.hpp>
 #include <assimp/scene.h>
 
 #include <algorithm>
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
-#include <fstream>
 
 namespace sculpt {
-namespace {
-
-void rename_into_place(const std::string& tmp, const std::string& path) {
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string reason = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw InputError("cannot write '" + path + "': " + reason);
-  }
-}
-
-}  // namespace
-
 std::string export_format_for(const std::string& path) {
   const std::string ext = extension_of(path);
   if (ext == "obj") return "objnomtl";
@@ -77,13 +65,25 @@ void export_mesh(const TriangleMesh& mesh, const std::string& path) {
     m->mFaces[f].mNumIndices = 3;
     m->mFaces[f].mIndices = new unsigned[3]{mesh.triangles[f][0], mesh.triangles[f][1], mesh.triangles[f][2]};
   }
-  const std::string tmp = path + ".tmp." + extension_of(path);
   Assimp::Exporter exporter;
-  if (exporter.Export(&scene, format, tmp) != aiReturn_SUCCESS) {
-    std::remove(tmp.c_str());
-    throw InputError("cannot export to '" + path + "': " + exporter.GetErrorString());
+  const aiExportDataBlob* blob = exporter.ExportToBlob(&scene, format);
+  if (blob == nullptr) throw InputError("cannot export to '" + path + "': " + exporter.GetErrorString());
+  std::string main(static_cast<const char*>(blob->data), blob->size);
+  for (const aiExportDataBlob* extra = blob->next; extra != nullptr; extra = extra->next) {
+    const std::string name = extra->name.C_Str();
+    if (format != "gltf2" || name != "bin") {
+      throw InputError("cannot export to '" + path + "': assimp made an unexpected extra file '" + name + "'");
+    }
+    // NAME.gltf's buffer: NAME.bin in the same folder, referred to by its file name.
+    const std::string bin_path = path.substr(0, path.size() - extension_of(path).size()) + "bin";
+    const std::string bin_name = bin_path.substr(bin_path.find_last_of('/') + 1);
+    const std::string placeholder = "\"$blobfile.bin\"";
+    const std::size_t at = main.find(placeholder);
+    if (at == std::string::npos) throw InputError("cannot export to '" + path + "': no buffer reference in assimp's glTF");
+    main.replace(at, placeholder.size(), "\"" + bin_name + "\"");
+    write_output_file(bin_path, std::string_view(static_cast<const char*>(extra->data), extra->size), "mesh buffer");
   }
-  rename_into_place(tmp, path);
+  write_output_file(path, main, "mesh");
 }
 
 void export_surface(const World& world, const Surface& surface, const std::string& path) {
@@ -91,25 +91,15 @@ void export_surface(const World& world, const Surface& surface, const std::strin
 }
 
 void export_point_cloud(const World& world, const std::string& path) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::FILE* f = std::fopen(tmp.c_str(), "w");
-    if (f == nullptr) throw InputError("cannot write '" + path + "': " + std::strerror(errno));
-    std::fprintf(f, "ply\nformat ascii 1.0\ncomment sculpt objects: centre and radius, m\n");
-    std::fprintf(f, "element vertex %u\nproperty double x\nproperty double y\nproperty double z\n",
-                 world.objects.size());
-    std::fprintf(f, "property double radius\nend_header\n");
-    for (Index i = 0; i < world.objects.size(); ++i) {
-      const Vec3& p = world.objects.position[i];
-      std::fprintf(f, "%.17g %.17g %.17g %.17g\n", p.x(), p.y(), p.z(), world.objects.radius[i]);
-    }
-    const bool ok = std::ferror(f) == 0;
-    if (std::fclose(f) != 0 || !ok) {
-      std::remove(tmp.c_str());
-      throw InputError("cannot write '" + path + "': " + std::strerror(errno));
-    }
+  OutputFile out(path, "point cloud");
+  out.print("ply\nformat ascii 1.0\ncomment sculpt objects: centre and radius, m\n");
+  out.print("element vertex %u\nproperty double x\nproperty double y\nproperty double z\n", world.objects.size());
+  out.print("property double radius\nend_header\n");
+  for (Index i = 0; i < world.objects.size() && !out.failed(); ++i) {
+    const Vec3& p = world.objects.position[i];
+    out.print("%.17g %.17g %.17g %.17g\n", p.x(), p.y(), p.z(), world.objects.radius[i]);
   }
-  rename_into_place(tmp, path);
+  out.commit();
 }
 
 }  // namespace sculpt

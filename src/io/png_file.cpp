@@ -6,14 +6,16 @@
 // the "sub" filter (no smaller for these frames), 32-36 ms with adaptive
 // filters and 65 ms at level 6 (300-540 KB). libpng reports errors by
 // longjmp; the jump only crosses libpng's own C frames, back into
-// write_rows(), which owns no C++ objects. Reading uses libpng's simplified
+// write_rows(), which owns no C++ objects. Bytes go through an OutputFile
+// (output_file.h): a temporary file renamed into place, a failed write (disk
+// full) named in plain words and its partial file removed. Reading uses libpng's simplified
 // API (png_image), which converts any PNG to 8-bit RGBA and needs no setjmp.
-#include <sculpt/png_file.h>
 #include <sculpt/errors.h>
+#include <sculpt/output_file.h>
+#include <sculpt/png_file.h>
 
 #include <png.h>
 
-#include <cerrno>
 #include <csetjmp>
 #include <cstdio>
 #include <cstring>
@@ -35,9 +37,18 @@ void on_png_error(png_structp png, png_const_charp msg) {
 
 void on_png_warning(png_structp, png_const_charp) {}
 
+// libpng's write callback: bytes into the OutputFile; a failed write stops libpng.
+void on_png_write(png_structp png, png_bytep data, png_size_t length) {
+  auto* out = static_cast<OutputFile*>(png_get_io_ptr(png));
+  out->write(std::string_view(reinterpret_cast<const char*>(data), length));
+  if (out->failed()) png_error(png, "write failed");
+}
+
+void on_png_flush(png_structp) {}
+
 // Writes the rows; returns false (with state.message set) when libpng failed.
 // Owns no C++ objects: a longjmp out of libpng lands in the setjmp below.
-bool write_rows(std::FILE* file, const Image& image, int level, png_bytep* rows,
+bool write_rows(OutputFile* file, const Image& image, int level, png_bytep* rows,
                 PngErrorState& state) {
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &state, on_png_error,
                                             on_png_warning);
@@ -51,7 +62,7 @@ bool write_rows(std::FILE* file, const Image& image, int level, png_bytep* rows,
     if (state.message[0] == 0) std::snprintf(state.message, sizeof state.message, "libpng failed");
     return false;
   }
-  png_init_io(png, file);
+  png_set_write_fn(png, file, on_png_write, on_png_flush);
   png_set_compression_level(png, level);
   png_set_filter(png, PNG_FILTER_TYPE_BASE, level <= 2 ? PNG_FILTER_NONE : PNG_ALL_FILTERS);
   png_set_IHDR(png, info, static_cast<png_uint_32>(image.width),
@@ -75,24 +86,17 @@ void write_png(const std::string& path, const Image& image, int compression_leve
   if (compression_level < 0 || compression_level > 9) {
     throw InputError("cannot write '" + path + "': compression level must be 0..9");
   }
-  std::FILE* file = std::fopen(path.c_str(), "wb");
-  if (file == nullptr) {
-    throw IoError("cannot write '" + path + "': " + std::strerror(errno));
-  }
+  OutputFile file(path, "PNG image");
   std::vector<png_bytep> rows(static_cast<std::size_t>(image.height));
   for (int y = 0; y < image.height; ++y) {
     rows[static_cast<std::size_t>(y)] = const_cast<png_bytep>(
         image.rgba.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width) * 4);
   }
   PngErrorState state;
-  const bool ok = write_rows(file, image, compression_level, rows.data(), state);
-  const bool flushed = std::fflush(file) == 0;
-  const int write_errno = errno;
-  const bool closed = std::fclose(file) == 0;
-  if (!ok) throw IoError("cannot write '" + path + "': " + state.message);
-  if (!flushed || !closed) {
-    throw IoError("cannot write '" + path + "': " + std::strerror(write_errno));
-  }
+  const bool ok = write_rows(&file, image, compression_level, rows.data(), state);
+  // A failed write is reported by commit() in plain words (disk full, ...).
+  if (!ok && !file.failed()) throw IoError("cannot write PNG image '" + path + "': " + state.message);
+  file.commit();
 }
 
 Image read_png(const std::string& path) {

@@ -1,14 +1,13 @@
 // Sphere lists ("x y z r" per line) and object state as CSV.
 #include <sculpt/errors.h>
+#include <sculpt/output_file.h>
 #include <sculpt/sphere_file.h>
 
 #include "text_file.h"
 
-#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -31,7 +30,10 @@ std::string quote_field(std::string_view s) {
 }  // namespace
 
 SphereSet read_sphere_file(const std::string& path) {
-  const std::string text = read_text_file(path, "sphere file");
+  return parse_sphere_text(read_text_file(path, "sphere file"), path);
+}
+
+SphereSet parse_sphere_text(std::string_view text, const std::string& path) {
   static constexpr const char* kFieldNames[] = {"x", "y", "z", "r"};
   SphereSet set;
   std::string_view rest(text);
@@ -103,24 +105,16 @@ SphereSet read_sphere_file(const std::string& path) {
 }
 
 void write_state_csv(const World& world, const std::string& path) {
-  std::FILE* file = std::fopen(path.c_str(), "wb");
-  if (file == nullptr) {
-    throw IoError("cannot write state file '" + path + "': " + std::strerror(errno));
-  }
-  bool ok = std::fputs("id,x,y,z,vx,vy,vz\n", file) >= 0;
+  OutputFile out(path, "state CSV");
+  out.write("id,x,y,z,vx,vy,vz\n");
   const ObjectStore& o = world.objects;
-  for (Index i = 0; ok && i < o.size(); ++i) {
+  for (Index i = 0; i < o.size() && !out.failed(); ++i) {
     const Vec3& p = o.position[i];
     const Vec3& v = o.velocity[i];
-    ok = std::fprintf(file, "%u,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", static_cast<unsigned>(i), p.x(),
-                      p.y(), p.z(), v.x(), v.y(), v.z()) > 0;
+    out.print("%u,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", static_cast<unsigned>(i), p.x(), p.y(), p.z(), v.x(),
+              v.y(), v.z());
   }
-  const int error = errno;
-  const bool closed = std::fclose(file) == 0;
-  if (!ok || !closed) {
-    throw IoError("cannot write state file '" + path + "': " +
-                     std::strerror(ok ? errno : error));
-  }
+  out.commit();
 }
 
 }  // namespace sculpt

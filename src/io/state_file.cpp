@@ -1,16 +1,24 @@
 // State files (docs/state-format.md): a header, a payload of little-endian
 // fields in a fixed order, and an FNV-1a checksum of the payload.
+//
+// Versions 1 and 2 were written with a mistyped FNV offset basis (one digit
+// short); version 3 uses the published one. Version 1 lacks the floor, the
+// solver settings, the plastic material values and the solver guess (version
+// 2 added them). Older files are still read, their checksum computed the way
+// it was written and the missing values left at their defaults.
 #include <sculpt/errors.h>
+#include <sculpt/hash.h>
+#include <sculpt/output_file.h>
 #include <sculpt/state_file.h>
+#include <sculpt/world_check.h>
 
-#include <unistd.h>
+#include "text_file.h"
 
 #include <bit>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
+#include <limits>
 #include <type_traits>
 
 namespace sculpt {
@@ -21,9 +29,12 @@ static_assert(std::endian::native == std::endian::little, "state files are littl
 constexpr char kMagic[8] = {'S', 'C', 'U', 'L', 'P', 'T', 'S', 'T'};
 constexpr std::size_t kHeaderBytes = 8 + 4 + 4 + 8;  // magic, version, flags, payload size
 
-std::uint64_t fnv1a(const char* data, std::size_t n) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (std::size_t i = 0; i < n; ++i) h = (h ^ static_cast<unsigned char>(data[i])) * 1099511628211ull;
+constexpr std::uint64_t kVersion1OffsetBasis = 1469598103934665603ull;  // versions 1 and 2: mistyped basis
+
+// FNV-1a (hash.h) from `basis`: kFnvOffsetBasis, or version 1's basis.
+std::uint64_t checksum(const char* data, std::size_t n, std::uint64_t basis) {
+  std::uint64_t h = basis;
+  fnv1a_append(h, data, n);
   return h;
 }
 
@@ -74,6 +85,7 @@ class Reader {
   void get_array(std::vector<T>& v, std::size_t n, const char* what) {
     if (n * sizeof(T) > m_left) fail(std::string("truncated in ") + what);
     v.resize(n);
+    if (n == 0) return;  // an empty vector's data() may be null: no memcpy
     std::memcpy(static_cast<void*>(v.data()), m_p, n * sizeof(T));
     m_p += n * sizeof(T);
     m_left -= n * sizeof(T);
@@ -93,17 +105,20 @@ class Reader {
   std::string m_where;
 };
 
-template <class T>
-void check_finite(const Reader& r, const std::vector<T>& v, const char* what) {
-  for (const auto& x : v) {
-    bool ok;
-    if constexpr (std::is_floating_point_v<T>) {
-      ok = std::isfinite(x);
+// One setting: finite and in [low, high] (> low when `strict`).
+double checked_setting(const Reader& r, double x, const char* what, double low, bool strict,
+                       double high = std::numeric_limits<double>::max()) {
+  if (!std::isfinite(x) || !(strict ? x > low : x >= low) || x > high) {
+    char text[160];
+    if (high < std::numeric_limits<double>::max()) {
+      std::snprintf(text, sizeof text, " is %.6g; expected a finite number %s %g and <= %g", x, strict ? ">" : ">=",
+                    low, high);
     } else {
-      ok = x.allFinite();
+      std::snprintf(text, sizeof text, " is %.6g; expected a finite number %s %g", x, strict ? ">" : ">=", low);
     }
-    if (!ok) r.fail(std::string(what) + ": a value is not finite");
+    r.fail(what + std::string(text));
   }
+  return x;
 }
 
 }  // namespace
@@ -199,33 +214,19 @@ void save_state(const std::string& path, const World& world, const std::vector<S
   file.append(reinterpret_cast<const char*>(&flags), 4);
   file.append(reinterpret_cast<const char*>(&size), 8);
   file.append(payload);
-  const std::uint64_t sum = fnv1a(payload.data(), payload.size());
+  const std::uint64_t sum = fnv1a(payload.data(), payload.size());  // hash.h: the published FNV-1a
   file.append(reinterpret_cast<const char*>(&sum), 8);
 
-  const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (f == nullptr) throw InputError("cannot save state to '" + path + "': " + std::strerror(errno));
-  const bool wrote = std::fwrite(file.data(), 1, file.size(), f) == file.size();
-  const int write_errno = errno;
-  const bool flushed = std::fflush(f) == 0 && ::fsync(fileno(f)) == 0;
-  const bool closed = std::fclose(f) == 0;
-  if (!wrote || !flushed || !closed) {
-    std::remove(tmp.c_str());
-    throw InputError("cannot save state to '" + path + "': " + std::strerror(wrote ? errno : write_errno) +
-                     " (the previous file, if any, is unchanged)");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string reason = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw InputError("cannot save state to '" + path + "': " + reason);
-  }
+  // Through a temporary file renamed into place (output_file.h): a failed
+  // save leaves the previous file as it was.
+  write_output_file(path, file, "state file");
 }
 
 SimulationState load_state(const std::string& path) {
-  const std::string where = "state file '" + path + "'";
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError("cannot open " + where + ": " + std::strerror(errno));
-  std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return parse_state(read_input_file(path, "state file", kMaxStateFileBytes), "state file '" + path + "'");
+}
+
+SimulationState parse_state(std::string_view file, const std::string& where) {
   if (file.empty()) throw InputError(where + ": the file is empty");
   if (file.size() < sizeof kMagic || std::memcmp(file.data(), kMagic, sizeof kMagic) != 0) {
     throw InputError(where + ": not a sculpt state file (it does not start with SCULPTST)");
@@ -235,9 +236,10 @@ SimulationState load_state(const std::string& path) {
   std::uint64_t size = 0;
   std::memcpy(&version, file.data() + 8, 4);
   std::memcpy(&size, file.data() + 16, 8);
-  if (version != kStateFormatVersion) {
-    throw InputError(where + ": format version " + std::to_string(version) + ", this sculpt reads version " +
-                     std::to_string(kStateFormatVersion));
+  if (version < 1 || version > kStateFormatVersion) {
+    throw InputError(where + ": format version " + std::to_string(version) + ", this sculpt reads versions 1 to " +
+                     std::to_string(kStateFormatVersion) +
+                     (version > kStateFormatVersion ? " (the file was written by a newer sculpt)" : ""));
   }
   if (file.size() - kHeaderBytes < 8 || size != file.size() - kHeaderBytes - 8) {
     throw InputError(where + ": truncated or padded: the header announces " + std::to_string(size) +
@@ -246,49 +248,60 @@ SimulationState load_state(const std::string& path) {
   }
   std::uint64_t stored_sum = 0;
   std::memcpy(&stored_sum, file.data() + kHeaderBytes + size, 8);
-  if (fnv1a(file.data() + kHeaderBytes, size) != stored_sum) {
+  const std::uint64_t basis = version <= 2 ? kVersion1OffsetBasis : kFnvOffsetBasis;
+#ifndef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION  // fuzz builds: let mutations past the checksum (tests/fuzz)
+  if (checksum(file.data() + kHeaderBytes, size, basis) != stored_sum) {
     throw InputError(where + ": corrupt: the checksum does not match the data");
   }
+#else
+  (void)basis;
+  (void)stored_sum;
+#endif
 
   Reader r(file.data() + kHeaderBytes, size, where);
   SimulationState state;
   World& world = state.world;
   WorldSettings& s = world.settings;
-  s.dt = r.get<double>("settings");
-  s.dt_safety = r.get<double>("settings");
+  s.dt = checked_setting(r, r.get<double>("settings"), "settings: dt", 0.0, false);
+  s.dt_safety = checked_setting(r, r.get<double>("settings"), "settings: dt_safety", 0.0, true, 1.0);
   const auto integrator = r.get<std::uint8_t>("settings");
   if (integrator > 2) r.fail("settings: unknown integrator " + std::to_string(integrator));
   s.integrator = static_cast<Integrator>(integrator);
   for (int k = 0; k < 3; ++k) s.gravity[k] = r.get<double>("settings");
-  s.duration = r.get<double>("settings");
-  s.slip_velocity = r.get<double>("settings");
+  if (!s.gravity.allFinite()) r.fail("settings: gravity is not finite");
+  s.duration = checked_setting(r, r.get<double>("settings"), "settings: duration", 0.0, true);
+  s.slip_velocity = checked_setting(r, r.get<double>("settings"), "settings: slip_velocity", 0.0, true);
   const auto vicinity = r.get<std::uint8_t>("settings");
   if (vicinity > 2) r.fail("settings: unknown vicinity method " + std::to_string(vicinity));
   s.vicinity = static_cast<VicinityMethod>(vicinity);
   s.leaf_size = r.get<std::int32_t>("settings");
-  if (s.leaf_size < 1) r.fail("settings: leaf size below 1");
-  s.floor.enabled = r.get<std::uint8_t>("settings") != 0;
-  s.floor.height = r.get<double>("settings");
-  s.floor.stiffness = r.get<double>("settings");
-  s.floor.damping = r.get<double>("settings");
-  s.floor.friction = r.get<double>("settings");
-  if (!std::isfinite(s.floor.height) || !(s.floor.stiffness > 0.0) || !(s.floor.damping >= 0.0) ||
-      !(s.floor.friction >= 0.0) || !std::isfinite(s.floor.stiffness + s.floor.damping + s.floor.friction)) {
-    r.fail("settings: floor height, stiffness, damping or friction out of range");
+  if (s.leaf_size < 1 || s.leaf_size > 1'000'000) {
+    r.fail("settings: leaf size " + std::to_string(s.leaf_size) + " is not in [1, 1000000]");
   }
-  s.substeps = r.get<std::int32_t>("settings");
-  s.solver_tolerance = r.get<double>("settings");
-  s.solver_iterations = r.get<std::int32_t>("settings");
-  s.max_travel = r.get<double>("settings");
-  if (s.substeps < 1 || s.substeps > 64 || !(s.solver_tolerance > 0.0 && s.solver_tolerance < 1.0) ||
-      s.solver_iterations < 1 || !(s.max_travel > 0.0 && s.max_travel <= 1.0)) {
-    r.fail("settings: substeps, solver tolerance, solver iterations or max travel out of range");
+  if (version >= 2) {  // version 1 has neither floor nor solver settings: the defaults stand
+    s.floor.enabled = r.get<std::uint8_t>("settings") != 0;
+    s.floor.height = r.get<double>("settings");
+    s.floor.stiffness = r.get<double>("settings");
+    s.floor.damping = r.get<double>("settings");
+    s.floor.friction = r.get<double>("settings");
+    if (!std::isfinite(s.floor.height) || !(s.floor.stiffness > 0.0) || !(s.floor.damping >= 0.0) ||
+        !(s.floor.friction >= 0.0) || !std::isfinite(s.floor.stiffness + s.floor.damping + s.floor.friction)) {
+      r.fail("settings: floor height, stiffness, damping or friction out of range");
+    }
+    s.substeps = r.get<std::int32_t>("settings");
+    s.solver_tolerance = r.get<double>("settings");
+    s.solver_iterations = r.get<std::int32_t>("settings");
+    s.max_travel = r.get<double>("settings");
+    if (s.substeps < 1 || s.substeps > 64 || !(s.solver_tolerance > 0.0 && s.solver_tolerance < 1.0) ||
+        s.solver_iterations < 1 || s.solver_iterations > 100'000 || !(s.max_travel > 0.0 && s.max_travel <= 1.0)) {
+      r.fail("settings: substeps, solver tolerance, solver iterations or max travel out of range");
+    }
   }
-  world.time = r.get<double>("time");
+  world.time = checked_setting(r, r.get<double>("time"), "clock: time", 0.0, false);
   world.step_count = r.get<std::uint64_t>("step count");
-  state.time_step = r.get<double>("time step");
+  state.time_step = checked_setting(r, r.get<double>("time step"), "clock: time step", 0.0, false);
 
-  const std::uint32_t nm = r.count("materials", 4 + 9 * 8 + 12);
+  const std::uint32_t nm = r.count("materials", 4 + (version >= 2 ? 9 : 6) * 8 + 12);
   for (std::uint32_t i = 0; i < nm; ++i) {
     Material m;
     m.name = r.get_string("material name");
@@ -298,13 +311,28 @@ SimulationState load_state(const std::string& path) {
     m.drag = r.get<double>("materials");
     m.friction = r.get<double>("materials");
     m.tolerance = r.get<double>("materials");
-    m.adhesion = r.get<double>("materials");
-    m.yield_strain = r.get<double>("materials");
-    m.flow_rate = r.get<double>("materials");
-    if (!(m.yield_strain >= 0.0) || !(m.flow_rate >= 0.0) || !std::isfinite(m.yield_strain + m.flow_rate)) {
-      r.fail("material " + m.name + ": yield strain or flow rate out of range");
+    if (version >= 2) {  // version 1: no adhesion, no plastic flow
+      m.adhesion = r.get<double>("materials");
+      m.yield_strain = r.get<double>("materials");
+      m.flow_rate = r.get<double>("materials");
+      if (std::isnan(m.adhesion) || !(m.yield_strain >= 0.0) || !(m.flow_rate >= 0.0) ||
+          !std::isfinite(m.yield_strain + m.flow_rate)) {
+        r.fail("material " + m.name + ": adhesion, yield strain or flow rate out of range");
+      }
+    } else {
+      m.adhesion = -1.0;  // contacts let go at the tolerance, as they did then
+      m.yield_strain = 0.0;
+      m.flow_rate = 0.0;
     }
     for (int k = 0; k < 3; ++k) m.color[k] = r.get<float>("materials");
+    const std::string what = "material " + std::to_string(i);
+    checked_setting(r, m.density, (what + ": density").c_str(), 0.0, true);
+    checked_setting(r, m.stiffness, (what + ": stiffness").c_str(), 0.0, false);
+    checked_setting(r, m.bond_damping, (what + ": bond_damping").c_str(), 0.0, false);
+    checked_setting(r, m.drag, (what + ": drag").c_str(), 0.0, false);
+    checked_setting(r, m.friction, (what + ": friction").c_str(), 0.0, false);
+    if (!(m.tolerance >= 0.0)) r.fail(what + ": tolerance is not a number >= 0 or inf");
+    if (!m.color.allFinite()) r.fail(what + ": colour is not finite");
     world.materials.push_back(std::move(m));
   }
   const std::uint32_t ng = r.count("groups", 4);
@@ -325,14 +353,10 @@ SimulationState load_state(const std::string& path) {
   r.get_array(o.fixed, n, "object fixed flags");
   r.get_array(o.material, n, "object materials");
   r.get_array(o.group, n, "object groups");
-  check_finite(r, o.position, "object positions");
-  check_finite(r, o.velocity, "object velocities");
-  check_finite(r, o.mass, "object masses");
-  check_finite(r, o.radius, "object radii");
   for (std::uint32_t i = 0; i < n; ++i) {
     if (o.material[i] >= nm) r.fail("object " + std::to_string(i) + ": material index out of range");
     if (o.group[i] != kNoGroup && o.group[i] >= ng) r.fail("object " + std::to_string(i) + ": group index out of range");
-    if (!(o.mass[i] > 0.0) || !(o.radius[i] > 0.0)) r.fail("object " + std::to_string(i) + ": mass and radius must be > 0");
+    if (o.fixed[i] > 1) r.fail("object " + std::to_string(i) + ": fixed flag is not 0 or 1");
   }
 
   ConnectionStore& c = world.connections;
@@ -345,13 +369,14 @@ SimulationState load_state(const std::string& path) {
   r.get_array(c.friction, m, "connection friction");
   r.get_array(c.tolerance, m, "connection tolerance");
   r.get_array(c.kind, m, "connection kinds");
-  check_finite(r, c.rest_length, "connection lengths");
+  // Every object's and connection's values (finite, in range; at least one object).
+  check_world_values(world, where);
   for (std::uint32_t k = 0; k < m; ++k) {
     if (!(c.a[k] < c.b[k]) || c.b[k] >= n) r.fail("connection " + std::to_string(k) + ": object indices out of range");
     if (static_cast<unsigned>(c.kind[k]) > 2) r.fail("connection " + std::to_string(k) + ": unknown kind");
   }
 
-  const std::uint32_t nv = r.count("solver guess", 24);
+  const std::uint32_t nv = version >= 2 ? r.count("solver guess", 24) : 0;
   if (nv != 0 && nv != n) r.fail("solver guess: " + std::to_string(nv) + " entries for " + std::to_string(n) + " objects");
   if (nv != 0) {
     r.get_array(world.velocity_change, nv, "solver guess");
@@ -367,7 +392,7 @@ SimulationState load_state(const std::string& path) {
     if (need > r.left()) r.fail("surface " + std::to_string(si) + ": counts are more than the file holds");
     r.get_array(sf.rest.positions, nv, "surface vertices");
     r.get_array(sf.rest.triangles, nt, "surface triangles");
-    check_finite(r, sf.rest.positions, "surface vertices");
+    for (const Vec3& p : sf.rest.positions) if (!p.allFinite()) r.fail("surface vertices: a value is not finite");
     for (const auto& t : sf.rest.triangles) {
       for (Index v : t) if (v >= nv) r.fail("surface " + std::to_string(si) + ": triangle index out of range");
     }
@@ -377,11 +402,14 @@ SimulationState load_state(const std::string& path) {
       b.weight = r.get<std::array<float, 8>>("surface binding");
       b.primary = r.get<Index>("surface binding");
       for (int k = 0; k < 3; ++k) b.offset[k] = r.get<float>("surface binding");
+      for (float x : b.weight) if (!std::isfinite(x)) r.fail("surface binding: a weight is not finite");
+      if (!b.offset.allFinite()) r.fail("surface binding: an offset is not finite");
       for (Index ob : b.object) if (ob != kNoIndex && ob >= n) r.fail("surface binding: object index out of range");
       if (b.primary != kNoIndex && b.primary >= n) r.fail("surface binding: object index out of range");
     }
     for (int k = 0; k < 3; ++k) sf.color[k] = r.get<float>("surface colour");
-    sf.spacing = r.get<double>("surface spacing");
+    if (!sf.color.allFinite()) r.fail("surface " + std::to_string(si) + ": colour is not finite");
+    sf.spacing = checked_setting(r, r.get<double>("surface spacing"), "surface spacing", 0.0, true);
     state.surfaces.push_back(std::move(sf));
   }
   if (r.left() != 0) r.fail("corrupt: " + std::to_string(r.left()) + " bytes left after the last section");
