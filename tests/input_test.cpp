@@ -158,10 +158,10 @@ void an_overflowing_spacing_is_refused() {
 }
 
 void a_very_long_run_says_so_and_shows_progress() {
-  // A stiff, light material: an automatic step of about 1e-11 s, so 0.05 s
-  // needs about 5e9 steps. The run says so before it starts and, with
+  // A stiff, light material under the explicit step: an automatic step of
+  // about 1e-11 s, so 0.05 s needs about 5e9 steps. The run says so before it starts and, with
   // stderr a pipe (not a terminal), prints a progress line after 1 s.
-  write_file("stiff.toml", "[world]\ndt = \"auto\"\n"
+  write_file("stiff.toml", "[world]\ndt = \"auto\"\nintegrator = \"symplectic\"\n"
                            "[[material]]\nname = \"stiff\"\ndensity = 0.001\nstiffness = 1e12\n"
                            "[[block]]\nmaterial = \"stiff\"\ncounts = [3, 3, 3]\nspacing = 0.01\nradius = 0.0055\n"
                            "center = [0, 0, 0]\n");

@@ -380,7 +380,9 @@ SimulationState parse_state(std::string_view file, const std::string& where) {
   if (nv != 0 && nv != n) r.fail("solver guess: " + std::to_string(nv) + " entries for " + std::to_string(n) + " objects");
   if (nv != 0) {
     r.get_array(world.velocity_change, nv, "solver guess");
-    check_finite(r, world.velocity_change, "solver guess");
+    for (const Vec3& v : world.velocity_change) {
+      if (!v.allFinite()) r.fail("solver guess: a value is not finite");
+    }
   }
 
   const std::uint32_t ns = r.count("surfaces", 8);
