@@ -64,8 +64,8 @@ function(sculpt_module name)
   target_include_directories(sculpt_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
 endfunction()
 
-# parallel: the worker pool.
-sculpt_module(parallel src/parallel/worker_pool.cpp)
+# parallel: the worker pool; the writer thread of frame files.
+sculpt_module(parallel src/parallel/worker_pool.cpp src/parallel/writer_thread.cpp)
 target_link_libraries(sculpt_parallel PUBLIC Threads::Threads)
 
 # vicinity: the sphere tree and the pair search (over the worker pool).
@@ -106,6 +106,10 @@ sculpt_module(io
   src/io/mesh_export.cpp
   src/io/state_file.cpp
   src/io/key_script.cpp
+  src/io/run_fields.cpp
+  src/io/run_log.cpp
+  src/io/vtk_series.cpp
+  src/io/lammps_export.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_scene.cpp
 )
 target_link_libraries(sculpt_io PUBLIC sculpt::core PRIVATE tomlplusplus::tomlplusplus assimp::assimp)
@@ -147,6 +151,7 @@ sculpt_module(app
   src/app/bench_report.cpp
   src/app/mesh_cli.cpp
   src/app/session_cli.cpp
+  src/app/analysis_cli.cpp
 )
 target_include_directories(sculpt_app PUBLIC src/app)
 target_link_libraries(sculpt_app PUBLIC sculpt::session sculpt::render sculpt::io sculpt::png CLI11::CLI11)

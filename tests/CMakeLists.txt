@@ -82,3 +82,18 @@ sculpt_add_test(input_test LABEL cli LIBS sculpt::io BINARY)
 
 # Fuzz targets (tests/fuzz): each loader's seeds and regressions replayed in every build.
 add_subdirectory(fuzz)
+
+# The run log (--log) and `sculpt plot`: energies of a two-body oscillator against the closed form.
+sculpt_add_test(run_log_test LABEL cli BINARY)
+
+# The ParaView series (--vtk): the .pvd and .vtu files parsed as XML, counts and array lengths;
+# export-lammps run in LAMMPS: the cantilever's tip sag, a broken bar's pieces (77 without lmp).
+find_program(SCULPT_PYTHON3 python3)
+if(SCULPT_PYTHON3)
+  add_test(NAME vtk_test COMMAND ${SCULPT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/vtk_test.py
+                                 $<TARGET_FILE:sculpt> ${CMAKE_CURRENT_BINARY_DIR}/vtk_test_work)
+  add_test(NAME lammps_test COMMAND ${SCULPT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/lammps_test.py
+                                    $<TARGET_FILE:sculpt> ${CMAKE_CURRENT_BINARY_DIR}/lammps_test_work)
+  set_tests_properties(vtk_test PROPERTIES LABELS cli TIMEOUT 300)
+  set_tests_properties(lammps_test PROPERTIES LABELS cli TIMEOUT 600 SKIP_RETURN_CODE 77)
+endif()

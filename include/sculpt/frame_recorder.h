@@ -12,12 +12,10 @@
 #include <sculpt/renderer.h>
 #include <sculpt/world.h>
 
-#include <condition_variable>
-#include <exception>
+#include <sculpt/writer_thread.h>
+
 #include <memory>
-#include <mutex>
 #include <string>
-#include <thread>
 #include <vector>
 
 namespace sculpt {
@@ -37,8 +35,6 @@ class FrameRecorder {
   /// Creates the directory (throws InputError naming it when it cannot be
   /// made or is not a directory) and the renderer (throws RenderError).
   explicit FrameRecorder(const FrameRecorderOptions& options);
-  /// Waits for the last frame to be written.
-  ~FrameRecorder();
   FrameRecorder(const FrameRecorder&) = delete;
   FrameRecorder& operator=(const FrameRecorder&) = delete;
 
@@ -57,23 +53,14 @@ class FrameRecorder {
   const Camera& camera() const { return m_camera; }
 
  private:
-  void writer_loop();
-
   FrameRecorderOptions m_options;
   Renderer m_renderer;
   SceneBuilder m_builder;
   DrawScene m_scene;
   Camera m_camera;
   long long m_frames = 0;
-  // Writer thread: one frame in hand at a time.
-  std::mutex m_mutex;
-  std::condition_variable m_cv;
-  Image m_pending;
-  std::string m_pending_path;
-  bool m_has_pending = false;
-  bool m_stop = false;
-  std::string m_error;
-  std::thread m_writer;
+  Image m_pending;         // the frame being written; the writer's until m_writer.wait()
+  WriterThread m_writer;   // last: it stops (finishing its job) before the buffers go
 };
 
 }  // namespace sculpt

@@ -211,6 +211,10 @@ Vec3 total_momentum(const World& world);
 /// Number of connected components of the connection graph over non-fixed
 /// objects (fixed objects do not join components).
 Index count_components(const World& world);
+/// The same pieces labelled: label[i] is 0, 1, ... for the piece of free
+/// object i (numbered in order of each piece's smallest object), -1 for a
+/// fixed object. Returns the number of pieces.
+Index label_components(const World& world, std::vector<std::int32_t>& label);
 /// A 64-bit hash of every position, velocity and connection (for determinism checks).
 std::uint64_t state_hash(const World& world);
 

@@ -138,6 +138,16 @@ void print_bench_report(const BenchReport& report, std::FILE* out);
 /// Full path of an executable `program` found on PATH, or "" when there is none.
 std::string find_on_path(const std::string& program);
 
+/// What run_gnuplot did.
+enum class GnuplotResult : std::uint8_t {
+  kDrawn,     ///< gnuplot ran the script and exited 0
+  kNotFound,  ///< no gnuplot on PATH: nothing was run
+  kFailed,    ///< gnuplot exited non-zero (its status goes to *status)
+};
+/// Runs gnuplot on the script at `script` in the script's folder, so the
+/// files the script names are relative to it (`sculpt bench`, `sculpt plot`).
+GnuplotResult run_gnuplot(const std::string& script, int* status = nullptr);
+
 /// The `bench` subcommand: registers its options, then runs them.
 class BenchCommand {
  public:

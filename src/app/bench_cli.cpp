@@ -125,6 +125,19 @@ std::string find_on_path(const std::string& program) {
   return {};
 }
 
+GnuplotResult run_gnuplot(const std::string& script, int* status) {
+  const std::string gnuplot = find_on_path("gnuplot");
+  if (gnuplot.empty()) return GnuplotResult::kNotFound;
+  const std::filesystem::path path(script);
+  const std::string folder = path.has_parent_path() ? path.parent_path().string() : ".";
+  const std::string cmd = "cd " + shell_quote(folder) + " && " + shell_quote(gnuplot) + " " +
+                          shell_quote(path.filename().string());
+  const int code = std::system(cmd.c_str());
+  if (code == 0) return GnuplotResult::kDrawn;
+  if (status) *status = WIFEXITED(code) ? WEXITSTATUS(code) : code;
+  return GnuplotResult::kFailed;
+}
+
 BenchCommand::BenchCommand(CLI::App& app) {
   m_options.threads = WorkerPool::hardware_threads();
   m_command = app.add_subcommand(
@@ -232,17 +245,15 @@ int BenchCommand::run() {
     write_figure_script(report, gp, "figure6.png");
     std::printf("\nwrote %s, %s, %s\n", csv.c_str(), timings.c_str(), gp.c_str());
 
-    const std::string gnuplot = find_on_path("gnuplot");
-    if (gnuplot.empty()) {
+    int gnuplot_status = 0;
+    const GnuplotResult drawn = run_gnuplot(gp, &gnuplot_status);
+    if (drawn == GnuplotResult::kNotFound) {
       std::printf("gnuplot not found on PATH: skipped %s (install gnuplot-nox, then run `gnuplot figure6.gp` in %s)\n",
                   (dir / "figure6.png").string().c_str(), m_out.c_str());
       return 0;
     }
-    const std::string cmd = "cd " + shell_quote(m_out) + " && " + shell_quote(gnuplot) + " figure6.gp";
-    const int status = std::system(cmd.c_str());
-    if (status != 0) {
-      std::fprintf(stderr, "error: gnuplot failed (status %d) on %s\n",
-                   WIFEXITED(status) ? WEXITSTATUS(status) : status, gp.c_str());
+    if (drawn == GnuplotResult::kFailed) {
+      std::fprintf(stderr, "error: gnuplot failed (status %d) on %s\n", gnuplot_status, gp.c_str());
       return 1;
     }
     std::printf("drew %s\n", (dir / "figure6.png").string().c_str());

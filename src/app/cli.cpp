@@ -4,6 +4,7 @@
 #include "cli.h"
 #include "cli_checks.h"
 
+#include "analysis_cli.h"
 #include "bench.h"
 #include "data_file_check.h"
 #include "mesh_cli.h"
@@ -70,6 +71,7 @@ struct RunOptions {
   std::string size = "1280x720";    // frame size
   std::string color_by = "material";  // frame colouring
   MeshCliOptions mesh;              // --mesh, --export, --save, --load (mesh_cli.cpp)
+  AnalysisCliOptions analysis;      // --log, --vtk (analysis_cli.cpp)
 };
 
 struct PairsOptions {
@@ -209,6 +211,11 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
   if (opt.integrator) world.settings.integrator = *parse_name<Integrator>(*opt.integrator);
   if (opt.dt) world.settings.dt = *opt.dt == "auto" ? 0.0 : std::stod(*opt.dt);
   if (session) {  // a keyboard session (session_cli.cpp): one stepper thread unless told
+    if (analysis_requested(opt.analysis)) {
+      std::fprintf(stderr, "error: --log and --vtk do not apply to a session yet (--script, --record, --window, "
+                           "--ratio, --headless); use it with a plain `sculpt run`\n");
+      return 2;
+    }
     if (opt.steps) {
       std::fprintf(stderr, "error: --steps does not apply to a session (--script, --record, --window, "
                            "--ratio, --headless); give --duration in simulated seconds\n");
@@ -291,6 +298,8 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
     every = opt.every ? *opt.every : std::max<long long>(1, std::llround(1.0 / (30.0 * dt)));
     record_frame(0);
   }
+  RunOutputs outputs(opt.analysis);  // --log, --vtk (analysis_cli.cpp)
+  outputs.start(world, stepper, dt);
   for (long long s = 0; s < steps; ++s) {
     if (stepper.step(world) != StepStatus::kOk) {
       const Index bad = stepper.diverged_object();
@@ -307,9 +316,11 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
                              "stiffness, masses and sizes for extreme values, give a smaller --dt, or use "
                              "--integrator implicit.\n", stepper.last_time_step());
       }
+      outputs.finish(world, stepper);  // the log's last row shows the state before the blow-up
       return 1;
     }
     if (recorder && (s + 1) % every == 0) record_frame(s + 1);
+    outputs.after_step(world, stepper);
     if ((s & 255) == 0) {
       // On a terminal a line redrawn twice a second; otherwise (a log, a pipe)
       // a line after 1 s and then every kProgressLineSeconds.
@@ -351,6 +362,8 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
                 static_cast<unsigned long long>(c.unconverged));
   }
   if (c.flowed) say("plastic flow: %llu connection updates\n", static_cast<unsigned long long>(c.flowed));
+  outputs.finish(world, stepper);
+  outputs.print_summary(stdout);
   if (recorder) {
     recorder->finish();
     say("frames: %lld written to %s (every %lld steps, %s)\n", recorder->frames(),
@@ -474,11 +487,14 @@ int run_cli(int argc, char** argv) {
   pairs_cmd->add_flag("--list", pairs.list, "Print every pair 'i j' (0-based, i < j), sorted");
 
   add_mesh_options(*run_cmd, run.mesh);  // mesh_cli.cpp
+  add_analysis_options(*run_cmd, run.analysis);  // analysis_cli.cpp
   std::string top_file;  // `sculpt FILE`: a scene or mesh file for the window (mesh_cli.cpp)
   app.add_option("file", top_file, "Scene (TOML) or mesh file (.obj, .stl, ...) to open; the default scene when omitted")
       ->transform(ExistingDataFile());
 
   BenchCommand bench(app);  // `sculpt bench`: the paper's timing experiment (bench.cpp)
+  PlotCommand plot(app);    // `sculpt plot LOG`: a run log drawn with gnuplot (analysis_cli.cpp)
+  ExportLammpsCommand export_lammps(app);  // `sculpt export-lammps SOURCE DIR` (analysis_cli.cpp)
 
   // Sessions (session_cli.cpp): bare `sculpt` opens the window on the
   // default scene; `run` takes --script/--record/--window/--ratio/--headless.
@@ -497,6 +513,8 @@ int run_cli(int argc, char** argv) {
     if (*pairs_cmd) return command_pairs(pairs);
     if (*render_cmd) return command_render(render);
     if (bench.selected()) return bench.run();
+    if (plot.selected()) return plot.run();
+    if (export_lammps.selected()) return export_lammps.run();
     if (!*run_cmd) {
       std::vector<Surface> top_surfaces;
       std::string top_name;

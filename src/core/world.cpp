@@ -290,7 +290,7 @@ Vec3 total_momentum(const World& world) {
   return m;
 }
 
-Index count_components(const World& world) {
+Index label_components(const World& world, std::vector<std::int32_t>& label) {
   const ObjectStore& obj = world.objects;
   const ConnectionStore& con = world.connections;
   std::vector<Index> parent(obj.size());
@@ -305,11 +305,20 @@ Index count_components(const World& world) {
     const Index ri = find(i), rj = find(j);
     if (ri != rj) parent[std::max(ri, rj)] = std::min(ri, rj);
   }
+  // A root is its piece's smallest object, so it is labelled before the rest.
+  label.assign(obj.size(), -1);
   Index roots = 0;
   for (Index i = 0; i < obj.size(); ++i) {
-    if (!obj.fixed[i] && find(i) == i) ++roots;
+    if (obj.fixed[i]) continue;
+    const Index r = find(i);
+    label[i] = r == i ? static_cast<std::int32_t>(roots++) : label[r];
   }
   return roots;
+}
+
+Index count_components(const World& world) {
+  std::vector<std::int32_t> label;
+  return label_components(world, label);
 }
 
 // FNV-1a over the raw bytes (hash.h): the hash changes with any bit of any value.

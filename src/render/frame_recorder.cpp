@@ -36,44 +36,12 @@ int width_after_directory(const FrameRecorderOptions& options) {
 }  // namespace
 
 FrameRecorder::FrameRecorder(const FrameRecorderOptions& options)
-    : m_options(options),
-      m_renderer(width_after_directory(options), options.height) {
-  m_writer = std::thread([this] { writer_loop(); });
-}
-
-FrameRecorder::~FrameRecorder() {
-  {
-    std::unique_lock<std::mutex> lock(m_mutex);
-    m_stop = true;
-  }
-  m_cv.notify_all();
-  if (m_writer.joinable()) m_writer.join();
-}
+    : m_options(options), m_renderer(width_after_directory(options), options.height) {}
 
 std::string FrameRecorder::frame_path(long long n) const {
   char name[32];
   std::snprintf(name, sizeof name, "frame_%06lld.png", n);
   return (std::filesystem::path(m_options.directory) / name).string();
-}
-
-void FrameRecorder::writer_loop() {
-  std::unique_lock<std::mutex> lock(m_mutex);
-  for (;;) {
-    m_cv.wait(lock, [this] { return m_has_pending || m_stop; });
-    if (!m_has_pending) return;
-    const std::string path = m_pending_path;
-    lock.unlock();
-    std::string error;
-    try {
-      write_png(path, m_pending, m_options.compression);
-    } catch (const std::exception& e) {
-      error = e.what();
-    }
-    lock.lock();
-    if (!error.empty() && m_error.empty()) m_error = error;
-    m_has_pending = false;
-    m_cv.notify_all();
-  }
 }
 
 void FrameRecorder::record(const World& world, OverlayInfo info) {
@@ -84,21 +52,14 @@ void FrameRecorder::record(const World& world, OverlayInfo info) {
     m_camera = fit_camera(m_scene.bounds, static_cast<double>(m_options.width) / m_options.height);
   }
   const Image& image = m_renderer.render(m_scene, m_camera);
-  std::unique_lock<std::mutex> lock(m_mutex);
-  m_cv.wait(lock, [this] { return !m_has_pending; });
-  if (!m_error.empty()) throw InputError(m_error);
+  if (const std::string error = m_writer.wait(); !error.empty()) throw IoError(error);
   m_pending = image;  // copy: the renderer's buffer is reused by the next frame
-  m_pending_path = frame_path(m_frames);
-  m_has_pending = true;
-  ++m_frames;
-  lock.unlock();
-  m_cv.notify_all();
+  const std::string path = frame_path(m_frames++);
+  m_writer.post([this, path] { write_png(path, m_pending, m_options.compression); });
 }
 
 void FrameRecorder::finish() {
-  std::unique_lock<std::mutex> lock(m_mutex);
-  m_cv.wait(lock, [this] { return !m_has_pending; });
-  if (!m_error.empty()) throw InputError(m_error);
+  if (const std::string error = m_writer.wait(); !error.empty()) throw IoError(error);
 }
 
 }  // namespace sculpt

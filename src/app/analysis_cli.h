@@ -1,0 +1,96 @@
+// The analysis side of the command line (docs/analysis.md): the run log and
+// the ParaView series that `run` writes as it goes (--log, --vtk), `sculpt
+// plot` of a run log, and `sculpt export-lammps`. Kept apart from cli.cpp so
+// that `run` and sessions gain them with a few lines each.
+#pragma once
+
+#include <sculpt/run_log.h>
+#include <sculpt/vtk_series.h>
+#include <sculpt/stepper.h>
+#include <sculpt/world.h>
+
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace CLI {
+class App;
+}
+
+namespace sculpt {
+
+/// What `run` writes while it steps.
+struct AnalysisCliOptions {
+  std::string log;                   ///< --log FILE: the run log (CSV); "" none
+  std::optional<long long> log_every;  ///< --log-every N steps (default kDefaultLogEvery)
+  std::string vtk;                   ///< --vtk DIR: the ParaView series; "" none
+  std::optional<long long> vtk_every;  ///< --vtk-every N steps (default: about 30 frames a simulated second)
+};
+
+/// Steps between run log rows when --log-every is not given.
+inline constexpr long long kDefaultLogEvery = 100;
+
+/// Adds --log, --log-every, --vtk and --vtk-every to `run`.
+void add_analysis_options(CLI::App& run, AnalysisCliOptions& options);
+/// True when the options ask for any output during the run.
+bool analysis_requested(const AnalysisCliOptions& options);
+
+/// The outputs of one run: a row / frame at the start, every N steps and at the end.
+class RunOutputs {
+ public:
+  /// Opens what the options ask for; throws InputError naming a file that cannot be written.
+  explicit RunOutputs(const AnalysisCliOptions& options);
+  ~RunOutputs();
+  /// Writes the first row / frame, of the world before its first step;
+  /// `time_step` (s) sets the default VTK frame interval.
+  void start(const World& world, const Stepper& stepper, double time_step);
+  /// After each step: writes what is due at world.step_count.
+  void after_step(const World& world, const Stepper& stepper);
+  /// Writes the last row / frame (unless this step has one) and closes the files.
+  void finish(const World& world, const Stepper& stepper);
+  /// Prints one line per output (what was written where) to `out`.
+  void print_summary(std::FILE* out) const;
+
+ private:
+  std::unique_ptr<RunLog> m_log;
+  std::unique_ptr<VtkSeries> m_vtk;
+  std::optional<long long> m_vtk_every_option;
+  long long m_vtk_every = 1;
+};
+
+/// The `plot` subcommand: draws a run log to PNG with gnuplot.
+class PlotCommand {
+ public:
+  /// Adds `plot` and its options to `app`.
+  explicit PlotCommand(CLI::App& app);
+  /// True when the parsed command line chose `plot`.
+  bool selected() const;
+  /// Runs it; returns the exit status (0; 1 for a bad log or a failed gnuplot).
+  int run();
+
+ private:
+  CLI::App* m_command = nullptr;
+  std::string m_log;
+  std::string m_out;
+};
+
+/// The `export-lammps` subcommand: a scene or state as a LAMMPS data file and deck.
+class ExportLammpsCommand {
+ public:
+  /// Adds `export-lammps` and its options to `app`.
+  explicit ExportLammpsCommand(CLI::App& app);
+  /// True when the parsed command line chose `export-lammps`.
+  bool selected() const;
+  /// Runs it; returns the exit status. Throws InputError for a bad source or directory.
+  int run();
+
+ private:
+  CLI::App* m_command = nullptr;
+  std::string m_source;
+  std::string m_directory;
+  double m_duration = 0.0;
+  long long m_dump_every = 0;
+};
+
+}  // namespace sculpt
