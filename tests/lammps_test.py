@@ -24,6 +24,7 @@ import sys
 BAR = """
 # An elastic cantilever: 17 x 5 x 5 objects at 1 cm, its -x end layer fixed.
 [world]
+integrator = "symplectic"
 dt = 4e-5
 gravity = [0.0, 0.0, -9.81]
 duration = 1.0
@@ -48,6 +49,7 @@ fixed_faces = ["-x"]
 BRITTLE = """
 # A brittle bar clamped at one end under ten times gravity: it breaks.
 [world]
+integrator = "symplectic"
 dt = 4e-5
 gravity = [0.0, 0.0, -98.1]
 

@@ -21,6 +21,7 @@ constexpr double kMass = 0.01, kStiffness = 100.0, kRest = 0.01, kStretch = 0.00
 
 const char* kOscillatorScene = R"(
 [world]
+integrator = "symplectic"
 dt = 1e-5
 gravity = [0.0, 0.0, 0.0]
 
@@ -134,6 +135,7 @@ void test_oscillator_energies() {
 void test_fracture_logged() {
   write_file("pull_apart.toml", R"(
 [world]
+integrator = "symplectic"
 dt = 1e-4
 [[material]]
 name = "weak"

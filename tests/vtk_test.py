@@ -23,6 +23,7 @@ import xml.etree.ElementTree as ET
 
 SCENE = """
 [world]
+integrator = "symplectic"
 dt = 1e-4
 gravity = [0.0, 0.0, -9.81]
 

@@ -7,6 +7,7 @@
 
 #include <sculpt/lammps_export.h>
 #include <sculpt/errors.h>
+#include <sculpt/output_file.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -79,8 +80,7 @@ namespace {
 // The gnuplot script of a run log: four panels over simulated time.
 void write_plot_script(const std::string& script, const std::string& log, const std::string& png_name,
                        std::size_t rows) {
-  std::ofstream f(script);
-  if (!f) throw IoError("cannot write the gnuplot script '" + script + "'");
+  std::ostringstream f;
   const std::string data = std::filesystem::absolute(log).string();
   std::string quoted = "\"";
   for (char ch : data) quoted += ch == '"' || ch == '\\' ? std::string("\\") + ch : std::string(1, ch);
@@ -116,6 +116,7 @@ void write_plot_script(const std::string& script, const std::string& log, const 
     << "     data using \"time_s\":\"step_ms\" with " << style << " lw 2 title \"whole step\"\n"
     << "unset multiplot\n";
   if (!f) throw IoError("cannot write the gnuplot script '" + script + "'");
+  write_output_file(script, f.str(), "gnuplot script");
 }
 
 }  // namespace

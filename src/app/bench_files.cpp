@@ -3,6 +3,7 @@
 #include "bench.h"
 
 #include <sculpt/names.h>
+#include <sculpt/output_file.h>
 
 #include <algorithm>
 #include <cmath>
@@ -25,21 +26,15 @@ const char* variant_title(VicinityMethod m) {
   return "?";
 }
 
-void open_or_throw(std::ofstream& f, const std::string& path) {
-  f.open(path);
-  if (!f) throw std::runtime_error("cannot write " + path);
-}
-
-void close_or_throw(std::ofstream& f, const std::string& path) {
-  f.close();
-  if (!f) throw std::runtime_error("error while writing " + path);
+// The files are composed in memory, then written through the one output path.
+void write_or_throw(const std::ostringstream& f, const std::string& path) {
+  write_output_file(path, f.str(), "benchmark file");
 }
 
 }  // namespace
 
 void write_bench_csv(const BenchReport& report, const std::string& path) {
-  std::ofstream f;
-  open_or_throw(f, path);
+  std::ostringstream f;
   f << "variant,aggregates,objects,connections,steps,repeats,threads,dt_s,median_s,median_err_s,mean_s,stderr_s,"
        "min_s,max_s,growth,growth_err,growth_mean,growth_mean_err,sim_real_ratio,updates_per_s,vicinity_s,forces_s,"
        "integrate_s,created,broken,final_connections\n";
@@ -59,12 +54,11 @@ void write_bench_csv(const BenchReport& report, const std::string& path) {
       << num(p.update_rate) << ',' << num(p.vicinity) << ',' << num(p.forces) << ',' << num(p.integrate) << ','
       << p.created << ',' << p.broken << ',' << p.final_connections << '\n';
   }
-  close_or_throw(f, path);
+  write_or_throw(f, path);
 }
 
 void write_timings_csv(const BenchReport& report, const std::string& path) {
-  std::ofstream f;
-  open_or_throw(f, path);
+  std::ostringstream f;
   f << "variant,aggregates,objects,timing,seconds\n";
   char buf[32];
   for (const BenchPoint& p : report.points) {
@@ -74,7 +68,7 @@ void write_timings_csv(const BenchReport& report, const std::string& path) {
         << buf << '\n';
     }
   }
-  close_or_throw(f, path);
+  write_or_throw(f, path);
 }
 
 void write_figure_script(const BenchReport& report, const std::string& path, const std::string& png_name) {
@@ -90,8 +84,7 @@ void write_figure_script(const BenchReport& report, const std::string& path, con
   }
   if (report.points.empty()) xmin = ymin = 1.0, xmax = ymax = 2.0;
 
-  std::ofstream f;
-  open_or_throw(f, path);
+  std::ostringstream f;
   char buf[512];
   f << "# The paper's Figure 6, from `sculpt bench` (this file was written by the run; to redraw,\n"
        "# run `gnuplot " << std::filesystem::path(path).filename().string() << "` in its folder).\n"
@@ -166,7 +159,7 @@ void write_figure_script(const BenchReport& report, const std::string& path, con
   std::string tics = "set xtics (";
   for (std::size_t i = 0; i < ticks.size(); ++i) tics += (i ? ", " : "") + std::to_string(ticks[i]);
   f << buf << tics << ") rotate by -35 offset -1,0\nset mxtics default\n" << plot_line() << "unset multiplot\n";
-  close_or_throw(f, path);
+  write_or_throw(f, path);
 }
 
 }  // namespace sculpt

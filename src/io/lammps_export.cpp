@@ -8,6 +8,7 @@
 #include <sculpt/lammps_export.h>
 
 #include <sculpt/errors.h>
+#include <sculpt/output_file.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -45,26 +46,6 @@ struct BondType {
   double rest, stiffness, tolerance;
 };
 
-class File {
- public:
-  explicit File(const std::string& path) : m_path(path), m_f(std::fopen(path.c_str(), "w")) {
-    if (!m_f) throw IoError("cannot write '" + path + "': " + std::strerror(errno));
-  }
-  ~File() {
-    if (m_f) std::fclose(m_f);
-  }
-  std::FILE* get() const { return m_f; }
-  void close() {
-    const bool bad = std::ferror(m_f) != 0;
-    const int closed = std::fclose(m_f);
-    m_f = nullptr;
-    if (bad || closed != 0) throw IoError("cannot write '" + m_path + "': " + std::strerror(errno));
-  }
-
- private:
-  std::string m_path;
-  std::FILE* m_f;
-};
 
 }  // namespace
 
@@ -187,6 +168,19 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
   if (world.settings.integrator == Integrator::kForwardEuler) {
     out.warnings.push_back("forward Euler: the scene's integrator; LAMMPS integrates with velocity Verlet");
   }
+  if (world.settings.integrator == Integrator::kImplicitEuler) {
+    out.warnings.push_back("the implicit step: LAMMPS integrates explicitly (velocity Verlet), so the deck uses the "
+                           "explicit stable step, and the numerical damping of the implicit step is absent");
+  }
+  if (world.settings.floor.enabled) {
+    out.warnings.push_back("the floor: not written (a LAMMPS wall/gran fix would stand for it)");
+  }
+  bool plastic = false;
+  for (const Material& m : world.materials) plastic = plastic || (m.flow_rate > 0.0 && std::isfinite(m.yield_strain));
+  if (plastic) {
+    out.warnings.push_back("plastic flow: LAMMPS's bonds keep their rest lengths, so the material springs back "
+                           "where sculpt's clay keeps its shape");
+  }
 
   // --- the data file ---------------------------------------------------------
   Vec3 lo = o.position[0], hi = o.position[0];
@@ -197,33 +191,32 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
     max_radius = std::max(max_radius, o.radius[i]);
   }
   {
-    File f(out.data_path);
-    std::FILE* d = f.get();
-    std::fprintf(d, "LAMMPS data file written by sculpt export-lammps from %s (t = %.17g s, step %llu)\n\n",
+    OutputFile f(out.data_path, "LAMMPS data file");
+    f.print( "LAMMPS data file written by sculpt export-lammps from %s (t = %.17g s, step %llu)\n\n",
                  options.source.c_str(), world.time, static_cast<unsigned long long>(world.step_count));
-    std::fprintf(d, "%u atoms\n%d atom types\n%u bonds\n%d bond types\n\n", n, out.atom_types, c.size(),
+    f.print( "%u atoms\n%d atom types\n%u bonds\n%d bond types\n\n", n, out.atom_types, c.size(),
                  std::max(1, out.bond_types));
     const double margin = 2.0 * max_radius + 1e-6;
     for (int a = 0; a < 3; ++a) {
-      std::fprintf(d, "%.17g %.17g %clo %chi\n", lo[a] - margin, hi[a] + margin, "xyz"[a], "xyz"[a]);
+      f.print( "%.17g %.17g %clo %chi\n", lo[a] - margin, hi[a] + margin, "xyz"[a], "xyz"[a]);
     }
     // hybrid sphere bond: id type x y z diameter density molecule
-    std::fprintf(d, "\nAtoms # hybrid\n\n");
+    f.print( "\nAtoms # hybrid\n\n");
     for (Index i = 0; i < n; ++i) {
       const double diameter = 2.0 * o.radius[i];
       const double density = o.mass[i] / (kPi / 6.0 * diameter * diameter * diameter);
-      std::fprintf(d, "%u %d %.17g %.17g %.17g %.17g %.17g %d\n", i + 1, atom_type[i], o.position[i].x(),
+      f.print( "%u %d %.17g %.17g %.17g %.17g %.17g %d\n", i + 1, atom_type[i], o.position[i].x(),
                    o.position[i].y(), o.position[i].z(), diameter, density, piece[i] + 1);
     }
-    std::fprintf(d, "\nVelocities\n\n");
+    f.print( "\nVelocities\n\n");
     for (Index i = 0; i < n; ++i) {
-      std::fprintf(d, "%u %.17g %.17g %.17g 0 0 0\n", i + 1, o.velocity[i].x(), o.velocity[i].y(), o.velocity[i].z());
+      f.print( "%u %.17g %.17g %.17g 0 0 0\n", i + 1, o.velocity[i].x(), o.velocity[i].y(), o.velocity[i].z());
     }
     if (c.size() > 0) {
-      std::fprintf(d, "\nBonds\n\n");
-      for (Index k = 0; k < c.size(); ++k) std::fprintf(d, "%u %d %u %u\n", k + 1, bond_type[k], c.a[k] + 1, c.b[k] + 1);
+      f.print( "\nBonds\n\n");
+      for (Index k = 0; k < c.size(); ++k) f.print( "%u %d %u %u\n", k + 1, bond_type[k], c.a[k] + 1, c.b[k] + 1);
     }
-    f.close();
+    f.commit();
   }
 
   // --- the input deck --------------------------------------------------------
@@ -233,9 +226,8 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
     longest = std::max(longest, breaks ? b.rest + b.tolerance / b.stiffness : 1.5 * b.rest);
   }
   const double skin = 0.35 * max_radius;
-  File f(out.input_path);
-  std::FILE* d = f.get();
-  std::fprintf(d,
+  OutputFile f(out.input_path, "LAMMPS input deck");
+  f.print(
                "# LAMMPS input deck written by sculpt export-lammps from %s (docs/analysis.md).\n"
                "# %u objects in %d pieces, %u connections; for the LAMMPS release of 29 Sep 2021 and later.\n"
                "#   cd DIR && lmp -in in.sculpt [-var steps N] [-var dt S] [-var dump_every N]\n"
@@ -244,10 +236,10 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
                "# (the same at the end) and bonds.sculpt (the bonds left at the end: batom1 batom2 btype).\n",
                options.source.c_str(), n, out.molecules, c.size());
   if (!out.warnings.empty()) {
-    std::fprintf(d, "# Left out of sculpt's model for this scene:\n");
-    for (const std::string& w : out.warnings) std::fprintf(d, "#   - %s\n", w.c_str());
+    f.print( "# Left out of sculpt's model for this scene:\n");
+    for (const std::string& w : out.warnings) f.print( "#   - %s\n", w.c_str());
   }
-  std::fprintf(d,
+  f.print(
                "variable dir index .\n"
                "variable steps index %lld\n"
                "variable dt index %.17g\n"
@@ -262,14 +254,14 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
                "read_data ${dir}/data.sculpt\n",
                out.steps, out.time_step, dump_every, longest + skin);
   // Bonds: K = k / 2 (LAMMPS's harmonic energy has no 1/2).
-  std::fprintf(d, "bond_style harmonic\n");
-  if (bond_types.empty()) std::fprintf(d, "bond_coeff 1 0 0\n");
+  f.print( "bond_style harmonic\n");
+  if (bond_types.empty()) f.print( "bond_coeff 1 0 0\n");
   for (std::size_t t = 0; t < bond_types.size(); ++t) {
-    std::fprintf(d, "bond_coeff %zu %.17g %.17g\n", t + 1, 0.5 * bond_types[t].stiffness, bond_types[t].rest);
+    f.print( "bond_coeff %zu %.17g %.17g\n", t + 1, 0.5 * bond_types[t].stiffness, bond_types[t].rest);
   }
   // Contacts: Hooke's law with sculpt's combined stiffness, damping along the
   // normal in N s/m (damping velocity) and Coulomb friction.
-  std::fprintf(d, "pair_style granular\n");
+  f.print( "pair_style granular\n");
   for (std::size_t a = 0; a < types.size(); ++a) {
     for (std::size_t b = a; b < types.size(); ++b) {
       const TypeInfo& A = types[a];
@@ -277,17 +269,17 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
       const double k = A.stiffness + B.stiffness > 0.0 ? 2.0 * A.stiffness * B.stiffness / (A.stiffness + B.stiffness) : 0.0;
       const double eta = A.damping + B.damping > 0.0 ? 2.0 * A.damping * B.damping / (A.damping + B.damping) : 0.0;
       const double mu = std::sqrt(A.friction * B.friction);
-      std::fprintf(d, "pair_coeff %zu %zu hooke %.17g %.17g tangential linear_nohistory 1.0 %.17g damping velocity\n",
+      f.print( "pair_coeff %zu %zu hooke %.17g %.17g tangential linear_nohistory 1.0 %.17g damping velocity\n",
                    a + 1, b + 1, k, eta, mu);
     }
   }
-  std::fprintf(d, "neighbor %.9g bin\nneigh_modify delay 0 every 1 check yes exclude molecule/intra all", skin);
+  f.print( "neighbor %.9g bin\nneigh_modify delay 0 every 1 check yes exclude molecule/intra all", skin);
   for (std::size_t a = 0; a < types.size(); ++a) {
     for (std::size_t b = a; b < types.size(); ++b) {
-      if (types[a].fixed && types[b].fixed) std::fprintf(d, " exclude type %zu %zu", a + 1, b + 1);
+      if (types[a].fixed && types[b].fixed) f.print( " exclude type %zu %zu", a + 1, b + 1);
     }
   }
-  std::fprintf(d, "\n");
+  f.print( "\n");
   std::string free_types, fixed_types;
   for (std::size_t t = 0; t < types.size(); ++t) {
     std::string& list = types[t].fixed ? fixed_types : free_types;
@@ -295,33 +287,33 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
     list += std::to_string(t + 1);
   }
   // Fixed objects feel no force and move with their velocity (0 unless moved by hand), as in sculpt.
-  std::fprintf(d, "group mobile %s%s\n", free_types.empty() ? "empty" : "type", free_types.c_str());
-  std::fprintf(d, "group held %s%s\n", fixed_types.empty() ? "empty" : "type", fixed_types.c_str());
-  std::fprintf(d, "fix integ mobile nve/sphere\nfix kinematic held nve/noforce\n");
+  f.print( "group mobile %s%s\n", free_types.empty() ? "empty" : "type", free_types.c_str());
+  f.print( "group held %s%s\n", fixed_types.empty() ? "empty" : "type", fixed_types.c_str());
+  f.print( "fix integ mobile nve/sphere\nfix kinematic held nve/noforce\n");
   double max_drag = 0.0;
   for (const TypeInfo& t : types) {
     if (!t.fixed) max_drag = std::max(max_drag, t.drag);
   }
   if (max_drag > 0.0) {
-    std::fprintf(d, "fix drag mobile viscous %.17g", max_drag);
+    f.print( "fix drag mobile viscous %.17g", max_drag);
     for (std::size_t t = 0; t < types.size(); ++t) {
-      if (!types[t].fixed && types[t].drag != max_drag) std::fprintf(d, " scale %zu %.17g", t + 1, types[t].drag / max_drag);
+      if (!types[t].fixed && types[t].drag != max_drag) f.print( " scale %zu %.17g", t + 1, types[t].drag / max_drag);
     }
-    std::fprintf(d, "\n");
+    f.print( "\n");
   }
   const Vec3 g = world.settings.gravity;
   if (g.norm() > 0.0) {
-    std::fprintf(d, "fix gravity mobile gravity %.17g vector %.17g %.17g %.17g\n", g.norm(), g.x() / g.norm(),
+    f.print( "fix gravity mobile gravity %.17g vector %.17g %.17g %.17g\n", g.norm(), g.x() / g.norm(),
                  g.y() / g.norm(), g.z() / g.norm());
   }
   // Breaking: r > r0 + t / k is sculpt's tension k (L - l) > t.
   for (std::size_t t = 0; t < bond_types.size(); ++t) {
     const BondType& b = bond_types[t];
     if (std::isfinite(b.tolerance) && b.stiffness > 0.0) {
-      std::fprintf(d, "fix break%zu all bond/break 1 %zu %.17g\n", t + 1, t + 1, b.rest + b.tolerance / b.stiffness);
+      f.print( "fix break%zu all bond/break 1 %zu %.17g\n", t + 1, t + 1, b.rest + b.tolerance / b.stiffness);
     }
   }
-  std::fprintf(d,
+  f.print(
                "timestep ${dt}\n"
                "compute bonds all property/local batom1 batom2 btype\n"
                "thermo_style custom step time atoms bonds ke pe\n"
@@ -333,7 +325,7 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
                "run ${steps}\n"
                "write_dump all custom ${dir}/final.sculpt id mol type x y z vx vy vz modify sort id format float %%.17g\n",
                std::max<long long>(1, out.steps / 20));
-  f.close();
+  f.commit();
   return out;
 }
 

@@ -6,6 +6,9 @@
 
 #include <sculpt/run_fields.h>
 #include <sculpt/errors.h>
+#include <sculpt/output_file.h>
+
+#include "text_file.h"
 
 #include <cerrno>
 #include <cmath>
@@ -17,7 +20,7 @@ namespace sculpt {
 
 RunLog::RunLog(const std::string& path, long long every) : m_path(path), m_every(every < 1 ? 1 : every) {
   m_file = std::fopen(path.c_str(), "w");
-  if (!m_file) throw IoError("cannot write the run log '" + path + "': " + std::strerror(errno));
+  if (!m_file) throw IoError("cannot write the run log '" + path + "': " + write_failure_reason(errno));
   std::fprintf(m_file, "%s\n", kRunLogHeader);
   std::fflush(m_file);
 }
@@ -60,7 +63,7 @@ void RunLog::record(const World& world, const Stepper& stepper) {
                r.kinetic, r.elastic, r.connections, r.created, r.broken, r.components, r.largest_strain,
                r.vicinity_ms, r.forces_ms, r.integrate_ms, r.step_ms);
   if (std::fflush(m_file) != 0 || std::ferror(m_file)) {
-    throw IoError("cannot write the run log '" + m_path + "': " + std::strerror(errno));
+    throw IoError("cannot write the run log '" + m_path + "': " + write_failure_reason(errno));
   }
   ++m_rows;
   m_last_step = world.step_count;
@@ -71,12 +74,11 @@ void RunLog::finish(const World& world, const Stepper& stepper) {
   if (m_last_step != world.step_count) record(world, stepper);
   const int closed = std::fclose(m_file);
   m_file = nullptr;
-  if (closed != 0) throw IoError("cannot write the run log '" + m_path + "': " + std::strerror(errno));
+  if (closed != 0) throw IoError("cannot write the run log '" + m_path + "': " + write_failure_reason(errno));
 }
 
 std::vector<RunLogRow> read_run_log(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw IoError("cannot open the run log '" + path + "': " + std::strerror(errno));
+  std::istringstream in(read_text_file(path, "run log"));
   std::string line;
   if (!std::getline(in, line) || line != kRunLogHeader) {
     throw InputError(path + ":1: not a sculpt run log (expected the header \"" + std::string(kRunLogHeader) +

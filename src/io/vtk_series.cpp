@@ -4,6 +4,7 @@
 
 #include <sculpt/run_fields.h>
 #include <sculpt/errors.h>
+#include <sculpt/output_file.h>
 
 #include <bit>
 #include <cerrno>
@@ -89,22 +90,6 @@ void make_directory(const std::string& dir) {
   }
 }
 
-// Writes `text` to `path` through a temporary file renamed into place.
-void write_whole_file(const std::string& path, const std::string& text) {
-  const std::string temporary = path + ".part";
-  std::FILE* f = std::fopen(temporary.c_str(), "wb");
-  if (!f) throw IoError("cannot write '" + path + "': " + std::strerror(errno));
-  const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-  const int err = errno;
-  if (std::fclose(f) != 0 || !written) {
-    std::remove(temporary.c_str());
-    throw IoError("cannot write '" + path + "': " + std::strerror(written ? errno : err));
-  }
-  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
-    throw IoError("cannot write '" + path + "': " + std::strerror(errno));
-  }
-}
-
 }  // namespace
 
 void capture_vtk_snapshot(const World& world, VtkSnapshot& out) {
@@ -176,7 +161,7 @@ void write_vtu(const std::string& path, const VtkSnapshot& snapshot, std::string
   b.array("offsets", offsets.data(), m);
   b.array("types", types.data(), m);
   b.text("      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
-  write_whole_file(path, out);
+  write_output_file(path, out, "VTK file");
 }
 
 VtkSeries::VtkSeries(const std::string& directory) : m_directory(directory) { make_directory(directory); }
@@ -200,7 +185,7 @@ void VtkSeries::write_collection() {
     text += line;
   }
   text += "  </Collection>\n</VTKFile>\n";
-  write_whole_file(collection_path(), text);
+  write_output_file(collection_path(), text, "VTK file");
 }
 
 void VtkSeries::write(const World& world) {
