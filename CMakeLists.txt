@@ -4,11 +4,11 @@ project(sculpt VERSION 0.1.0 LANGUAGES CXX)
 # One static library per module, linked in the direction the dependency
 # arrows of docs/architecture.md point, so the linker (not a convention)
 # keeps the layering: a module can only call what it links, and only io
-# links toml++ and assimp, only png links libpng, only render links OSMesa,
+# links toml++ and assimp, only skin links OpenVDB, only png links libpng, only render links OSMesa,
 # only the session library links SDL2, only app links CLI11.
 #
 #   sculpt::parallel <- sculpt::vicinity <- sculpt::core <- sculpt::io <- sculpt::png (its output files)
-#   sculpt::png <- sculpt::render;  io, png, render <- sculpt::session <- sculpt::app <- sculpt
+#   sculpt::core <- sculpt::skin;  sculpt::png, sculpt::skin <- sculpt::render;  io, png, render <- sculpt::session <- sculpt::app <- sculpt
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -119,6 +119,18 @@ file(RELATIVE_PATH SCULPT_BIN_TO_DATA ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTA
 set_source_files_properties(src/io/data_path.cpp PROPERTIES
   COMPILE_DEFINITIONS SCULPT_BIN_TO_DATA="${SCULPT_BIN_TO_DATA}")
 
+# skin: the material's smooth surface (src/skin/skin.cpp, the only code that
+# sees OpenVDB). Debian's libopenvdb-dev ships FindOpenVDB.cmake (no
+# OpenVDBConfig.cmake) in lib/<arch>/cmake/OpenVDB; it needs Boost.Iostreams
+# (libboost-iostreams-dev) and TBB.
+find_path(SCULPT_OPENVDB_MODULE_DIR FindOpenVDB.cmake
+          PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB /usr/local/lib/cmake/OpenVDB /usr/lib/cmake/OpenVDB
+          REQUIRED)
+list(APPEND CMAKE_MODULE_PATH ${SCULPT_OPENVDB_MODULE_DIR})
+find_package(OpenVDB REQUIRED)
+sculpt_module(skin src/skin/skin.cpp)
+target_link_libraries(sculpt_skin PUBLIC sculpt::core PRIVATE OpenVDB::openvdb)
+
 # png: PNG images (libpng); used by the renderer's frames and by sessions.
 sculpt_module(png src/io/png_file.cpp)
 target_link_libraries(sculpt_png PUBLIC sculpt::core PRIVATE sculpt::io PNG::PNG)  # io: output_file
@@ -134,7 +146,7 @@ sculpt_module(render
   src/render/draw_surface.cpp
 )
 target_include_directories(sculpt_render SYSTEM PRIVATE ${STB_INCLUDE_DIR})
-target_link_libraries(sculpt_render PUBLIC sculpt::core sculpt::png PRIVATE PkgConfig::OSMESA)
+target_link_libraries(sculpt_render PUBLIC sculpt::core sculpt::skin sculpt::png PRIVATE PkgConfig::OSMESA)
 
 # session: the keyboard, the pacing, the simulation thread and the SDL
 # window (window.cpp is the only file that sees SDL).

@@ -97,3 +97,6 @@ if(SCULPT_PYTHON3)
   set_tests_properties(vtk_test PROPERTIES LABELS cli TIMEOUT 300)
   set_tests_properties(lammps_test PROPERTIES LABELS cli TIMEOUT 600 SKIP_RETURN_CODE 77)
 endif()
+
+# The skin (OpenVDB): closed, near the spheres, split by the cut demo (played as a script), read back.
+sculpt_add_test(skin_test LABEL session LIBS sculpt::skin sculpt::session sculpt::io)

@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iterator>
 #include <string>
@@ -64,6 +65,41 @@ void mesh_runs_and_exports() {
   CHECK(message_has_all(l.out, {"saved state at t =", "surface written to cli_bar_again.obj"}));
 }
 
+void every_scene_exports_its_skin() {
+  // The default scene has no imported mesh: --export writes the skin, which
+  // reads back with the counts printed.
+  const Result r = run("run --steps 10 --threads 1 --export cli_skin.obj");
+  CHECK(r.status == 0);
+  const std::size_t at = r.out.find("skin written to cli_skin.obj (");
+  CHECK(at != std::string::npos);
+  unsigned long vertices = 0, triangles = 0;
+  if (at != std::string::npos) {
+    std::sscanf(r.out.c_str() + at, "skin written to cli_skin.obj (%lu vertices, %lu triangles", &vertices, &triangles);
+  }
+  const TriangleMesh back = import_mesh("cli_skin.obj");
+  CHECK(vertices > 1000 && back.positions.size() == vertices);
+  CHECK(back.triangles.size() == triangles);
+  // An imported mesh exports its own surface, or the skin when asked.
+  test_meshes::write_obj(test_meshes::box(Vec3(0, 0, 0), Vec3(0.1, 0.03, 0.03), 3), "cli_skin_bar.obj");
+  const Result s = run("run cli_skin_bar.obj --spacing 0.01 --steps 2 --threads 1 --surface skin --export cli_skin_bar.stl");
+  CHECK(s.status == 0);
+  CHECK(message_has_all(s.out, {"skin written to cli_skin_bar.stl", "1 pieces"}));
+}
+
+void render_takes_meshes_and_states() {
+  test_meshes::write_obj(test_meshes::box(Vec3(0, 0, 0), Vec3(0.1, 0.03, 0.03), 3), "cli_render_bar.obj");
+  Result r = run("render cli_render_bar.obj --spacing 0.01 --out cli_render_bar.png --size 160x90");
+  CHECK(r.status == 0);
+  CHECK(message_has_all(r.out, {"mesh: cli_render_bar.obj", "bound surface", "image: cli_render_bar.png"}));
+  r = run("run --steps 5 --threads 1 --save cli_render.state");
+  CHECK(r.status == 0);
+  r = run("render --load cli_render.state --out cli_render_state.png --size 160x90 --draw both");
+  CHECK(r.status == 0);
+  CHECK(message_has_all(r.out, {"saved state", "skin", "image: cli_render_state.png"}));
+  r = run("render --load cli_render.state --out x.png --export y.obj");  // render writes no export
+  CHECK(r.status == 2);
+}
+
 void save_load_continue_matches() {
   const Result full = run("run --steps 400 --threads 1 --state-out cli_full.csv");
   const Result first = run("run --steps 200 --threads 1 --save cli_half.state");
@@ -92,9 +128,22 @@ void bad_input_is_refused() {
   r = run("run --mesh cli_flat.obj --steps 1");
   CHECK(r.status == 1);
   CHECK(message_has_all(r.out, {"cli_flat.obj", "no volume"}));
-  r = run("run --steps 1 --export nothing.obj");
+  // Export problems are found before the run starts: no steps are taken.
+  r = run("run --steps 100000 --export out.fbx");
   CHECK(r.status == 1);
-  CHECK(message_has_all(r.out, {"no mesh surface"}));
+  CHECK(message_has_all(r.out, {"out.fbx", "unknown extension"}));
+  CHECK(r.out.find("steps:") == std::string::npos);
+  r = run("run --steps 100000 --export /proc/no/such/dir/out.obj");
+  CHECK(r.status == 1);
+  CHECK(message_has_all(r.out, {"/proc/no/such/dir/out.obj", "no directory"}));
+  CHECK(r.out.find("steps:") == std::string::npos);
+  r = run("run --steps 100000 --save /proc/no/such/dir/x.state");
+  CHECK(r.status == 1);
+  CHECK(r.out.find("steps:") == std::string::npos);
+  // --draw without anything drawn is refused.
+  r = run("run --steps 1 --draw spheres");
+  CHECK(r.status == 2);
+  CHECK(message_has_all(r.out, {"--draw"}));
   // A truncated save.
   const std::string good = read_all("cli_half.state");
   std::ofstream("cli_truncated.state", std::ios::binary).write(good.data(), static_cast<std::streamsize>(good.size() / 3));
@@ -148,7 +197,12 @@ void bare_sculpt_opens_a_mesh() {
   test_meshes::write_text("bare_keys.txt", "");
   const Result r = run("bare_bar.obj --headless --script bare_keys.txt");
   CHECK(r.status == 0);
-  CHECK(message_has_all(r.out, {"mesh: bare_bar.obj", "-> 4235 objects", "session: headless", "4235 objects"}));
+  // The default fill asks for 4000 objects and gets them within 3%.
+  const std::size_t at = r.out.find("-> ");
+  const long objects = at == std::string::npos ? 0 : std::atol(r.out.c_str() + at + 3);
+  CHECK(objects >= 3880 && objects <= 4120);
+  const std::string counted = std::to_string(objects) + " objects";
+  CHECK(message_has_all(r.out, {"mesh: bare_bar.obj", "session: headless", counted.c_str()}));
   const Result missing = run("no_such_file.stl --headless");
   CHECK(missing.status == 2);
   CHECK(message_has_all(missing.out, {"no_such_file.stl"}));
@@ -158,6 +212,8 @@ void bare_sculpt_opens_a_mesh() {
 
 int main() {
   RUN_TEST(mesh_runs_and_exports);
+  RUN_TEST(every_scene_exports_its_skin);
+  RUN_TEST(render_takes_meshes_and_states);
   RUN_TEST(save_load_continue_matches);
   RUN_TEST(bad_input_is_refused);
   RUN_TEST(scene_imports);

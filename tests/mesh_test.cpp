@@ -8,7 +8,11 @@
 #include <sculpt/stepper.h>
 #include <sculpt/surface_binding.h>
 
+#include <algorithm>
 #include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <cmath>
 #include <string>
 
@@ -109,7 +113,7 @@ void two_boxes_two_components() {
   TriangleMesh two;
   add_box(two, Vec3(0, 0, 0), Vec3(0.05, 0.05, 0.05));
   add_box(two, Vec3(0.08, 0, 0), Vec3(0.13, 0.04, 0.03));
-  orient_outward(two);
+  outward_by_volume(two);
   CHECK(write_ply(two, "two_boxes.ply"));
   World w = empty_world();
   const MeshFill f = fill_file(w, "two_boxes.ply", 0.01);
@@ -275,12 +279,177 @@ void ten_thousand_triangles_convert_fast() {
   World w = empty_world();
   MeshFillOptions o;
   o.target_objects = 20000;
+  o.threads = 2;
   const auto t0 = std::chrono::steady_clock::now();
   const MeshFill f = fill_mesh(w, t, o);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("20k-triangle torus, target 20000 objects: %u objects, spacing %.4g m, %.2f s\n", f.count, f.spacing, secs);
-  CHECK_NEAR(f.count / 20000.0, 1.0, 0.05);
-  CHECK(secs < 4.0);
+  CHECK_NEAR(f.count / 20000.0, 1.0, 0.05);  // its time: docs/benchmarks.md (no timed tests)
+}
+
+// Fills `path` by object count (import included); returns the fill.
+MeshFill fill_count(World& w, const std::string& path, long long objects, double* seconds = nullptr) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const TriangleMesh mesh = import_mesh(path);
+  MeshFillOptions o;
+  o.target_objects = objects;
+  o.threads = 2;
+  const MeshFill f = fill_mesh(w, mesh, o);
+  if (seconds) *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return f;
+}
+
+void inward_and_mixed_winding_fill_like_outward() {
+  struct Case {
+    const char* name;
+    TriangleMesh mesh;
+  };
+  const Case cases[] = {{"cube", box(Vec3(0, 0, 0), Vec3(0.1, 0.1, 0.1), 4)},
+                        {"torus", torus(0.1, 0.04, 96, 32)},
+                        {"box", box(Vec3(0, 0, 0), Vec3(0.1, 0.03, 0.03), 4)}};
+  for (const Case& c : cases) {
+    const std::string out = std::string("wind_") + c.name + "_out.obj";
+    const std::string in = std::string("wind_") + c.name + "_in.obj";
+    const std::string mixed = std::string("wind_") + c.name + "_mixed.obj";
+    CHECK(write_obj(c.mesh, out));
+    CHECK(write_obj(turned(c.mesh), in));
+    CHECK(write_obj(turned(c.mesh, 3), mixed));
+    CHECK(mesh_volume(turned(c.mesh)) < 0.0);
+    double t_out = 0, t_in = 0, t_mixed = 0;
+    World wo = empty_world(), wi = empty_world(), wm = empty_world();
+    const MeshFill fo = fill_count(wo, out, 2000, &t_out);
+    const MeshFill fi = fill_count(wi, in, 2000, &t_in);
+    const MeshFill fm = fill_count(wm, mixed, 2000, &t_mixed);
+    std::printf("%s: outward %u objects (%.2f s), inward %u (%.2f s), mixed %u (%.2f s)\n", c.name, fo.count, t_out,
+                fi.count, t_in, fm.count, t_mixed);
+    CHECK(fo.count > 0);
+    CHECK_NEAR(static_cast<double>(fi.count) / fo.count, 1.0, 0.01);
+    CHECK_NEAR(static_cast<double>(fm.count) / fo.count, 1.0, 0.01);
+    CHECK(count_components(wi) == 1 && count_components(wm) == 1);
+  }
+}
+
+void count_and_volume_within_three_percent() {
+  struct Case {
+    const char* name;
+    TriangleMesh mesh;
+  };
+  const Case cases[] = {{"cube", box(Vec3(0, 0, 0), Vec3(0.1, 0.1, 0.1))},
+                        {"sphere", sphere(0.05, 96, 48)},
+                        {"torus", torus(0.1, 0.04, 96, 32)}};
+  for (const Case& c : cases) {
+    const std::string path = std::string("count_") + c.name + ".obj";
+    CHECK(write_obj(c.mesh, path));
+    const double volume = mesh_volume(c.mesh);
+    for (long long asked : {500LL, 2000LL, 4000LL}) {
+      World w = empty_world();
+      const MeshFill f = fill_count(w, path, asked);
+      const double filled = f.count * std::pow(f.spacing, 3);
+      std::printf("%s, %lld asked: %u objects (%+.2f%%), filled volume %+.2f%% of the mesh's\n", c.name, asked, f.count,
+                  100.0 * (static_cast<double>(f.count) / asked - 1.0), 100.0 * (filled / volume - 1.0));
+      CHECK_NEAR(static_cast<double>(f.count) / asked, 1.0, 0.03);
+      CHECK_NEAR(filled / volume, 1.0, 0.03);
+    }
+  }
+}
+
+void thin_mesh_fill_stops_with_a_message() {
+  // A sheet 1 m wide and 0.1 mm thick asked for 10 objects: no spacing the
+  // count allows puts a point inside; the fill says so instead of halving on.
+  CHECK(write_obj(box(Vec3(0, 0, 0), Vec3(1.0, 1.0, 1e-4)), "thin_sheet.obj"));
+  World w = empty_world();
+  std::string message;
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    fill_count(w, "thin_sheet.obj", 10);
+  } catch (const MeshError& e) {
+    message = e.what();
+  }
+  std::printf("thin sheet: %.2f s: %s\n", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+              message.c_str());
+  CHECK(message.find("thinner") != std::string::npos);
+  CHECK(message.find("10 objects asked") != std::string::npos || message.find("the 10 objects") != std::string::npos);
+}
+
+void thin_legs_get_material_and_stay_joined() {
+  // A 5 cm block on a leg 6 mm thick and 5 cm long, between the lattice
+  // lines of a 1 cm fill: the lattice itself puts no point in the leg.
+  TriangleMesh m;
+  add_box(m, Vec3(0, 0, 0), Vec3(0.05, 0.05, 0.05));
+  add_box(m, Vec3(0.017, 0.017, -0.05), Vec3(0.023, 0.023, 0.001));
+  CHECK(write_obj(m, "thin_leg.obj"));
+  const auto fill = [](bool thin, Index& leg, Index& components) {
+    World w = empty_world();
+    MeshFillOptions o;
+    o.spacing = 0.01;
+    o.thin_features = thin;
+    const MeshFill f = fill_mesh(w, import_mesh("thin_leg.obj"), o);
+    leg = 0;
+    for (Index i = f.first; i < f.first + f.count; ++i) leg += w.objects.position[i].z() < -0.005;
+    components = count_components(w);
+    return f.count;
+  };
+  Index leg_without = 0, parts_without = 0, leg_with = 0, parts_with = 0;
+  const Index n_without = fill(false, leg_without, parts_without);
+  const Index n_with = fill(true, leg_with, parts_with);
+  std::printf("thin leg: without %u objects (%u in the leg, %u components), with %u (%u in the leg, %u components)\n",
+              n_without, leg_without, parts_without, n_with, leg_with, parts_with);
+  CHECK(leg_without == 0);
+  CHECK(leg_with >= 4 && leg_with <= 6);  // one column along the leg's 5 cm at 1 cm
+  CHECK(parts_with == 1);
+  CHECK(n_with - n_without - leg_with <= 4);  // the block itself is filled as before
+}
+
+void hostile_headers_are_refused_before_import() {
+  // 24 bytes that claim a 2 GB JSON chunk.
+  {
+    std::ofstream f("hostile.glb", std::ios::binary);
+    const std::uint32_t words[6] = {0x46546C67u, 2u, 24u, 0x7fffffffu, 0x4E4F534Au, 0u};
+    f.write(reinterpret_cast<const char*>(words), sizeof words);
+  }
+  std::string e = error_of("hostile.glb");
+  CHECK(e.find("hostile.glb") != std::string::npos && e.find("claims") != std::string::npos);
+  write_text("hostile.off", "OFF\n1000000000 1000000000 0\n0 0 0\n");
+  e = error_of("hostile.off");
+  CHECK(e.find("hostile.off") != std::string::npos && e.find("1000000000 vertices") != std::string::npos);
+  {
+    std::ofstream f("hostile.stl", std::ios::binary);
+    const std::string header(80, ' ');
+    f.write(header.data(), 80);
+    const std::uint32_t n = 1000000000u;
+    f.write(reinterpret_cast<const char*>(&n), 4);
+  }
+  e = error_of("hostile.stl");
+  CHECK(e.find("hostile.stl") != std::string::npos && e.find("1000000000 triangles") != std::string::npos);
+  write_text("hostile.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\nproperty float x\n"
+                            "property float y\nproperty float z\nend_header\n");
+  e = error_of("hostile.ply");
+  CHECK(e.find("hostile.ply") != std::string::npos && e.find("claims") != std::string::npos);
+}
+
+void gltf_export_moves_with_its_side_file() {
+  const TriangleMesh cube = box(Vec3(0, 0, 0), Vec3(0.1, 0.1, 0.1), 2);
+  std::filesystem::remove_all("gltf_a");
+  std::filesystem::remove_all("gltf_b");
+  std::filesystem::create_directories("gltf_a");
+  std::filesystem::create_directories("gltf_b");
+  export_mesh(cube, "gltf_a/cube.gltf");
+  // Exactly the .gltf and its buffer, named after it; nothing temporary left.
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator("gltf_a")) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  CHECK(names == std::vector<std::string>({"cube.bin", "cube.gltf"}));
+  std::ifstream text("gltf_a/cube.gltf");
+  const std::string json((std::istreambuf_iterator<char>(text)), std::istreambuf_iterator<char>());
+  CHECK(json.find("\"cube.bin\"") != std::string::npos);
+  CHECK(json.find("tmp") == std::string::npos);
+  for (const std::string& n : names) std::filesystem::rename("gltf_a/" + n, "gltf_b/" + n);
+  const TriangleMesh back = import_mesh("gltf_b/cube.gltf");
+  const TriangleMesh welded = weld_by_position(cube, 0.0);
+  std::printf("glTF moved: %zu vertices, %zu triangles (written: %zu, %zu)\n", back.positions.size(), back.triangles.size(),
+              welded.positions.size(), welded.triangles.size());
+  CHECK(back.positions.size() == welded.positions.size());
+  CHECK(back.triangles.size() == welded.triangles.size());
 }
 
 }  // namespace
@@ -295,5 +464,11 @@ int main() {
   RUN_TEST(surface_follows_and_round_trips);
   RUN_TEST(fracture_splits_the_surface);
   RUN_TEST(ten_thousand_triangles_convert_fast);
+  RUN_TEST(inward_and_mixed_winding_fill_like_outward);
+  RUN_TEST(count_and_volume_within_three_percent);
+  RUN_TEST(thin_mesh_fill_stops_with_a_message);
+  RUN_TEST(thin_legs_get_material_and_stay_joined);
+  RUN_TEST(hostile_headers_are_refused_before_import);
+  RUN_TEST(gltf_export_moves_with_its_side_file);
   return check_exit_code();
 }

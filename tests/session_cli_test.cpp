@@ -71,24 +71,26 @@ void test_script_record_replay() {
 }
 
 void test_export_and_save_keys() {
-  // E writes the objects as a point cloud (no mesh in the default scene), K
+  // E writes the skin (a smooth closed surface of the default bar) as OBJ, K
   // the whole state, which a later run continues.
-  std::remove("sculpt-export-000.ply");
+  std::remove("sculpt-export-000.obj");
   std::remove("sculpt-session-000.state");
   std::ofstream("cli_io.keys") << "0.01 e down\n0.01 e up\n0.02 k down\n0.02 k up\n0.03 end\n";
   Result r = run("run --script cli_io.keys --threads 1");
   CHECK(r.status == 0);
-  CHECK(has(r, "objects written: sculpt-export-000.ply"));
+  CHECK(has(r, "skin written: sculpt-export-000.obj"));
   CHECK(has(r, "state saved: sculpt-session-000.state"));
-  std::ifstream ply("sculpt-export-000.ply");
-  std::string header, magic;
-  std::getline(ply, magic);
-  CHECK(magic == "ply");
-  bool counted = false;
-  while (std::getline(ply, header) && header != "end_header") {
-    counted = counted || header == "element vertex 587";
+  {
+    std::ifstream obj("sculpt-export-000.obj");
+    int vertices = 0, faces = 0;
+    std::string line;
+    while (std::getline(obj, line)) {
+      vertices += line.rfind("v ", 0) == 0;
+      faces += line.rfind("f ", 0) == 0;
+    }
+    CHECK(vertices > 1000);
+    CHECK(faces > 2 * vertices - 100 && faces < 2 * vertices + 100);  // closed, genus 0: F = 2V - 4
   }
-  CHECK(counted);
   r = run("run --load sculpt-session-000.state --steps 20 --threads 1");
   CHECK(r.status == 0);
   CHECK(has(r, "objects: 587"));
@@ -188,10 +190,10 @@ void test_outputs_of_a_scripted_session() {
   const Result shots = run("run --steps 5 --shots x");
   CHECK(shots.status == 2);
   CHECK(has(shots, "--shots applies to a session"));
-  // --export with no mesh: refused before the session starts.
-  const Result ex = run("run --script cli_o2.keys --export out.obj");
-  CHECK(ex.status == 2);
-  CHECK(has(ex, "no mesh surface"));
+  // --export with no mesh: the session writes the skin at its end.
+  const Result ex = run("run --script cli_o2.keys --threads 1 --export cli_session_skin.obj");
+  CHECK(ex.status == 0);
+  CHECK(has(ex, "skin written to cli_session_skin.obj"));
 }
 
 }  // namespace

@@ -18,7 +18,7 @@ using sculpt::TriangleMesh;
 using sculpt::Vec3;
 
 /// Flips every triangle when the mesh's signed volume is negative.
-inline void orient_outward(TriangleMesh& m) {
+inline void outward_by_volume(TriangleMesh& m) {
   if (sculpt::mesh_volume(m) < 0.0) {
     for (auto& t : m.triangles) std::swap(t[1], t[2]);
   }
@@ -56,7 +56,7 @@ inline void add_box(TriangleMesh& m, const Vec3& lo, const Vec3& hi, int n = 1, 
 inline TriangleMesh box(const Vec3& lo, const Vec3& hi, int n = 1) {
   TriangleMesh m;
   add_box(m, lo, hi, n);
-  orient_outward(m);
+  outward_by_volume(m);
   return m;
 }
 
@@ -77,7 +77,41 @@ inline TriangleMesh torus(double R, double r, int nu = 64, int nv = 24) {
       m.triangles.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
     }
   }
-  orient_outward(m);
+  outward_by_volume(m);
+  return m;
+}
+
+/// A UV sphere of radius r about the origin: nu segments around z, nv from pole to pole.
+inline TriangleMesh sphere(double r, int nu = 64, int nv = 32) {
+  TriangleMesh m;
+  const double pi = 3.14159265358979323846;
+  m.positions.emplace_back(0.0, 0.0, r);
+  for (int j = 1; j < nv; ++j) {
+    for (int i = 0; i < nu; ++i) {
+      const double u = 2.0 * pi * i / nu, v = pi * j / nv;
+      m.positions.emplace_back(r * std::sin(v) * std::cos(u), r * std::sin(v) * std::sin(u), r * std::cos(v));
+    }
+  }
+  m.positions.emplace_back(0.0, 0.0, -r);
+  const Index south = static_cast<Index>(m.positions.size() - 1);
+  const auto id = [&](int i, int j) { return static_cast<Index>(1 + (j - 1) * nu + (i + nu) % nu); };
+  for (int i = 0; i < nu; ++i) {
+    m.triangles.push_back({0, id(i, 1), id(i + 1, 1)});
+    for (int j = 1; j + 1 < nv; ++j) {
+      m.triangles.push_back({id(i, j), id(i, j + 1), id(i + 1, j + 1)});
+      m.triangles.push_back({id(i, j), id(i + 1, j + 1), id(i + 1, j)});
+    }
+    m.triangles.push_back({id(i, nv - 1), south, id(i + 1, nv - 1)});
+  }
+  outward_by_volume(m);
+  return m;
+}
+
+/// The mesh with every triangle turned (inward-wound), or every third (mixed).
+inline TriangleMesh turned(TriangleMesh m, int every = 1) {
+  for (std::size_t t = 0; t < m.triangles.size(); t += static_cast<std::size_t>(every)) {
+    std::swap(m.triangles[t][1], m.triangles[t][2]);
+  }
   return m;
 }
 

@@ -103,6 +103,7 @@ struct SceneOptions {
   float ball_scale = 0.35f;     ///< sphere radius factor while connections are drawn
   bool cull_hidden = true;      ///< skip objects walled in on every side by their neighbours
   bool rigid_boxes = true;      ///< rigid groups as solid boxes, not as their spheres
+  bool material_spheres = true; ///< objects outside rigid groups as spheres (off: a surface mesh stands for them)
   bool overlay = true;          ///< the text overlay
   bool ground = true;           ///< the ground grid
   bool shadows = true;          ///< blob shadows on the ground

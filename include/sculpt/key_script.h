@@ -37,6 +37,7 @@ enum class Key : std::uint8_t {
   kE,                               ///< export the deformed surface (or the objects as points)
   kK,                               ///< save the whole state (continue later with --load)
   kM,                               ///< cycle the colouring: material, strain, load (view)
+  kV,                               ///< view: the material as skin, spheres or both, in turn
   // Commands: no down/up; some carry numbers (KeyEvent::values).
   kUndo,                            ///< back to the state before the last action (Ctrl+Z)
   kRedo,                            ///< forward again (Ctrl+Y, Ctrl+Shift+Z)

@@ -22,6 +22,13 @@ struct TriangleMesh {
 /// triangles that become degenerate (two equal corners); keeps the order of first use.
 TriangleMesh weld_by_position(const TriangleMesh& mesh, double tolerance);
 
+/// Winds every triangle of each edge-connected part of `mesh` like its
+/// neighbours (across edges shared by exactly two triangles), then turns each
+/// part whose signed volume is negative inside out, so inward-wound and
+/// mixed-winding meshes become counter-clockwise seen from outside. Returns
+/// the number of triangles turned.
+std::size_t orient_outward(TriangleMesh& mesh);
+
 /// Axis-aligned bounds of the mesh's vertices (a zero box when it has none).
 Box mesh_bounds(const TriangleMesh& mesh);
 
@@ -31,6 +38,11 @@ double mesh_volume(const TriangleMesh& mesh);
 
 /// Total area of the triangles, m^2.
 double mesh_area(const TriangleMesh& mesh);
+
+/// Unit vertex normals of `positions` and `triangles`: the area-weighted sum
+/// of the triangles' normals at each vertex (+z for a vertex no triangle uses).
+void vertex_normals(const std::vector<Vec3>& positions, const std::vector<std::array<Index, 3>>& triangles,
+                    std::vector<Vec3>& normals);
 
 /// How to scale and place a mesh before it is filled.
 struct MeshPlacement {

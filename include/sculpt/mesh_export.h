@@ -18,6 +18,15 @@ std::string export_format_for(const std::string& path);
 /// with per-vertex normals. Throws InputError naming the file and the reason.
 void export_mesh(const TriangleMesh& mesh, const std::string& path);
 
+/// Throws InputError (naming the file) unless `path` can be exported to: a
+/// known extension (export_format_for) in an existing, writable folder.
+/// Called before a run starts, so a bad --export is not found after it.
+void check_export_target(const std::string& path);
+
+/// Throws InputError (naming the file) unless a file can be written at `path`:
+/// its folder exists and takes new files, and it is not a folder itself.
+void check_writable(const std::string& path);
+
 /// Writes the deformed surface of `surface` bound to `world`.
 void export_surface(const World& world, const Surface& surface, const std::string& path);
 

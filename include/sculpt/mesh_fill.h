@@ -58,6 +58,8 @@ struct MeshFillOptions {
   std::vector<Box> fixed_boxes;  ///< world-space boxes: objects inside are fixed
   Index group = kNoGroup;        ///< rigid group of every object
   long long max_objects = 5'000'000;  ///< refuse fills larger than this (MeshError)
+  int threads = 1;               ///< threads that evaluate the winding number, >= 1
+  bool thin_features = true;     ///< parts thinner than the spacing (down to half of it) get material too
   ProgressFn progress;           ///< may be empty
 };
 

@@ -110,26 +110,32 @@ struct RenderCommandOptions {
   double azimuth = kDefaultAzimuth * 180.0 / std::numbers::pi;
   double elevation = kDefaultElevation * 180.0 / std::numbers::pi;
   double zoom = 1.0;
+  MeshCliOptions mesh;  // the file to draw: scene, mesh or --load state; --draw, --surface (mesh_cli.cpp)
 };
 
 int command_render(const RenderCommandOptions& opt) {
-  World world = opt.scene.empty() ? load_default_scene() : load_scene_file(opt.scene);
-  check_world_values(world, opt.scene.empty() ? "<default scene>" : opt.scene);
+  std::vector<Surface> surfaces;  // of imported meshes (mesh_cli.cpp)
+  std::string scene_name;
+  World world = load_run_world(opt.scene, opt.mesh, surfaces, scene_name);
   int width = 0, height = 0;
   parse_image_size(opt.size, width, height);
   SceneOptions scene_options;
   scene_options.color_mode = kColorModeNames.at(opt.color_by);
   scene_options.connections = opt.connections;
+  scene_options.material_spheres = draws_material_spheres(material_draw_options(opt.mesh)) || opt.connections;
   Renderer renderer(width, height);
   SceneBuilder builder;
   DrawScene scene;
   Camera camera;
-  std::vector<double> build_ms, draw_ms, total_ms;
+  std::vector<double> build_ms, skin_ms, draw_ms, total_ms;
   const Image* image = nullptr;
   for (int r = 0; r < opt.repeat; ++r) {
     const Clock::time_point t0 = Clock::now();
     builder.build(world, scene_options, nullptr, scene);
+    const Clock::time_point ts = Clock::now();
+    scene.meshes = surface_meshes(world, surfaces, opt.mesh);  // the skin or the imported surfaces
     const Clock::time_point t1 = Clock::now();
+    skin_ms.push_back(1e3 * std::chrono::duration<double>(t1 - ts).count());
     if (r == 0) {
       const double deg = std::numbers::pi / 180.0;
       camera = fit_camera(scene.bounds, static_cast<double>(width) / height, opt.azimuth * deg,
@@ -138,21 +144,25 @@ int command_render(const RenderCommandOptions& opt) {
     }
     image = &renderer.render(scene, camera);
     const Clock::time_point t2 = Clock::now();
-    build_ms.push_back(1e3 * std::chrono::duration<double>(t1 - t0).count());
+    build_ms.push_back(1e3 * std::chrono::duration<double>(ts - t0).count());
     draw_ms.push_back(1e3 * std::chrono::duration<double>(t2 - t1).count());
     total_ms.push_back(1e3 * std::chrono::duration<double>(t2 - t0).count());
   }
   const Clock::time_point w0 = Clock::now();
   write_png(opt.out, *image, 6);
   const double png_ms = 1e3 * std::chrono::duration<double>(Clock::now() - w0).count();
-  std::printf("scene: %s\n", opt.scene.empty() ? "<default scene>" : opt.scene.c_str());
+  std::printf("scene: %s\n", scene_name.c_str());
   std::printf("renderer: %s\n", renderer.description().c_str());
   std::printf("objects: %u  connections: %u\n", world.objects.size(), world.connections.size());
-  std::printf("drawn: %zu spheres (%u hidden objects skipped), %zu boxes, %zu lines\n",
-              scene.spheres.size(), scene.culled, scene.boxes.size(), scene.lines.size() / 2);
+  std::size_t triangles = 0;
+  for (const DrawMesh& m : scene.meshes) triangles += m.indices.size() / 3;
+  std::printf("drawn: %zu spheres (%u hidden objects skipped), %zu boxes, %zu lines, %zu surface triangles (%s)\n",
+              scene.spheres.size(), scene.culled, scene.boxes.size(), scene.lines.size() / 2, triangles,
+              opt.mesh.draw == "spheres" ? "--draw spheres"
+              : uses_skin(material_draw_options(opt.mesh), surfaces) ? "skin" : "bound surface");
   std::printf("image: %s (%dx%d)\n", opt.out.c_str(), width, height);
-  std::printf("frame ms (median of %d): build %.2f  draw %.2f  total %.2f\n", opt.repeat,
-              median(build_ms), median(draw_ms), median(total_ms));
+  std::printf("frame ms (median of %d): build %.2f  surface %.2f  draw %.2f  total %.2f\n", opt.repeat,
+              median(build_ms), median(skin_ms), median(draw_ms), median(total_ms));
   std::printf("png write ms (level 6): %.1f\n", png_ms);
   return 0;
 }
@@ -286,13 +296,14 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
       info.steps_per_second = steps_done / info.real_time;
       info.frames_per_second = recorder->frames() / info.real_time;
     }
-    if (!surfaces.empty()) recorder->set_meshes(surface_meshes(world, surfaces));  // mesh_cli.cpp
+    recorder->set_meshes(surface_meshes(world, surfaces, opt.mesh));  // the skin or imported surfaces (mesh_cli.cpp)
     recorder->record(world, info);
   };
   if (!opt.frames.empty()) {
     FrameRecorderOptions fo;
     fo.directory = opt.frames;
     fo.scene.color_mode = kColorModeNames.at(opt.color_by);
+    fo.scene.material_spheres = draws_material_spheres(material_draw_options(opt.mesh));
     parse_image_size(opt.size, fo.width, fo.height);
     recorder = std::make_unique<FrameRecorder>(fo);
     every = opt.every ? *opt.every : std::max<long long>(1, std::llround(1.0 / (30.0 * dt)));
@@ -453,8 +464,9 @@ int run_cli(int argc, char** argv) {
   RenderCommandOptions render;
   CLI::App* render_cmd =
       app.add_subcommand("render", "Render one image of a scene's start (off-screen, OSMesa) to a PNG");
-  render_cmd->add_option("scene", render.scene, "Scene file (TOML); the embedded default scene when omitted")
+  render_cmd->add_option("scene", render.scene, "Scene file (TOML) or mesh file (.obj, .stl, ...); the embedded default scene when omitted")
       ->transform(ExistingDataFile());
+  add_mesh_options(*render_cmd, render.mesh, false);  // mesh fill options, --load STATE, --draw, --surface (mesh_cli.cpp)
   render_cmd->add_option("--out", render.out, "PNG file to write")->required();
   render_cmd->add_option("--size", render.size, "Image size in pixels (default 1280x720)")
       ->check(ImageSizeValidator());
@@ -491,6 +503,8 @@ int run_cli(int argc, char** argv) {
   std::string top_file;  // `sculpt FILE`: a scene or mesh file for the window (mesh_cli.cpp)
   app.add_option("file", top_file, "Scene (TOML) or mesh file (.obj, .stl, ...) to open; the default scene when omitted")
       ->transform(ExistingDataFile());
+  MeshCliOptions top_mesh;
+  add_draw_options(app, top_mesh);  // --draw, --surface for the window (mesh_cli.cpp)
 
   BenchCommand bench(app);  // `sculpt bench`: the paper's timing experiment (bench.cpp)
   PlotCommand plot(app);    // `sculpt plot LOG`: a run log drawn with gnuplot (analysis_cli.cpp)
@@ -509,6 +523,7 @@ int run_cli(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
 
+  run.mesh.threads = run.threads;  // the mesh fill uses the run's threads
   try {
     if (*pairs_cmd) return command_pairs(pairs);
     if (*render_cmd) return command_render(render);
@@ -523,7 +538,18 @@ int run_cli(int argc, char** argv) {
       SessionRun run;
       run.window_default = true;
       run.surfaces = std::move(top_surfaces);
+      run.outputs = top_mesh;  // --draw, --surface
       return command_session(std::move(top_world), top_session, std::move(run));
+    }
+    // --draw and --surface change what is drawn or exported: refused where nothing is.
+    const bool drawn = !run.frames.empty() || session_requested(run_session_cli);
+    if (run_cmd->count("--draw") && !drawn) {
+      std::fprintf(stderr, "error: --draw changes frames and sessions only; add --frames DIR or --window\n");
+      return 2;
+    }
+    if (run_cmd->count("--surface") && !drawn && run.mesh.export_surface.empty()) {
+      std::fprintf(stderr, "error: --surface changes frames, sessions and --export only\n");
+      return 2;
     }
     if (session_requested(run_session_cli)) {
       return command_run(run, &run_session_cli, run_cmd->count("--threads") > 0);

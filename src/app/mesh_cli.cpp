@@ -7,6 +7,7 @@
 #include <sculpt/mesh_export.h>
 #include <sculpt/mesh_import.h>
 #include <sculpt/scene_loader.h>
+#include <sculpt/skin.h>
 #include <sculpt/state_file.h>
 #include <sculpt/world_check.h>
 
@@ -16,7 +17,7 @@
 
 namespace sculpt {
 
-void add_mesh_options(CLI::App& run, MeshCliOptions& o) {
+void add_mesh_options(CLI::App& run, MeshCliOptions& o, bool outputs) {
   CLI::Option* mesh = run.add_option("--mesh", o.mesh, "Mesh file to fill with material (OBJ, STL, PLY, glTF, 3DS, FBX, OFF, ...)");
   CLI::Option* size = run.add_option("--mesh-size", o.mesh_size, "Scale the mesh so its largest extent is this, m")
                           ->check(finite_positive());
@@ -29,11 +30,31 @@ void add_mesh_options(CLI::App& run, MeshCliOptions& o) {
   spacing->excludes(objects);
   run.add_option("--mesh-fix", o.fix_side, "Fix the mesh's first lattice layer on this side: x-, x+, y-, y+, z-, z+")
       ->check(CLI::IsMember({"x-", "x+", "y-", "y+", "z-", "z+"}));
-  run.add_option("--export", o.export_surface, "Write the deformed mesh surface at the end: OUT.obj, .stl, .ply, .glb or .gltf");
-  run.add_option("--export-points", o.export_points, "Write the objects as a PLY point cloud (x y z radius) at the end");
-  run.add_option("--save", o.save, "Save the whole simulation state at the end (docs/state-format.md)");
-  CLI::Option* load = run.add_option("--load", o.load, "Continue from a saved state file")->check(CLI::ExistingFile);
+  if (outputs) {
+    run.add_option("--export", o.export_surface,
+                   "Write the material's surface at the end (the skin, or an imported mesh's surface): OUT.obj, .stl, .ply, .glb or .gltf");
+    run.add_option("--export-points", o.export_points, "Write the objects as a PLY point cloud (x y z radius) at the end");
+    run.add_option("--save", o.save, "Save the whole simulation state at the end (docs/state-format.md)");
+  }
+  CLI::Option* load = run.add_option("--load", o.load, outputs ? "Continue from a saved state file" : "Draw a saved state file")
+                          ->check(CLI::ExistingFile);
   load->excludes(mesh);
+  add_draw_options(run, o);
+}
+
+void add_draw_options(CLI::App& command, MeshCliOptions& o) {
+  command.add_option("--draw", o.draw, "How the material is drawn: skin (default; a smooth surface), spheres or both")
+      ->check(CLI::IsMember({"skin", "spheres", "both"}));
+  command.add_option("--surface", o.surface,
+                     "The surface of an imported mesh: bound (default; the mesh itself, deformed) or skin (built from the objects)")
+      ->check(CLI::IsMember({"bound", "skin"}));
+}
+
+MaterialDrawOptions material_draw_options(const MeshCliOptions& o) {
+  MaterialDrawOptions d;
+  material_look_from_name(o.draw, d.look);
+  d.bound_surface = o.surface != "skin";
+  return d;
 }
 
 namespace {
@@ -65,6 +86,10 @@ World load_unchecked(const std::string& scene, const MeshCliOptions& o, std::vec
 
 World load_run_world(const std::string& scene, const MeshCliOptions& o, std::vector<Surface>& surfaces,
                      std::string& name) {
+  // What the run will write is checked before it starts.
+  if (!o.export_surface.empty()) check_export_target(o.export_surface);
+  if (!o.export_points.empty()) check_writable(o.export_points);
+  if (!o.save.empty()) check_writable(o.save);
   World world = load_unchecked(scene, o, surfaces, name);
   // Values in range one by one can still overflow together (a spacing of
   // 1e308 m gives a mass of inf kg): the built world is checked as a whole.
@@ -106,6 +131,7 @@ World load_unchecked(const std::string& scene, const MeshCliOptions& o, std::vec
   if (o.spacing) mo.fill.spacing = *o.spacing;
   if (o.objects) mo.fill.target_objects = *o.objects;
   mo.fix_side = o.fix_side;
+  mo.fill.threads = o.threads;
   Progress progress;
   mo.fill.progress = [&progress](double f) { progress(f); };
   Surface surface;
@@ -126,12 +152,17 @@ World load_unchecked(const std::string& scene, const MeshCliOptions& o, std::vec
 void finish_run(const World& world, const MeshCliOptions& o, const std::vector<Surface>& surfaces, double time_step,
                 bool quiet) {
   if (!o.export_surface.empty()) {
-    if (surfaces.empty()) {
-      throw InputError("--export " + o.export_surface + ": this run has no mesh surface (run a mesh, or use --export-points)");
+    const MaterialDrawOptions d = material_draw_options(o);
+    if (uses_skin(d, surfaces)) {
+      const Skin skin = build_skin(world, d.skin);
+      export_mesh(skin.mesh, o.export_surface);
+      if (!quiet) std::printf("skin written to %s (%zu vertices, %zu triangles, %u pieces)\n", o.export_surface.c_str(),
+                              skin.mesh.positions.size(), skin.mesh.triangles.size(), skin.pieces());
+    } else {
+      export_surface(world, surfaces.front(), o.export_surface);
+      if (!quiet) std::printf("surface written to %s (%zu vertices, %zu triangles)\n", o.export_surface.c_str(),
+                              surfaces.front().rest.positions.size(), surfaces.front().rest.triangles.size());
     }
-    export_surface(world, surfaces.front(), o.export_surface);
-    if (!quiet) std::printf("surface written to %s (%zu vertices, %zu triangles)\n", o.export_surface.c_str(),
-                surfaces.front().rest.positions.size(), surfaces.front().rest.triangles.size());
   }
   if (!o.export_points.empty()) {
     export_point_cloud(world, o.export_points);
@@ -144,10 +175,10 @@ void finish_run(const World& world, const MeshCliOptions& o, const std::vector<S
   }
 }
 
-std::vector<DrawMesh> surface_meshes(const World& world, const std::vector<Surface>& surfaces) {
-  std::vector<DrawMesh> out(surfaces.size());
-  SurfaceDeformer deformer;
-  for (std::size_t i = 0; i < surfaces.size(); ++i) surface_draw_mesh(world, surfaces[i], deformer, out[i]);
+std::vector<DrawMesh> surface_meshes(const World& world, const std::vector<Surface>& surfaces,
+                                     const MeshCliOptions& options) {
+  std::vector<DrawMesh> out;
+  material_draw_meshes(world, surfaces, material_draw_options(options), out);
   return out;
 }
 

@@ -4,7 +4,9 @@
 #pragma once
 
 #include <sculpt/draw_scene.h>
+#include <sculpt/draw_surface.h>
 #include <sculpt/surface_binding.h>
+#include <sculpt/worker_pool.h>
 #include <sculpt/world.h>
 
 #include <CLI/CLI.hpp>
@@ -26,11 +28,21 @@ struct MeshCliOptions {
   std::string export_points;          ///< OUT.ply point cloud at the end of the run
   std::string save;                   ///< state file written at the end of the run
   std::string load;                   ///< state file to continue from
+  std::string draw = "skin";          ///< --draw: skin, spheres or both (frames, window, render)
+  std::string surface = "bound";      ///< --surface: an imported mesh's own bound surface, or the skin
+  int threads = WorkerPool::hardware_threads();  ///< threads of the mesh fill (run's --threads)
 };
 
 /// Adds --mesh, --mesh-size, --mesh-scale, --spacing, --objects, --mesh-fix,
-/// --export, --export-points, --save and --load to `run`.
-void add_mesh_options(CLI::App& run, MeshCliOptions& options);
+/// --load, --draw and --surface to `command`, and --export, --export-points
+/// and --save when `outputs` (run; render has no end of run to write at).
+void add_mesh_options(CLI::App& command, MeshCliOptions& options, bool outputs = true);
+
+/// Adds --draw and --surface to `command` (the bare `sculpt FILE` window).
+void add_draw_options(CLI::App& command, MeshCliOptions& options);
+
+/// What --draw and --surface ask for.
+MaterialDrawOptions material_draw_options(const MeshCliOptions& options);
 
 /// The world `sculpt run` starts from: a state file (--load), a mesh (--mesh
 /// or a positional mesh file), or the scene file (`scene`, empty: default
@@ -44,7 +56,10 @@ World load_run_world(const std::string& scene, const MeshCliOptions& options,
 void finish_run(const World& world, const MeshCliOptions& options, const std::vector<Surface>& surfaces,
                 double time_step, bool quiet = false);
 
-/// The deformed surfaces as meshes to draw (frames of `run --frames`).
-std::vector<DrawMesh> surface_meshes(const World& world, const std::vector<Surface>& surfaces);
+/// The material's surface as meshes to draw (frames of `run --frames`,
+/// `render`): the imported meshes' deformed surfaces or the skin, as --draw
+/// and --surface ask; none for --draw spheres.
+std::vector<DrawMesh> surface_meshes(const World& world, const std::vector<Surface>& surfaces,
+                                     const MeshCliOptions& options);
 
 }  // namespace sculpt

@@ -398,7 +398,8 @@ std::vector<std::string> View::key_map() {
       "M              colouring: material, strain, load",
       "Space          pause / resume",
       "P              save the frame as PNG",
-      "E              export the deformed surface (.obj; the objects as .ply)",
+      "E              export the surface (.obj: the skin, or the imported mesh's)",
+      "V              draw the material as skin, spheres or both, in turn",
       "K              save the whole state (.state; continue with --load)",
       "left drag      on material or a tool: pull it; elsewhere: orbit",
       "right drag     orbit the camera; wheel: zoom",
@@ -411,7 +412,7 @@ std::vector<std::string> View::key_map() {
 bool View::handle_key(Key key, bool down) {
   if (!down) return key == Key::kA || key == Key::kD || key == Key::kW || key == Key::kS ||
                     key == Key::kPlus || key == Key::kMinus || key == Key::kC || key == Key::kH ||
-                    key == Key::kM;
+                    key == Key::kM || key == Key::kV;
   constexpr double kStep = 0.1745329;  // 10 degrees
   switch (key) {
     case Key::kA: m_camera.orbit(-kStep, 0.0); return true;
@@ -427,8 +428,18 @@ bool View::handle_key(Key key, bool down) {
                      : m_color_mode == ColorMode::kStrain ? ColorMode::kLoad
                                                           : ColorMode::kMaterial;
       return true;
+    case Key::kV:
+      m_draw.look = m_draw.look == MaterialLook::kSkin      ? MaterialLook::kSpheres
+                    : m_draw.look == MaterialLook::kSpheres ? MaterialLook::kBoth
+                                                            : MaterialLook::kSkin;
+      return true;
     default: return false;
   }
+}
+
+void View::set_draw(const MaterialDrawOptions& draw, bool async) {
+  m_draw = draw;
+  m_async_skin = async;
 }
 
 void View::drag(double dx, double dy) { m_camera.orbit(-0.01 * dx, 0.01 * dy); }
@@ -606,18 +617,32 @@ const Image& View::render(const SessionFrame& f, double update_hz) {
   if (!m_renderer) m_renderer = std::make_unique<Renderer>(m_width, m_height);
   SceneOptions options;
   options.color_mode = m_color_mode;
+  options.material_spheres = draws_material_spheres(m_draw);
   OverlayInfo info;
   info.real_time = f.real_time;
   info.sim_real_ratio = f.ratio;
   info.steps_per_second = f.steps_per_second;
   info.frames_per_second = update_hz;
-  m_builder.build(f.world, options, &info, m_scene, m_fitted);
-  // Imported meshes' surfaces, deformed with the material.
-  const std::size_t surface_count = m_surfaces ? m_surfaces->size() : 0;
-  m_scene.meshes.resize(surface_count);
-  for (std::size_t i = 0; i < surface_count; ++i) {
-    surface_draw_mesh(f.world, (*m_surfaces)[i], m_deformer, m_scene.meshes[i]);
+  // The material's surface: imported meshes' own, deformed with it, or the skin.
+  const std::vector<Surface> none;
+  const std::vector<Surface>& surfaces = m_surfaces ? *m_surfaces : none;
+  if (m_draw.look == MaterialLook::kSpheres) {
+    m_scene.meshes.clear();
+  } else if (!uses_skin(m_draw, surfaces)) {
+    m_scene.meshes.resize(surfaces.size());
+    for (std::size_t i = 0; i < surfaces.size(); ++i) surface_draw_mesh(f.world, surfaces[i], m_deformer, m_scene.meshes[i]);
+  } else if (!m_async_skin) {
+    skin_draw_meshes(f.world, build_skin(f.world, m_draw.skin), m_scene.meshes);
+  } else {
+    // The skin's thread builds from the newest state while this frame shows
+    // the last one finished; until the first is, the spheres stand in.
+    if (!m_skin) m_skin = std::make_unique<SkinWorker>();
+    m_skin->take(m_skin_meshes);
+    m_skin->submit(f.world, m_draw.skin);
+    m_scene.meshes = m_skin_meshes;
+    if (m_skin_meshes.empty()) options.material_spheres = true;
   }
+  m_builder.build(f.world, options, &info, m_scene, m_fitted);
   if (!m_fitted) {
     m_camera = fit_camera(m_scene.bounds, static_cast<double>(m_width) / m_height);
     m_fitted = true;
@@ -824,6 +849,7 @@ void LiveSession::deliver(KeyEvent e) {
     m_headless_view = std::make_unique<View>(m_options.width, m_options.height);
     m_headless_view->set_surfaces(&m_options.surfaces);
     m_headless_view->set_color_mode(m_options.color_mode);
+    m_headless_view->set_draw(m_options.draw, false);
   }
   if (e.key == Key::kP && e.down) {
     SessionFrame f;
@@ -1025,17 +1051,16 @@ void LiveSession::save_shot(const Image& image) {
 
 void LiveSession::export_now(const World& world) {
   char path[1024];
-  const bool surface = !m_options.surfaces.empty();
-  std::snprintf(path, sizeof path, "%s-%03d.%s", m_options.export_prefix.c_str(), m_exports++,
-                surface ? "obj" : "ply");
+  const bool skin = uses_skin(m_options.draw, m_options.surfaces);
+  std::snprintf(path, sizeof path, "%s-%03d.obj", m_options.export_prefix.c_str(), m_exports++);
   try {
-    if (surface) {
-      export_surface(world, m_options.surfaces.front(), path);
+    if (skin) {
+      export_mesh(build_skin(world, m_options.draw.skin).mesh, path);
     } else {
-      export_point_cloud(world, path);
+      export_surface(world, m_options.surfaces.front(), path);
     }
     if (!m_options.quiet) {
-      std::printf("%s written: %s (t %.4f s)\n", surface ? "surface" : "objects", path, world.time);
+      std::printf("%s written: %s (t %.4f s)\n", skin ? "skin" : "surface", path, world.time);
     }
   } catch (const InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
@@ -1125,6 +1150,7 @@ void LiveSession::window_loop(Window& window) {
   View view(m_options.width, m_options.height);
   view.set_surfaces(&m_options.surfaces);
   view.set_color_mode(m_options.color_mode);
+  view.set_draw(m_options.draw, true);
   std::vector<WindowEvent> events;
   const auto send = [this](const KeyEvent& e) {
     std::lock_guard<std::mutex> lock(m_in_mutex);

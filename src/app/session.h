@@ -17,6 +17,7 @@
 
 #include <sculpt/camera.h>
 #include <sculpt/draw_scene.h>
+#include <sculpt/draw_surface.h>
 #include <sculpt/key_script.h>
 #include <sculpt/manipulator.h>
 #include <sculpt/renderer.h>
@@ -252,6 +253,10 @@ class View {
   void resize(int width, int height);
   /// Surfaces drawn deformed with every frame (null: none); must outlive the view.
   void set_surfaces(const std::vector<Surface>* surfaces) { m_surfaces = surfaces; }
+  /// How the material is drawn (V cycles the look); `async`: the skin is
+  /// rebuilt on a thread of its own and a frame shows the latest finished one
+  /// (the window), else each frame waits for its own (reproducible shots).
+  void set_draw(const MaterialDrawOptions& draw, bool async);
   /// The key map, one line a key (the H overlay and --help-keys).
   static std::vector<std::string> key_map();
   /// The camera in use.
@@ -271,6 +276,10 @@ class View {
   void draw_tools(const SessionFrame& frame);
   const std::vector<Surface>* m_surfaces = nullptr;
   SurfaceDeformer m_deformer;
+  MaterialDrawOptions m_draw;
+  bool m_async_skin = false;
+  std::unique_ptr<SkinWorker> m_skin;  // the skin's own thread (async)
+  std::vector<DrawMesh> m_skin_meshes; // the latest finished skin
   double m_frame_seconds = 0.0;
 };
 
@@ -291,6 +300,7 @@ struct SessionOptions {
   double max_frames_per_second = 30.0; ///< the window draws at most this often (the simulation thread hands over snapshots at twice this rate)
   double wall_limit = 0.0;             ///< > 0: a paced session ends after this many wall seconds (benchmarks)
   std::vector<Surface> surfaces;       ///< surfaces of imported meshes, drawn deformed, exported by E
+  MaterialDrawOptions draw;            ///< how the material is drawn and what E exports (skin or bound surface)
   std::string export_prefix = "sculpt-export";   ///< E writes PREFIX-NNN.obj (or .ply points)
   std::string save_prefix = "sculpt-session";    ///< K writes PREFIX-NNN.state
   std::string frames_dir;              ///< PNG frames DIR/frame_NNNNNN.png of the run ("" none)

@@ -53,14 +53,9 @@ std::string session_only_option_given(const CLI::App& cmd) {
 }
 
 int command_session(World world, const SessionCli& o, SessionRun run) {
-  if (!run.outputs.export_surface.empty() && run.surfaces.empty()) {
-    // Refused before the session, not after it: nothing of the session is lost.
-    std::fprintf(stderr, "error: --export %s: this run has no mesh surface (run a mesh, or use --export-points)\n",
-                 run.outputs.export_surface.c_str());
-    return 2;
-  }
   SessionOptions s;
   s.surfaces = std::move(run.surfaces);
+  s.draw = material_draw_options(run.outputs);  // --draw, --surface (mesh_cli.cpp)
   s.window = (run.window_default || o.window) && !o.headless;
   s.ratio = o.ratio ? *o.ratio : (s.window || run.window_default ? 1.0 : 0.0);
   s.threads = run.threads;

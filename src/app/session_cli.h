@@ -6,6 +6,7 @@
 
 #include <sculpt/draw_scene.h>
 #include <sculpt/pair_search.h>
+#include <sculpt/draw_surface.h>
 #include <sculpt/surface_binding.h>
 #include <sculpt/world.h>
 

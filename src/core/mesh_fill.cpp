@@ -12,6 +12,7 @@
 #include <string>
 #include <thread>
 #include <numbers>
+#include <tuple>
 
 namespace sculpt {
 namespace {
@@ -187,8 +188,10 @@ Grid make_grid(const Box& bounds, double spacing) {
 }
 
 // Winding number > 0.5 at each grid point, computed over z slices by a few threads.
-std::vector<std::uint8_t> inside_points(const WindingNumber& wn, const Grid& g, const ProgressFn& progress,
-                                        double progress_from, double progress_to) {
+// Only the points whose `only` flag is set are evaluated when `only` is not null.
+std::vector<std::uint8_t> inside_points(const WindingNumber& wn, const Grid& g, int thread_count,
+                                        const ProgressFn& progress, double progress_from, double progress_to,
+                                        const std::vector<std::uint8_t>* only = nullptr) {
   std::vector<std::uint8_t> inside(g.size(), 0);
   std::atomic<int> next_slice{0};
   std::atomic<int> slices_done{0};
@@ -196,8 +199,10 @@ std::vector<std::uint8_t> inside_points(const WindingNumber& wn, const Grid& g, 
   const auto fill_slice = [&](int z) {
     for (int y = 0; y < g.dims[1]; ++y) {
       for (int x = 0; x < g.dims[0]; ++x) {
+        const std::size_t i = (static_cast<std::size_t>(z) * g.dims[1] + y) * g.dims[0] + x;
+        if (only && !(*only)[i]) continue;
         const Vec3 p = g.origin + g.spacing * Vec3(x, y, z);
-        inside[(static_cast<std::size_t>(z) * g.dims[1] + y) * g.dims[0] + x] = wn.at(p) > 0.5;
+        inside[i] = std::fabs(wn.at(p)) > 0.5;
       }
     }
     slices_done.fetch_add(1);
@@ -205,9 +210,8 @@ std::vector<std::uint8_t> inside_points(const WindingNumber& wn, const Grid& g, 
   const auto work = [&]() {
     for (int z; (z = next_slice.fetch_add(1)) < g.dims[2];) fill_slice(z);
   };
-  const unsigned hw = std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
   std::vector<std::thread> threads;
-  for (unsigned t = 1; t < hw; ++t) threads.emplace_back(work);
+  for (int t = 1; t < thread_count; ++t) threads.emplace_back(work);
   // The calling thread works too, reporting progress between its slices.
   for (int z; (z = next_slice.fetch_add(1)) < g.dims[2];) {
     fill_slice(z);
@@ -219,10 +223,142 @@ std::vector<std::uint8_t> inside_points(const WindingNumber& wn, const Grid& g, 
   return inside;
 }
 
+// The best of the 8 lattices of spacing s offset by half a spacing along any
+// axes: they are the 8 parity classes of the lattice of spacing s / 2, so one
+// pass over that finer lattice counts them all. `fine` and `fine_inside` are
+// that lattice and its inside flags; returns the chosen class's lattice and
+// flags (the one whose count is nearest `target`).
+std::pair<Grid, std::vector<std::uint8_t>> best_offset(const Grid& fine, const std::vector<std::uint8_t>& fine_inside,
+                                                       long long target) {
+  std::array<std::size_t, 8> count{};
+  for (int z = 0; z < fine.dims[2]; ++z) {
+    for (int y = 0; y < fine.dims[1]; ++y) {
+      for (int x = 0; x < fine.dims[0]; ++x) {
+        if (fine_inside[(static_cast<std::size_t>(z) * fine.dims[1] + y) * fine.dims[0] + x]) {
+          ++count[(x & 1) | (y & 1) << 1 | (z & 1) << 2];
+        }
+      }
+    }
+  }
+  int best = 0;
+  for (int c = 1; c < 8; ++c) {
+    const auto miss = [&](int k) { return std::fabs(static_cast<double>(count[k]) - static_cast<double>(target)); };
+    if (miss(c) < miss(best)) best = c;
+  }
+  const int off[3] = {best & 1, (best >> 1) & 1, (best >> 2) & 1};
+  Grid g;
+  g.spacing = 2.0 * fine.spacing;
+  for (int k = 0; k < 3; ++k) {
+    g.dims[k] = (fine.dims[k] - off[k] + 1) / 2;
+    g.origin[k] = fine.origin[k] + off[k] * fine.spacing;
+  }
+  std::vector<std::uint8_t> inside(g.size(), 0);
+  for (int z = 0; z < g.dims[2]; ++z) {
+    for (int y = 0; y < g.dims[1]; ++y) {
+      for (int x = 0; x < g.dims[0]; ++x) {
+        const std::size_t f = (static_cast<std::size_t>(2 * z + off[2]) * fine.dims[1] + (2 * y + off[1])) *
+                                  fine.dims[0] + (2 * x + off[0]);
+        inside[(static_cast<std::size_t>(z) * g.dims[1] + y) * g.dims[0] + x] = fine_inside[f];
+      }
+    }
+  }
+  return {g, std::move(inside)};
+}
+
+// Thin parts: a leg or a sheet thinner than the spacing may hold no lattice
+// point, or a broken line of them. The lattice of half the spacing finds
+// them: a point of the fill's lattice is "touched" when one of the 8 finer
+// points of its cell (itself and the 7 half a spacing above it along x, y, z;
+// each finer point in one cell) is inside. A touched point that is not inside gets
+// material when none of its 26 neighbours has any (it lies in a part the
+// lattice missed), and then, in a second pass, when it joins such a point to
+// the material beside it (where a leg meets the body). Points beside the
+// surface of a thick part always have inside neighbours, so the volume of
+// thick parts is left as it is. Every part thicker than half the spacing
+// gets material, joined to what the mesh joins it to.
+constexpr double kMaxThinSamples = 4e7;  // finer points evaluated at most
+
+std::size_t add_thin_parts(const WindingNumber& wn, const Grid& g, int threads, std::vector<std::uint8_t>& inside) {
+  Grid fine;
+  fine.spacing = 0.5 * g.spacing;
+  for (int k = 0; k < 3; ++k) {
+    fine.dims[k] = 2 * g.dims[k] + 1;
+    fine.origin[k] = g.origin[k] - fine.spacing;  // coarse (x, y, z) is fine (2x + 1, 2y + 1, 2z + 1)
+  }
+  const auto at = [](const Grid& grid, int x, int y, int z) {
+    return (static_cast<std::size_t>(z) * grid.dims[1] + y) * grid.dims[0] + x;
+  };
+  // Only the cells of points that are not material need their finer points.
+  std::vector<std::uint8_t> needed(fine.size(), 0);
+  for (int z = 0; z < g.dims[2]; ++z)
+    for (int y = 0; y < g.dims[1]; ++y)
+      for (int x = 0; x < g.dims[0]; ++x) {
+        if (inside[at(g, x, y, z)]) continue;
+        for (int dz = 1; dz < 3; ++dz)
+          for (int dy = 1; dy < 3; ++dy)
+            for (int dx = 1; dx < 3; ++dx) needed[at(fine, 2 * x + dx, 2 * y + dy, 2 * z + dz)] = 1;
+      }
+  const std::vector<std::uint8_t> fine_inside = inside_points(wn, fine, threads, ProgressFn(), 0.0, 1.0, &needed);
+  const auto valid = [&](int x, int y, int z) {
+    return x >= 0 && y >= 0 && z >= 0 && x < g.dims[0] && y < g.dims[1] && z < g.dims[2];
+  };
+  std::vector<std::uint8_t> touched(g.size(), 0);
+  for (int z = 0; z < g.dims[2]; ++z) {
+    for (int y = 0; y < g.dims[1]; ++y) {
+      for (int x = 0; x < g.dims[0]; ++x) {
+        if (inside[at(g, x, y, z)]) continue;
+        bool any = false;
+        for (int dz = 1; dz < 3 && !any; ++dz)
+          for (int dy = 1; dy < 3 && !any; ++dy)
+            for (int dx = 1; dx < 3 && !any; ++dx) any = fine_inside[at(fine, 2 * x + dx, 2 * y + dy, 2 * z + dz)] != 0;
+        touched[at(g, x, y, z)] = any;
+      }
+    }
+  }
+  // 0: not material; 1: inside (the fill); 2: added in a missed part; 3: added to join.
+  std::vector<std::uint8_t> state(inside.begin(), inside.end());
+  const auto neighbour_with = [&](int x, int y, int z, std::uint8_t value) {
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          if ((dx | dy | dz) == 0 || !valid(x + dx, y + dy, z + dz)) continue;
+          if (state[at(g, x + dx, y + dy, z + dz)] == value) return true;
+        }
+    return false;
+  };
+  std::size_t added = 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    for (int z = 0; z < g.dims[2]; ++z) {
+      for (int y = 0; y < g.dims[1]; ++y) {
+        for (int x = 0; x < g.dims[0]; ++x) {
+          const std::size_t i = at(g, x, y, z);
+          if (!touched[i] || state[i] != 0) continue;
+          const bool add = pass == 0 ? !neighbour_with(x, y, z, 1) : neighbour_with(x, y, z, 1) && neighbour_with(x, y, z, 2);
+          if (!add) continue;
+          state[i] = pass == 0 ? 2 : 3;
+          ++added;
+        }
+      }
+    }
+  }
+  for (std::size_t i = 0; i < state.size(); ++i) inside[i] = state[i] != 0;
+  return added;
+}
+
+// Lattice points the fill by count may evaluate, halving its spacing to find
+// a thin mesh's inside, before it gives up: this many times the count asked.
+constexpr double kRunawayFactor = 512.0;
+// A fill by count that makes more than this many times the objects asked stops with a message.
+constexpr double kFarPast = 4.0;
+
 }  // namespace
 
-MeshFill fill_mesh(World& world, const TriangleMesh& mesh, const MeshFillOptions& options) {
-  if (mesh.triangles.empty()) throw MeshError("the mesh has no triangles (a point cloud or lines only)");
+MeshFill fill_mesh(World& world, const TriangleMesh& input, const MeshFillOptions& options) {
+  if (input.triangles.empty()) throw MeshError("the mesh has no triangles (a point cloud or lines only)");
+  // Inward-wound or mixed-winding parts are turned outward first: the winding
+  // number is then +1 inside them, and the volume that sets the spacing positive.
+  TriangleMesh mesh = input;
+  orient_outward(mesh);
   const Box bounds = mesh_bounds(mesh);
   const Vec3 extent = bounds.max - bounds.min;
   const double largest = extent.maxCoeff();
@@ -249,36 +385,94 @@ MeshFill fill_mesh(World& world, const TriangleMesh& mesh, const MeshFillOptions
                       std::to_string(options.max_objects) + " objects allow; choose a larger spacing");
     }
   };
-  Grid grid = make_grid(bounds, spacing);
-  check_size(grid);
-  std::vector<std::uint8_t> inside = inside_points(wn, grid, options.progress, 0.0, by_count ? 0.5 : 1.0);
-  std::size_t count = static_cast<std::size_t>(std::count(inside.begin(), inside.end(), 1));
-  // A thin mesh (a ring, a shell) may have no lattice point inside at the
-  // spacing its volume suggests: halve it until some are.
-  for (int tries = 0; by_count && count == 0 && tries < 12; ++tries) {
-    spacing *= 0.5;
+  const int threads = std::max(1, options.threads);
+  const long long target = std::max(1LL, options.target_objects);
+  Grid grid;
+  std::vector<std::uint8_t> inside;
+  std::size_t count = 0;
+  if (!by_count) {
     grid = make_grid(bounds, spacing);
     check_size(grid);
-    inside = inside_points(wn, grid, options.progress, 0.0, 0.5);
+    inside = inside_points(wn, grid, threads, options.progress, 0.0, 1.0);
     count = static_cast<std::size_t>(std::count(inside.begin(), inside.end(), 1));
-  }
-  if (by_count && count > 0) {
-    // One correction: the volume of an open or self-intersecting mesh is
-    // only an estimate of what the winding number calls inside.
-    const double ratio = static_cast<double>(count) / static_cast<double>(options.target_objects);
-    if (std::fabs(ratio - 1.0) > 0.03) {
-      const double corrected = spacing * std::cbrt(ratio);
-      const Grid g = make_grid(bounds, corrected);
-      check_size(g);
-      std::vector<std::uint8_t> in = inside_points(wn, g, options.progress, 0.5, 1.0);
-      const std::size_t n = static_cast<std::size_t>(std::count(in.begin(), in.end(), 1));
-      if (n > 0) {  // else keep the first lattice: a few objects rather than none
-        spacing = corrected;
-        grid = g;
-        inside = std::move(in);
-        count = n;
+  } else {
+    // By count: the spacing corrected by the cube root of the count it missed
+    // by, then, if still off, the 8 half-spacing offsets of the lattice (a
+    // cube of 12.6 spacings holds 12 or 13 points a side by where the lattice
+    // sits: 2028 of 2000 asked, where the centred lattice gives 2197). The
+    // nearest count wins. A thin mesh may
+    // have no point inside at the spacing its volume suggests: the spacing
+    // halves until some are, but never past kRunawayFactor times the points asked.
+    const bool offsets = 8.0 * static_cast<double>(target) <= 4e6;
+    const auto evaluate = [&](double s, bool with_offsets, double from, double to) {
+      Grid g = make_grid(bounds, s);
+      if (with_offsets) {
+        // The centred lattice and the ones shifted by half a spacing: the
+        // parity classes of a lattice of half the spacing, one point wider.
+        const Grid coarse = g;
+        g.spacing = 0.5 * s;
+        for (int k = 0; k < 3; ++k) {
+          g.dims[k] = coarse.dims[0] > 0 ? 2 * coarse.dims[k] + 1 : 0;
+          g.origin[k] = coarse.origin[k] - g.spacing;
+        }
       }
+      check_size(g);
+      std::vector<std::uint8_t> in = inside_points(wn, g, threads, options.progress, from, to);
+      if (with_offsets) std::tie(g, in) = best_offset(g, in, target);
+      return std::make_pair(g, std::move(in));
+    };
+    std::tie(grid, inside) = evaluate(spacing, false, 0.0, 0.25);
+    count = static_cast<std::size_t>(std::count(inside.begin(), inside.end(), 1));
+    while (count == 0) {
+      spacing *= 0.5;
+      const Grid next = make_grid(bounds, spacing);
+      if (static_cast<double>(next.size()) > kRunawayFactor * static_cast<double>(target)) {
+        throw MeshError("no lattice point lies inside the mesh even at spacing " + number_text(2.0 * spacing) +
+                        " m, and the next halving would evaluate " + std::to_string(next.size()) + " points for " +
+                        std::to_string(target) + " objects asked: its parts are thinner than that; "
+                        "ask for more objects or give a spacing");
+      }
+      std::tie(grid, inside) = evaluate(spacing, false, 0.0, 0.25);
+      count = static_cast<std::size_t>(std::count(inside.begin(), inside.end(), 1));
     }
+    // How far a lattice is from what was asked: its count from the target,
+    // and the volume it fills (count x spacing^3) from the mesh's.
+    const auto miss_of = [&](std::size_t n, double s) {
+      return std::max(std::fabs(static_cast<double>(n) / static_cast<double>(target) - 1.0),
+                      std::fabs(static_cast<double>(n) * s * s * s / volume - 1.0));
+    };
+    double best_miss = miss_of(count, grid.spacing);
+    const auto try_lattice = [&](double s, bool with_offsets, double from) {
+      auto [g, in] = evaluate(s, with_offsets, from, from + 0.25);
+      const std::size_t n = static_cast<std::size_t>(std::count(in.begin(), in.end(), 1));
+      if (n == 0 || miss_of(n, g.spacing) >= best_miss) return false;  // keep the nearer lattice (one with points)
+      best_miss = miss_of(n, g.spacing);
+      grid = g;
+      inside = std::move(in);
+      count = n;
+      return true;
+    };
+    const auto corrected = [&] { return grid.spacing * std::cbrt(static_cast<double>(count) / static_cast<double>(target)); };
+    // Plain corrections first; then, when the count is still off, the
+    // half-spacing offsets (8 times the work) at the best spacing and its correction.
+    if (best_miss > 0.01) try_lattice(corrected(), false, 0.25);
+    if (best_miss > 0.01 && offsets) {
+      const double s0 = std::cbrt(volume / static_cast<double>(target)), s1 = corrected();
+      try_lattice(s0, true, 0.5);
+      if (best_miss > 0.01) try_lattice(s1, true, 0.75);
+    }
+    // A mesh thinner than the spacing the count allows (a sheet, a shell)
+    // may hold a layer of points far more numerous than asked.
+    if (static_cast<double>(count) > kFarPast * static_cast<double>(target)) {
+      throw MeshError("the mesh holds " + std::to_string(count) + " lattice points at spacing " +
+                      number_text(grid.spacing) + " m, far more than the " + std::to_string(target) +
+                      " objects asked: its parts are thinner than the spacing that count allows; "
+                      "ask for more objects or give a spacing");
+    }
+  }
+  if (by_count) spacing = grid.spacing;
+  if (options.thin_features && count > 0 && 8.0 * static_cast<double>(grid.size()) <= kMaxThinSamples) {
+    count += add_thin_parts(wn, grid, threads, inside);
   }
   if (options.progress) options.progress(1.0);
   if (count == 0) {

@@ -167,15 +167,7 @@ void SurfaceDeformer::update(const World& world, const Surface& surface) {
     }
   }
 
-  m_normals.assign(vn, Vec3::Zero());
-  for (const auto& t : surface.rest.triangles) {
-    const Vec3 nrm = (m_positions[t[1]] - m_positions[t[0]]).cross(m_positions[t[2]] - m_positions[t[0]]);
-    for (Index v : t) m_normals[v] += nrm;
-  }
-  for (Vec3& nv : m_normals) {
-    const double len = nv.norm();
-    nv = len > 0.0 ? Vec3(nv / len) : Vec3::UnitZ();
-  }
+  vertex_normals(m_positions, surface.rest.triangles, m_normals);
 }
 
 TriangleMesh deformed_mesh(const World& world, const Surface& surface) {

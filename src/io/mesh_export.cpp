@@ -13,6 +13,11 @@
 #include <assimp/scene.h>
 
 #include <algorithm>
+#include <filesystem>
+#include <stdlib.h>
+#include <unistd.h>
+#include <cerrno>
+#include <cstring>
 
 namespace sculpt {
 std::string export_format_for(const std::string& path) {
@@ -30,11 +35,8 @@ void export_mesh(const TriangleMesh& mesh, const std::string& path) {
   if (format.empty()) {
     throw InputError("cannot export to '" + path + "': unknown extension; use .obj, .stl, .ply, .glb or .gltf");
   }
-  std::vector<Vec3> normals(mesh.positions.size(), Vec3::Zero());
-  for (const auto& t : mesh.triangles) {
-    const Vec3 n = (mesh.positions[t[1]] - mesh.positions[t[0]]).cross(mesh.positions[t[2]] - mesh.positions[t[0]]);
-    for (Index v : t) normals[v] += n;
-  }
+  std::vector<Vec3> normals;
+  vertex_normals(mesh.positions, mesh.triangles, normals);
   // The scene owns what it points to: aiScene's destructor frees it all.
   aiScene scene;
   scene.mRootNode = new aiNode();
@@ -54,8 +56,7 @@ void export_mesh(const TriangleMesh& mesh, const std::string& path) {
   m->mNormals = new aiVector3D[m->mNumVertices];
   for (unsigned v = 0; v < m->mNumVertices; ++v) {
     const Vec3& p = mesh.positions[v];
-    const double len = normals[v].norm();
-    const Vec3 n = len > 0.0 ? Vec3(normals[v] / len) : Vec3::UnitZ();
+    const Vec3& n = normals[v];
     m->mVertices[v] = aiVector3D(static_cast<ai_real>(p.x()), static_cast<ai_real>(p.y()), static_cast<ai_real>(p.z()));
     m->mNormals[v] = aiVector3D(static_cast<ai_real>(n.x()), static_cast<ai_real>(n.y()), static_cast<ai_real>(n.z()));
   }
@@ -84,6 +85,35 @@ void export_mesh(const TriangleMesh& mesh, const std::string& path) {
     write_output_file(bin_path, std::string_view(static_cast<const char*>(extra->data), extra->size), "mesh buffer");
   }
   write_output_file(path, main, "mesh");
+}
+
+void check_export_target(const std::string& path) {
+  if (export_format_for(path).empty()) {
+    throw InputError("cannot export to '" + path + "': unknown extension; use .obj, .stl, .ply, .glb or .gltf");
+  }
+  check_writable(path);
+}
+
+void check_writable(const std::string& path) {
+  const std::filesystem::path target(path);
+  std::error_code ec;
+  if (std::filesystem::is_directory(target, ec)) throw InputError("cannot write '" + path + "': it is a directory");
+  // A character device or a FIFO is written directly (output_file.h): it only needs to be writable.
+  const std::filesystem::file_status status = std::filesystem::status(target, ec);
+  if (std::filesystem::is_character_file(status) || std::filesystem::is_fifo(status)) {
+    if (access(path.c_str(), W_OK) != 0) throw InputError("cannot write '" + path + "': " + write_failure_reason(errno));
+    return;
+  }
+  const std::filesystem::path dir = target.parent_path().empty() ? std::filesystem::path(".") : target.parent_path();
+  if (!std::filesystem::is_directory(dir, ec)) {
+    throw InputError("cannot write '" + path + "': no directory '" + dir.string() + "'");
+  }
+  // Try the folder as the export will: a file created beside the target.
+  std::string probe = (dir / ".sculpt-probe-XXXXXX").string();
+  const int fd = mkstemp(probe.data());
+  if (fd < 0) throw InputError("cannot write '" + path + "': " + write_failure_reason(errno));
+  close(fd);
+  std::remove(probe.c_str());
 }
 
 void export_surface(const World& world, const Surface& surface, const std::string& path) {

@@ -32,6 +32,7 @@
 #include <cstring>
 #include <fstream>
 #include <new>
+#include <sstream>
 
 namespace sculpt {
 namespace {
@@ -125,6 +126,100 @@ void collect(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent
 
 // ---- parent side --------------------------------------------------------
 
+// A cheap look at the header of formats whose counts assimp trusts: a file
+// that claims far more data than it holds is refused before the importer
+// allocates for the claim. Returns what is wrong, or "" when nothing is seen.
+std::string claimed_size_problem(const std::string& path, const std::string& ext, std::uint64_t size) {
+  std::ifstream in(path, std::ios::binary);
+  std::string head(4096, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  const auto u32 = [&](std::size_t at) {
+    std::uint32_t v = 0;
+    if (at + 4 <= head.size()) std::memcpy(&v, head.data() + at, 4);
+    return static_cast<std::uint64_t>(v);
+  };
+  const auto claims = [&](std::uint64_t claimed, const std::string& what) {
+    return "the header claims " + what + " (" + std::to_string(claimed) + " bytes) but the file has " +
+           std::to_string(size) + " bytes";
+  };
+  if (ext == "glb") {
+    if (head.size() < 12 || head.compare(0, 4, "glTF") != 0) return "not a binary glTF file (no 'glTF' header)";
+    if (u32(8) > size) return claims(u32(8), "a total length");
+    if (u32(4) == 1) {  // glTF 1.0 binary: the content's length follows
+      if (20 + u32(12) > size) return claims(20 + u32(12), "its content");
+    } else if (head.size() >= 20 && 20 + u32(12) > size) {
+      return claims(20 + u32(12), "its first chunk");
+    }
+    return {};
+  }
+  if (ext == "stl") {
+    const bool ascii = head.compare(0, 5, "solid") == 0 && head.find("facet") != std::string::npos;
+    if (!ascii && size >= 84 && 84 + 50 * u32(80) > size) return claims(84 + 50 * u32(80), std::to_string(u32(80)) + " triangles");
+    return {};
+  }
+  if (ext == "off") {
+    std::istringstream text(head);
+    std::string magic;
+    text >> magic;
+    if (magic.find("OFF") == std::string::npos || magic.find("BINARY") != std::string::npos) return {};
+    std::string word;
+    std::uint64_t counts[2] = {0, 0};
+    for (int k = 0; k < 2 && text >> word;) {
+      if (word[0] == '#') {
+        std::getline(text, word);
+        continue;
+      }
+      try {
+        counts[k++] = std::stoull(word);
+      } catch (const std::exception&) {
+        return {};
+      }
+    }
+    // A vertex needs at least "0 0 0\n", a face "3 0 1 2\n".
+    const std::uint64_t least = 6 * counts[0] + 8 * counts[1];
+    if (least > size + 64) return claims(least, std::to_string(counts[0]) + " vertices and " + std::to_string(counts[1]) + " faces");
+    return {};
+  }
+  if (ext == "ply") {
+    const std::size_t end = head.find("end_header");
+    if (head.compare(0, 3, "ply") != 0 || end == std::string::npos) return {};
+    std::istringstream text(head.substr(0, end));
+    std::string line;
+    bool binary = false;
+    std::uint64_t least = 0, count = 0, element = 0;
+    const auto flush = [&] { least += count * element; };
+    while (std::getline(text, line)) {
+      std::istringstream words(line);
+      std::string key, type;
+      words >> key;
+      if (key == "format") {
+        words >> type;
+        binary = type != "ascii";
+      } else if (key == "element") {
+        flush();
+        std::string name;
+        words >> name >> count;
+        element = 0;
+      } else if (key == "property") {
+        words >> type;
+        if (!binary) {
+          element += 2;  // "0 "
+        } else if (type == "list") {
+          std::string count_type;
+          words >> count_type;
+          element += count_type.find('8') != std::string::npos || count_type.find("char") != std::string::npos ? 1 : 2;
+        } else {
+          element += type.find('8') != std::string::npos || type.find("char") != std::string::npos ? 1 : 2;
+        }
+      }
+    }
+    flush();
+    if (least > size) return claims(least, "its elements");
+  }
+  return {};
+}
+
 }  // namespace
 
 bool is_mesh_file(const std::string& path) {
@@ -150,6 +245,8 @@ TriangleMesh import_mesh(const std::string& path, const MeshImportLimits& limits
     throw InputError(where + ": " + std::to_string(st.st_size >> 20) + " MiB is larger than the " +
                      std::to_string(limits.max_file_bytes >> 20) + " MiB limit");
   }
+  const std::string problem = claimed_size_problem(path, extension_of(path), static_cast<std::uint64_t>(st.st_size));
+  if (!problem.empty()) throw InputError("cannot import " + where + ": " + problem);
 
   int fds[2];
   if (::pipe(fds) != 0) throw InputError("cannot import " + where + ": pipe: " + std::strerror(errno));
@@ -216,7 +313,11 @@ TriangleMesh import_mesh(const std::string& path, const MeshImportLimits& limits
   // vertices split by normals or UVs become one.
   const Box b = mesh_bounds(mesh);
   const double diag = (b.max - b.min).norm();
-  return weld_by_position(mesh, diag * 1e-9);
+  TriangleMesh welded = weld_by_position(mesh, diag * 1e-9);
+  // Inward-wound or mixed-winding files (DirectX .x, some FBX and Blender
+  // exports) become counter-clockwise outside, as the fill and drawing expect.
+  orient_outward(welded);
+  return welded;
 }
 
 Surface add_mesh_material(World& world, const std::string& path, const MeshMaterialOptions& options) {

@@ -263,6 +263,7 @@ void SceneBuilder::build(const World& world, const SceneOptions& options, const 
   out.spheres.reserve(o.size());
   for (Index i = 0; i < o.size(); ++i) {
     if (drawn_as_box(i)) continue;
+    if (!options.material_spheres && o.group[i] == kNoGroup) continue;
     if (cull && m_cover[i] == kAllDirections) {
       ++out.culled;
       continue;
