@@ -1,6 +1,7 @@
 // The run log (`sculpt run --log`) and `sculpt plot`, used as a user would:
 // a two-body oscillator's logged energies against the closed-form motion,
-// the columns a plot needs, bad options and files refused with a message.
+// the columns a plot needs, bad options and files refused with a message; a
+// headless session writes the same log as a plain run.
 #include <cmath>
 #include <cstdint>
 #include <fstream>
@@ -234,10 +235,51 @@ void test_bad_input() {
   CHECK_CONTAINS(r.out, "expected a .png");
   r = run_sculpt("plot missing.csv");
   CHECK(r.status == 2);
-  // Sessions do not take the log yet: refused, not ignored.
-  r = run_sculpt("run oscillator.toml --headless --duration 0.001 --log s.csv");
-  CHECK(r.status == 2);
-  CHECK_CONTAINS(r.out, "--log");
+}
+
+// A session (headless, as fast as possible) writes the log too: rows at the
+// start, every N steps and at the end, the oscillator's energies, and the
+// same numbers as a plain run of as many steps.
+void test_session_log() {
+  CommandResult r = run_sculpt("run oscillator.toml --headless --duration 0.001 --log s.csv --log-every 40");
+  CHECK(r.status == 0);
+  CHECK_CONTAINS(r.out, "run log: 4 rows written to s.csv (every 40 steps)");
+  const Table t = read_table("s.csv");
+  CHECK(t.rows.size() == 4);
+  if (t.rows.size() != 4) return;
+  CHECK(t.at(0, "step") == 0 && t.at(1, "step") == 40 && t.at(2, "step") == 80 && t.at(3, "step") == 100);
+  const double e0 = 0.5 * kStiffness * kStretch * kStretch;
+  const double w = std::sqrt(kStiffness / (kMass / 2));
+  for (std::size_t i = 0; i < t.rows.size(); ++i) {
+    const double c = std::cos(w * t.at(i, "time_s"));
+    CHECK_NEAR(t.at(i, "time_s"), 1e-5 * t.at(i, "step"), 1e-12);
+    CHECK_NEAR(t.at(i, "kinetic_J") + t.at(i, "elastic_J"), e0, 2e-3 * e0);
+    CHECK_NEAR(t.at(i, "elastic_J"), e0 * c * c, 3e-3 * e0);
+    CHECK(t.at(i, "connections") == 1 && t.at(i, "components") == 1);
+  }
+  CHECK(t.at(3, "kinetic_J") > 0.01 * e0);  // it moved: 1 ms is a sixth of a swing
+  // A plain run of the same 100 steps logs the same physics, to the digit.
+  r = run_sculpt("run oscillator.toml --steps 100 --threads 1 --log p.csv --log-every 40");
+  CHECK(r.status == 0);
+  const Table plain = read_table("p.csv");
+  CHECK(plain.rows.size() == 4);
+  if (plain.rows.size() == 4) {
+    for (std::size_t i = 0; i < 4; ++i) {
+      for (const char* name : {"time_s", "step", "kinetic_J", "elastic_J", "largest_strain"}) {
+        CHECK(plain.at(i, name) == t.at(i, name));
+      }
+    }
+  }
+  // --quiet: the log, and nothing on stdout.
+  r = run_sculpt("run oscillator.toml --headless --duration 0.001 --log q.csv --quiet");
+  CHECK(r.status == 0);
+  CHECK(r.out.empty());
+  CHECK(read_table("q.csv").rows.size() == 2);
+  // A log that cannot be written stops the session before it steps.
+  r = run_sculpt("run oscillator.toml --headless --duration 0.001 --log no_such_dir/s.csv");
+  CHECK(r.status == 1);
+  CHECK_CONTAINS(r.out, "cannot write the run log 'no_such_dir/s.csv'");
+  CHECK(!contains(r.out, "steps:"));
 }
 
 }  // namespace
@@ -247,5 +289,6 @@ int main() {
   RUN_TEST(test_fracture_logged);
   RUN_TEST(test_plot);
   RUN_TEST(test_bad_input);
+  RUN_TEST(test_session_log);
   return check_exit_code();
 }

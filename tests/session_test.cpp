@@ -1,8 +1,10 @@
 // Sessions without a window: the manipulators on scripted keys (bending,
 // clamping until the bar severs, adhesion, re-normalization), record then
-// replay, the key script format and its errors, the frame clock.
+// replay, the key script format and its errors, the frame clock, what a
+// StepObserver (--log, --vtk, T) is told.
 #include "check.h"
 
+#include <sculpt/errors.h>
 #include <sculpt/key_script.h>
 #include <sculpt/manipulator.h>
 #include <sculpt/scene_loader.h>
@@ -10,6 +12,7 @@
 #include "session.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <numeric>
@@ -209,6 +212,64 @@ void test_record_then_replay() {
   CHECK(again.step_count == first.step_count);
 }
 
+// Records what the session tells it; after_step throws at step `fail_at` (0: never).
+struct RecordingObserver : StepObserver {
+  std::vector<std::string> calls;       // "start 0", "step 1", ..., "t 7", "finish 12"
+  double time_step = 0.0;
+  double v_time = -1.0;
+  std::uint64_t fail_at = 0;
+  void start(const World& w, const Stepper&, double dt) override {
+    calls.push_back("start " + std::to_string(w.step_count));
+    time_step = dt;
+  }
+  void after_step(const World& w, const Stepper&) override {
+    calls.push_back("step " + std::to_string(w.step_count));
+    if (w.step_count == fail_at) throw InputError("cannot write 'observer.csv': the disk is full");
+  }
+  void finish(const World& w, const Stepper&) override { calls.push_back("finish " + std::to_string(w.step_count)); }
+  std::string vtk_frame(const World& w) override {
+    calls.push_back("t " + std::to_string(w.step_count));
+    v_time = w.time;
+    return "observer.vtu";
+  }
+};
+
+void test_step_observer() {
+  std::ofstream("session_observer.keys") << "0.1 t down\n0.1 t up\n0.2 undo\n0.25 end\n";
+  SessionOptions o;
+  o.window = false;
+  o.ratio = 0.0;
+  o.quiet = true;
+  o.script = read_key_script("session_observer.keys");
+  RecordingObserver obs;
+  o.observer = &obs;
+  World out;
+  CHECK(run_session(load_default_scene(), o, &out) == 0);
+  // start, a call after every step (undo does not turn the step count back), T once, finish.
+  const std::size_t n = out.step_count;
+  CHECK(out.time >= 0.25 && out.time - 1.0 / 60.0 < 0.25 + 1e-9);  // to the first boundary at or after the end
+  CHECK(n == 15 || n == 16);
+  CHECK_NEAR(obs.time_step, 1.0 / 60.0, 1e-15);
+  // T at the first step boundary at or after 0.1 s (step 6 or 7, as the sum of steps rounds).
+  CHECK(obs.v_time >= 0.1 && obs.v_time - 1.0 / 60.0 < 0.1 + 1e-9);
+  const std::size_t v_step = static_cast<std::size_t>(std::lround(obs.v_time * 60.0));
+  CHECK(v_step == 6 || v_step == 7);
+  std::vector<std::string> want{"start 0"};
+  for (std::size_t s = 1; s <= n; ++s) {
+    want.push_back("step " + std::to_string(s));
+    if (s == v_step) want.push_back("t " + std::to_string(s));
+  }
+  want.push_back("finish " + std::to_string(n));
+  CHECK(obs.calls == want);
+  // A write that fails stops the session at that step, with status 1; finish is still told.
+  RecordingObserver failing;
+  failing.fail_at = 4;
+  o.observer = &failing;
+  CHECK(run_session(load_default_scene(), o, &out) == 1);
+  CHECK(out.step_count == 4);
+  CHECK(failing.calls.size() == 6 && failing.calls.back() == "finish 4");
+}
+
 void test_script_errors() {
   const auto error_of = [](const std::string& text) {
     try {
@@ -270,5 +331,6 @@ int main() {
   RUN_TEST(test_scripted_adhesion);
   RUN_TEST(test_renormalize_keeps_the_bend);
   RUN_TEST(test_record_then_replay);
+  RUN_TEST(test_step_observer);
   return check_exit_code();
 }

@@ -9,6 +9,11 @@ run log says there were connections at that step; every array has its
 declared length (the byte count in its header included); the last frame's
 positions and velocities are the final state's. When VTK's own Python module
 is installed, its XML reader must read the frames to the same counts.
+Sessions (a headless key script, and the same script in a window on SDL's
+offscreen driver) write the series and the log too, and the T key adds a
+frame at its step: the frames' steps, the log's rows and the T frame's
+content are checked, and the window's files must equal the headless ones;
+without --vtk, T's frames (and only they) go to sculpt-vtk/.
 
   vtk_test.py SCULPT_BINARY WORK_DIR
 """
@@ -172,6 +177,83 @@ def main():
             check(g.GetPointData().GetArray('velocity').GetNumberOfTuples() == objects, 'vtk velocity')
             check(g.GetCellData().GetArray('tension').GetNumberOfTuples() == g.GetNumberOfCells(), 'vtk tension')
         print('VTK %s reader read all %d frames' % (vtk.vtkVersion.GetVTKVersion(), len(sets)))
+
+    # Sessions: a headless script, then the same in a window (SDL's offscreen
+    # driver), take --vtk and --log, and the T key adds a frame at its step.
+    with open('keys.txt', 'w') as f:
+        f.write('0.00305 t down\n0.00305 t up\n0.005 end\n')
+
+    def frame_step(path):
+        grid = ET.parse(path).getroot().find('UnstructuredGrid')
+        return [int(a.text) for a in grid.findall('./FieldData/DataArray') if a.get('Name') == 'step']
+
+    def log_physics(path):  # the rows without the wall-clock columns
+        with open(path) as f:
+            return [{k: v for k, v in row.items() if not k.endswith('_ms')} for row in csv.DictReader(f)]
+
+    sessions = {}
+    for mode in (['--headless'], ['--window', '--ratio', '1']):
+        name = mode[0][2:]
+        out_dir, out_log = 'sess_vtk_' + name, 'sess_log_' + name + '.csv'
+        shutil.rmtree(out_dir, ignore_errors=True)
+        env = dict(os.environ, SDL_VIDEODRIVER='offscreen')
+        r = subprocess.run([sculpt, 'run', 'strike.toml', '--script', 'keys.txt'] + mode +
+                           ['--vtk', out_dir, '--vtk-every', '20', '--log', out_log, '--log-every', '20',
+                            '--record', 'rec_' + name + '.txt'],
+                           capture_output=True, text=True, env=env)
+        if name == 'window' and r.returncode == 3:
+            print('no window could be opened: skipped the window session')
+            continue
+        check(r.returncode == 0, '%s session with --vtk and --log: exit %d %s' % (name, r.returncode, r.stderr))
+        check('vtk frame written: %s/frame_000002.vtu' % out_dir in r.stdout, '%s: T wrote frame 2: %s' % (
+            name, r.stdout))
+        check('run log: 4 rows written to %s (every 20 steps)' % out_log in r.stdout, '%s: log summary' % name)
+        check('vtk: 5 frames written to %s' % out_dir in r.stdout, '%s: vtk summary' % name)
+        sets = ET.parse(os.path.join(out_dir, 'run.pvd')).getroot().findall('./Collection/DataSet')
+        steps = []
+        for s in sets:
+            steps += frame_step(os.path.join(out_dir, s.get('file')))
+        # Frames every 20 steps, the T frame at the first step boundary at or after 3.05 ms, the end.
+        check(steps == [0, 20, 31, 40, 50], '%s: frames at steps %s' % (name, steps))
+        check([s.get('file') for s in sets] == ['frame_%06d.vtu' % k for k in range(5)], '%s: frame files' % name)
+        times = [float(s.get('timestep')) for s in sets]
+        check(len(times) == 5 and abs(times[2] - 31e-4) < 1e-12, '%s: the T frame at t = 3.1 ms: %s' % (name, times))
+        v_frame = ET.parse(os.path.join(out_dir, 'frame_000002.vtu')).getroot()
+        piece = v_frame.find('UnstructuredGrid/Piece')
+        check(int(piece.get('NumberOfPoints')) == objects, '%s: the T frame has every object' % name)
+        vel = decode([a for a in piece.find('PointData').findall('DataArray') if a.get('Name') == 'velocity'][0],
+                     v_frame.get('header_type', 'UInt32'))
+        check(min(vel[2::3]) < -2.0, '%s: the T frame shows the hammer falling (vz %g)' % (name, min(vel[2::3])))
+        rows = log_physics(out_log)
+        check([int(row['step']) for row in rows] == [0, 20, 40, 50], '%s: log rows at steps %s' % (
+            name, [row['step'] for row in rows]))
+        check(all(float(row['kinetic_J']) > 0 for row in rows), '%s: the log has the moving hammer' % name)
+        with open('rec_' + name + '.txt') as f:
+            recorded = [line.split('#')[0].split() for line in f if line.strip() and not line.startswith('#')]
+        check([e[1:] for e in recorded[:2]] == [['t', 'down'], ['t', 'up']], '%s: T recorded: %s' % (name, recorded))
+        with open(os.path.join(out_dir, 'frame_000002.vtu'), 'rb') as f:
+            sessions[name] = (rows, f.read())
+    if 'window' in sessions:
+        check(sessions['window'][0] == sessions['headless'][0], 'the window session logs what the headless one does')
+        check(sessions['window'][1] == sessions['headless'][1], 'the window T frame is the headless one, byte for byte')
+
+    # T with no --vtk writes its frames, and only those, into sculpt-vtk/
+    # (the run is 400 steps, past the default interval of 333 steps);
+    # replaying the recorded T writes the same frame.
+    with open('rec_headless.txt') as f:
+        replay = [line for line in f if ' end' not in line]
+    with open('replay.txt', 'w') as f:
+        f.write(''.join(replay) + '0.04 end\n')
+    shutil.rmtree('sculpt-vtk', ignore_errors=True)
+    r = subprocess.run([sculpt, 'run', 'strike.toml', '--script', 'replay.txt', '--headless'],
+                       capture_output=True, text=True)
+    check(r.returncode == 0, 'T without --vtk: exit %d %s' % (r.returncode, r.stderr))
+    check('vtk: 1 frames of the T key written to sculpt-vtk' in r.stdout, 'T without --vtk: summary %s' % r.stdout)
+    default_sets = ET.parse(os.path.join('sculpt-vtk', 'run.pvd')).getroot().findall('./Collection/DataSet')
+    check([s.get('file') for s in default_sets] == ['frame_000000.vtu'], 'sculpt-vtk/ holds the T frame only')
+    check(frame_step(os.path.join('sculpt-vtk', 'frame_000000.vtu')) == [31], 'sculpt-vtk/ frame at step 31')
+    with open(os.path.join('sculpt-vtk', 'frame_000000.vtu'), 'rb') as f:
+        check(f.read() == sessions['headless'][1], 'the replayed T frame is the recorded one, byte for byte')
 
     # Bad directories are refused with the path named.
     with open('a_file', 'w') as f:

@@ -38,6 +38,7 @@ enum class Key : std::uint8_t {
   kK,                               ///< save the whole state (continue later with --load)
   kM,                               ///< cycle the colouring: material, strain, load (view)
   kV,                               ///< view: the material as skin, spheres or both, in turn
+  kT,                               ///< write a VTK frame of the world at this step (ParaView; docs/analysis.md)
   // Commands: no down/up; some carry numbers (KeyEvent::values).
   kUndo,                            ///< back to the state before the last action (Ctrl+Z)
   kRedo,                            ///< forward again (Ctrl+Y, Ctrl+Shift+Z)

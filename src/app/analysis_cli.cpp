@@ -33,8 +33,6 @@ void add_analysis_options(CLI::App& run, AnalysisCliOptions& o) {
       ->needs(vtk);
 }
 
-bool analysis_requested(const AnalysisCliOptions& o) { return !o.log.empty() || !o.vtk.empty(); }
-
 RunOutputs::RunOutputs(const AnalysisCliOptions& o) : m_vtk_every_option(o.vtk_every) {
   if (!o.log.empty()) m_log = std::make_unique<RunLog>(o.log, o.log_every ? *o.log_every : kDefaultLogEvery);
   if (!o.vtk.empty()) m_vtk = std::make_unique<VtkSeries>(o.vtk);
@@ -60,6 +58,17 @@ void RunOutputs::finish(const World& world, const Stepper& stepper) {
     if (m_vtk->last_step() != world.step_count) m_vtk->write(world);
     m_vtk->finish();
   }
+  if (m_key_vtk) m_key_vtk->finish();  // T's frames only: no last frame of its own
+}
+
+std::string RunOutputs::vtk_frame(const World& world) {
+  VtkSeries* series = m_vtk.get();
+  if (!series) {
+    if (!m_key_vtk) m_key_vtk = std::make_unique<VtkSeries>(kDefaultVtkDirectory);
+    series = m_key_vtk.get();
+  }
+  series->write(world);
+  return series->frame_path(series->frames() - 1);
 }
 
 void RunOutputs::print_summary(std::FILE* out) const {
@@ -70,6 +79,10 @@ void RunOutputs::print_summary(std::FILE* out) const {
   if (m_vtk) {
     std::fprintf(out, "vtk: %lld frames written to %s (every %lld steps; open %s in ParaView)\n", m_vtk->frames(),
                  m_vtk->directory().c_str(), m_vtk_every, m_vtk->collection_path().c_str());
+  }
+  if (m_key_vtk) {
+    std::fprintf(out, "vtk: %lld frames of the T key written to %s (open %s in ParaView)\n", m_key_vtk->frames(),
+                 m_key_vtk->directory().c_str(), m_key_vtk->collection_path().c_str());
   }
 }
 

@@ -1,8 +1,11 @@
 // The analysis side of the command line (docs/analysis.md): the run log and
 // the ParaView series that `run` writes as it goes (--log, --vtk), `sculpt
 // plot` of a run log, and `sculpt export-lammps`. Kept apart from cli.cpp so
-// that `run` and sessions gain them with a few lines each.
+// that `run` and sessions gain them with a few lines each: a session is told
+// of its steps through StepObserver (session.h), which RunOutputs is.
 #pragma once
+
+#include "session.h"
 
 #include <sculpt/run_log.h>
 #include <sculpt/vtk_series.h>
@@ -30,31 +33,36 @@ struct AnalysisCliOptions {
 
 /// Steps between run log rows when --log-every is not given.
 inline constexpr long long kDefaultLogEvery = 100;
+/// Where T in a session writes its VTK frames when --vtk is not given.
+inline constexpr const char* kDefaultVtkDirectory = "sculpt-vtk";
 
 /// Adds --log, --log-every, --vtk and --vtk-every to `run`.
 void add_analysis_options(CLI::App& run, AnalysisCliOptions& options);
-/// True when the options ask for any output during the run.
-bool analysis_requested(const AnalysisCliOptions& options);
 
-/// The outputs of one run: a row / frame at the start, every N steps and at the end.
-class RunOutputs {
+/// The outputs of one run (a plain `run`, or a session through StepObserver):
+/// a row / frame at the start, every N steps and at the end; T's frames.
+class RunOutputs : public StepObserver {
  public:
   /// Opens what the options ask for; throws InputError naming a file that cannot be written.
   explicit RunOutputs(const AnalysisCliOptions& options);
-  ~RunOutputs();
+  ~RunOutputs() override;
   /// Writes the first row / frame, of the world before its first step;
   /// `time_step` (s) sets the default VTK frame interval.
-  void start(const World& world, const Stepper& stepper, double time_step);
+  void start(const World& world, const Stepper& stepper, double time_step) override;
   /// After each step: writes what is due at world.step_count.
-  void after_step(const World& world, const Stepper& stepper);
+  void after_step(const World& world, const Stepper& stepper) override;
   /// Writes the last row / frame (unless this step has one) and closes the files.
-  void finish(const World& world, const Stepper& stepper);
+  void finish(const World& world, const Stepper& stepper) override;
+  /// A frame of `world` now (the T key): into the --vtk series, or, without
+  /// one, into a series of T's frames only in kDefaultVtkDirectory. Returns its path.
+  std::string vtk_frame(const World& world) override;
   /// Prints one line per output (what was written where) to `out`.
   void print_summary(std::FILE* out) const;
 
  private:
   std::unique_ptr<RunLog> m_log;
   std::unique_ptr<VtkSeries> m_vtk;
+  std::unique_ptr<VtkSeries> m_key_vtk;  // T's frames when there is no --vtk (made at the first T)
   std::optional<long long> m_vtk_every_option;
   long long m_vtk_every = 1;
 };

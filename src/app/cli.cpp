@@ -221,11 +221,6 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
   if (opt.integrator) world.settings.integrator = *parse_name<Integrator>(*opt.integrator);
   if (opt.dt) world.settings.dt = *opt.dt == "auto" ? 0.0 : std::stod(*opt.dt);
   if (session) {  // a keyboard session (session_cli.cpp): one stepper thread unless told
-    if (analysis_requested(opt.analysis)) {
-      std::fprintf(stderr, "error: --log and --vtk do not apply to a session yet (--script, --record, --window, "
-                           "--ratio, --headless); use it with a plain `sculpt run`\n");
-      return 2;
-    }
     if (opt.steps) {
       std::fprintf(stderr, "error: --steps does not apply to a session (--script, --record, --window, "
                            "--ratio, --headless); give --duration in simulated seconds\n");
@@ -247,6 +242,7 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
     run.every = opt.every;
     run.frame_size = opt.size;
     run.color_by = kColorModeNames.at(opt.color_by);
+    run.analysis = opt.analysis;
     return command_session(std::move(world), *session, std::move(run));
   }
 
@@ -374,7 +370,7 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
   }
   if (c.flowed) say("plastic flow: %llu connection updates\n", static_cast<unsigned long long>(c.flowed));
   outputs.finish(world, stepper);
-  outputs.print_summary(stdout);
+  if (!quiet) outputs.print_summary(stdout);
   if (recorder) {
     recorder->finish();
     say("frames: %lld written to %s (every %lld steps, %s)\n", recorder->frames(),

@@ -401,6 +401,7 @@ std::vector<std::string> View::key_map() {
       "E              export the surface (.obj: the skin, or the imported mesh's)",
       "V              draw the material as skin, spheres or both, in turn",
       "K              save the whole state (.state; continue with --load)",
+      "T              write a VTK frame (ParaView; into --vtk DIR or sculpt-vtk/)",
       "left drag      on material or a tool: pull it; elsewhere: orbit",
       "right drag     orbit the camera; wheel: zoom",
       "A D W S        orbit the camera; + - zoom; C reset the view",
@@ -756,6 +757,9 @@ class LiveSession {
   // E and K: write the deformed surface (or the objects) and the state.
   void export_now(const World& world);
   void save_now(const World& world, double time_step);
+  // --log, --vtk and T (SessionOptions::observer), always on the simulation thread.
+  bool observe_start();
+  void vtk_frame_now();
   int m_exports = 0;
   int m_saves = 0;
   int finish(int status);
@@ -839,6 +843,10 @@ void LiveSession::deliver(KeyEvent e) {
     }
     return;
   }
+  if (e.key == Key::kT) {  // the world at this step boundary, here, in a window too: a replay writes the same frame
+    if (e.down) vtk_frame_now();
+    return;
+  }
   if (m_options.window) {
     std::lock_guard<std::mutex> lock(m_frame_mutex);
     m_view_out.push_back(e);
@@ -884,6 +892,16 @@ void LiveSession::boundary() {
 bool LiveSession::step_once() {
   if (m_core.step() == StepStatus::kOk) {
     if (m_recorder && (m_core.world().step_count - m_first_step) % m_frame_every == 0) record_frame();
+    if (m_options.observer) {
+      try {
+        m_options.observer->after_step(m_core.world(), m_core.stepper());
+      } catch (const InputError& e) {
+        m_error = std::string("error: ") + e.what();
+        m_status = 1;
+        m_quit = true;
+        return false;
+      }
+    }
     return true;
   }
   char line[256];
@@ -1075,6 +1093,35 @@ void LiveSession::save_now(const World& world, double time_step) {
     if (!m_options.quiet) std::printf("state saved: %s (t %.4f s)\n", path, world.time);
   } catch (const InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
+  }
+}
+
+bool LiveSession::observe_start() {
+  if (!m_options.observer) return true;
+  try {
+    m_options.observer->start(m_core.world(), m_core.stepper(), m_core.time_step());
+    return true;
+  } catch (const InputError& e) {
+    m_error = std::string("error: ") + e.what();
+    m_status = 1;
+    return false;
+  }
+}
+
+void LiveSession::vtk_frame_now() {
+  const World& world = m_core.world();
+  if (!m_options.observer) {
+    if (!m_options.quiet) std::printf("T: this session writes no VTK frames\n");
+    return;
+  }
+  try {
+    const std::string path = m_options.observer->vtk_frame(world);
+    if (!m_options.quiet) {
+      std::printf("vtk frame written: %s (t %.4f s, step %llu)\n", path.c_str(), world.time,
+                  static_cast<unsigned long long>(world.step_count));
+    }
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());  // as P, E and K: the session goes on
   }
 }
 
@@ -1272,6 +1319,14 @@ void LiveSession::window_loop(Window& window) {
 
 int LiveSession::finish(int status) {
   const World& w = m_core.world();
+  if (m_options.observer) {  // the log's last row and the series' last frame, of the final world
+    try {
+      m_options.observer->finish(w, m_core.stepper());
+    } catch (const InputError& e) {
+      if (m_error.empty()) m_error = std::string("error: ") + e.what();
+      status = 1;
+    }
+  }
   if (!m_error.empty()) std::fprintf(stderr, "%s\n", m_error.c_str());
   if (!m_options.record_path.empty()) {
     std::ostringstream out;
@@ -1350,6 +1405,7 @@ int LiveSession::run() {
     record_frame();
   }
   if (!m_options.window) {
+    if (!observe_start()) return finish(m_status);
     if (m_options.ratio <= 0.0) {
       // As fast as possible: the same boundaries and steps, no clock, no thread.
       while (!m_quit) {
@@ -1372,6 +1428,7 @@ int LiveSession::run() {
   if (!m_options.quiet) std::printf("window: %dx%d, video driver %s\n", m_options.width, m_options.height,
                                     window->driver().c_str());
   std::fflush(stdout);
+  if (!observe_start()) return finish(m_status);
   std::thread sim([this] { sim_loop(); });
   window_loop(*window);
   m_quit = true;

@@ -283,6 +283,22 @@ class View {
   double m_frame_seconds = 0.0;
 };
 
+/// Told of the world on the simulation thread, at step boundaries: at the
+/// start, after every step, at the end, and when T asks for a VTK frame (the
+/// run log and VTK series of --log and --vtk: RunOutputs, src/app/analysis_cli.h).
+class StepObserver {
+ public:
+  virtual ~StepObserver() = default;
+  /// Before the first step; `time_step` is the step the session will take, s. Throws InputError.
+  virtual void start(const World& world, const Stepper& stepper, double time_step) = 0;
+  /// After each step; throws InputError when an output cannot be written (the session stops).
+  virtual void after_step(const World& world, const Stepper& stepper) = 0;
+  /// At the end (also after a divergence or a failed write); throws InputError when an output failed.
+  virtual void finish(const World& world, const Stepper& stepper) = 0;
+  /// T: a VTK frame of `world` now; returns the file it goes to. Throws InputError.
+  virtual std::string vtk_frame(const World& world) = 0;
+};
+
 /// Options of a live or scripted session.
 struct SessionOptions {
   bool window = true;                  ///< an SDL window; false: headless
@@ -310,6 +326,7 @@ struct SessionOptions {
   /// Writes the run's end outputs (--export, --export-points, --save) from the
   /// final world, the surfaces and the step in use (s); throws InputError. May be empty.
   std::function<void(const World&, const std::vector<Surface>&, double)> at_end;
+  StepObserver* observer = nullptr;    ///< --log, --vtk and T (null: none, T does nothing); must outlive the session
 };
 
 /// Runs a session; returns the exit status (0, or 1 on divergence or bad output).

@@ -76,6 +76,8 @@ int command_session(World world, const SessionCli& o, SessionRun run) {
   s.frames_every = run.every ? *run.every : 0;
   parse_image_size(run.frame_size, s.frame_width, s.frame_height);
   s.color_mode = run.color_by;
+  RunOutputs analysis(run.analysis);  // --log, --vtk and T (analysis_cli.cpp); throws InputError
+  s.observer = &analysis;
   const MeshCliOptions outputs = run.outputs;
   const bool quiet = o.quiet;
   s.at_end = [outputs, quiet](const World& w, const std::vector<Surface>& surfaces, double time_step) {
@@ -86,7 +88,9 @@ int command_session(World world, const SessionCli& o, SessionRun run) {
                 s.ratio > 0 ? ("ratio " + std::to_string(s.ratio)).c_str() : "as fast as possible",
                 world.objects.size());
   }
-  return run_session(std::move(world), s);
+  const int status = run_session(std::move(world), s);
+  if (!o.quiet && status != 3) analysis.print_summary(stdout);  // 3: no window, nothing ran
+  return status;
 }
 
 }  // namespace sculpt

@@ -2,6 +2,7 @@
 // the default scene) and `sculpt run SCENE --script/--record/--window/--ratio`.
 #pragma once
 
+#include "analysis_cli.h"
 #include "mesh_cli.h"
 
 #include <sculpt/draw_scene.h>
@@ -48,6 +49,7 @@ struct SessionRun {
   std::optional<long long> every;    ///< --every: steps between frames (none: about 30 a simulated second)
   std::string frame_size = "1280x720";  ///< --size of the frames
   ColorMode color_by = ColorMode::kMaterial;  ///< --color-by: frames, and the window's first colouring
+  AnalysisCliOptions analysis;       ///< --log, --vtk (and their --log-every, --vtk-every); T's frames without --vtk go to sculpt-vtk/
 };
 
 /// Adds the session options to `cmd`; `top_level` for the bare `sculpt` (a window by default).

@@ -22,7 +22,7 @@ constexpr KeyCode kKeyCodes[] = {
     {SDLK_DOWN, Key::kDown},   {SDLK_PAGEUP, Key::kPageUp}, {SDLK_PAGEDOWN, Key::kPageDown},
     {SDLK_LSHIFT, Key::kShift}, {SDLK_RSHIFT, Key::kShift}, {SDLK_r, Key::kR},
     {SDLK_f, Key::kF},         {SDLK_g, Key::kG},          {SDLK_SPACE, Key::kSpace},
-    {SDLK_p, Key::kP},         {SDLK_e, Key::kE},          {SDLK_k, Key::kK},          {SDLK_v, Key::kV},
+    {SDLK_p, Key::kP},         {SDLK_e, Key::kE},          {SDLK_k, Key::kK},          {SDLK_v, Key::kV},          {SDLK_t, Key::kT},
              {SDLK_h, Key::kH},          {SDLK_ESCAPE, Key::kEscape},
     {SDLK_a, Key::kA},         {SDLK_d, Key::kD},          {SDLK_w, Key::kW},
     {SDLK_s, Key::kS},         {SDLK_EQUALS, Key::kPlus},  {SDLK_PLUS, Key::kPlus},

@@ -15,7 +15,7 @@ namespace {
 
 constexpr std::array<const char*, static_cast<std::size_t>(Key::kCount)> kKeyNames{
     "1", "2", "3", "left", "right", "up", "down", "pageup", "pagedown", "shift", "r", "f", "g",
-    "space", "p", "h", "escape", "a", "d", "w", "s", "plus", "minus", "c", "e", "k", "m", "v",
+    "space", "p", "h", "escape", "a", "d", "w", "s", "plus", "minus", "c", "e", "k", "m", "v", "t",
     "undo", "redo", "reset", "view", "speed", "grab", "pull", "release"};
 
 std::string all_key_names() {
