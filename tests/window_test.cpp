@@ -6,10 +6,13 @@
 // display): holding Right for a second moves the selected tool right on
 // screen at the set speed in real seconds, whatever ratio the machine
 // achieves, and the replay of that session is exact; Ctrl+Z puts the tool
-// back. Exits 77 (skipped) when no window can be opened.
+// back; a left press on the bar's free end dragged down the screen pulls the
+// picked object toward the cursor. Exits 77 (skipped) when no window can be
+// opened.
 #include "check.h"
 
 #include <sculpt/camera.h>
+#include <sculpt/draw_scene.h>
 #include <sculpt/key_script.h>
 #include <sculpt/manipulator.h>
 #include <sculpt/png_file.h>
@@ -23,6 +26,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <string>
@@ -178,6 +182,111 @@ void test_real_x_events(const World& start) {
   CHECK(undone.objects.position[first] == start.objects.position[first]);
 }
 
+// Real X mouse events: a left press on the bar's free end, dragged down the
+// screen and held, pulls the picked object toward the cursor (a spring from
+// the cursor). The session ends with the button still down, so the final
+// state is the pulled one; its recorded grab and pulls replay headless to
+// the same state.
+void test_mouse_drag(const World& start) {
+  const int w = 640, h = 360;
+  // The window's first view: fit_camera of the scene's bounds (View::render).
+  const Camera camera = fit_camera(world_bounds(start), static_cast<double>(w) / h);
+  // The free end: the centre of the bar's +x face.
+  const ObjectStore& obj = start.objects;
+  Index end = kNoIndex;
+  double best = -1e9;
+  for (Index i = 0; i < obj.size(); ++i) {
+    if (obj.inv_mass[i] <= 0.0 || obj.group[i] != kNoGroup) continue;
+    const double score = obj.position[i].x() - 0.1 * (std::abs(obj.position[i].y()) + std::abs(obj.position[i].z() - 0.1));
+    if (score > best) best = score, end = i;
+  }
+  const auto at = camera.project(obj.position[end], w, h);
+  CHECK(at.has_value());
+  if (!at) return;
+  const int x0 = static_cast<int>(std::lround(at->x)), y0 = static_cast<int>(std::lround(at->y));
+  const int drop = 50;  // pixels down the screen
+  std::string drag = "windowfocus --sync mousemove --window %1 " + std::to_string(x0) + " " + std::to_string(y0) +
+                     " sleep 0.2 mousedown 1";
+  for (int k = 1; k <= 10; ++k) {
+    drag += " sleep 0.05 mousemove --window %1 " + std::to_string(x0) + " " + std::to_string(y0 + drop * k / 10);
+  }
+  drag += " sleep 1.5";  // held there; Esc follows with the button still down
+
+  SessionOptions o;
+  o.window = true;
+  o.ratio = 1.0;
+  o.width = w;
+  o.height = h;
+  o.record_path = "window_test_drag.keys";
+  o.quiet = true;
+  bool ok = true;
+  World live;
+  const int status = play_in_window(start, o, {drag}, ok, &live);
+  std::system("xdotool mouseup 1 >/dev/null 2>&1");
+  CHECK(status == 0);
+  CHECK(ok);
+
+  // The recorded grab: which object the press picked, and where the cursor pulled it.
+  const KeyScript record = read_key_script("window_test_drag.keys");
+  Index grabbed = kNoIndex;
+  Vec3 target = Vec3::Zero(), p0 = Vec3::Zero();  // the cursor's last point; the object when grabbed
+  int pulls = 0;
+  for (const KeyEvent& e : record.events) {
+    if (e.key == Key::kGrab) grabbed = static_cast<Index>(e.values[0]), p0 = Vec3(e.values[1], e.values[2], e.values[3]);
+    if (e.key == Key::kPull) target = Vec3(e.values[0], e.values[1], e.values[2]), ++pulls;
+  }
+  std::printf("mouse drag: pressed at (%d, %d) on object %u, grabbed %d, %d pulls\n", x0, y0,
+              static_cast<unsigned>(end), grabbed == kNoIndex ? -1 : static_cast<int>(grabbed), pulls);
+  CHECK(grabbed != kNoIndex && pulls > 0);
+  if (grabbed == kNoIndex || grabbed >= obj.size() || pulls == 0) return;
+  // A bar object at the free end (within two spacings of the end face).
+  CHECK(obj.inv_mass[grabbed] > 0.0 && obj.group[grabbed] == kNoGroup);
+  CHECK(obj.position[grabbed].x() > obj.position[end].x() - 0.021);
+  // (The bar has sagged under gravity since the start: p0 is where it was at the press.)
+  const Vec3 p1 = live.objects.position[grabbed];
+  const auto s0 = camera.project(p0, w, h), s1 = camera.project(p1, w, h), st = camera.project(target, w, h);
+  std::printf("mouse drag: object %u from %.4f %.4f %.4f to %.4f %.4f %.4f m; cursor's point %.4f %.4f %.4f m; "
+              "%.4f m from it at the start, %.4f m at the end; on screen %.1f px down (cursor %.1f px)\n",
+              static_cast<unsigned>(grabbed), p0.x(), p0.y(), p0.z(), p1.x(), p1.y(), p1.z(), target.x(), target.y(),
+              target.z(), (target - p0).norm(), (target - p1).norm(), s1 ? s1->y - s0->y : 0.0,
+              st ? st->y - s0->y : 0.0);
+  // The pull target is where the cursor went: down the screen by about the drag.
+  CHECK(st && s0 && std::abs((st->y - s0->y) - drop) < 10.0 && std::abs(st->x - s0->x) < 10.0);
+  // The object followed the cursor: against the same session without the
+  // drag (the record without its grab and pulls, replayed headless: the bar
+  // sags under gravity either way), it ended nearer the cursor's point and
+  // lower on the screen.
+  KeyScript undragged = record;
+  std::erase_if(undragged.events, [](const KeyEvent& e) {
+    return e.key == Key::kGrab || e.key == Key::kPull || e.key == Key::kRelease;
+  });
+  SessionOptions u;
+  u.window = false;
+  u.ratio = 0.0;
+  u.quiet = true;
+  u.script = undragged;
+  World still;
+  CHECK(run_session(start, u, &still) == 0);
+  const Vec3 p2 = still.objects.position[grabbed];
+  const auto s2 = camera.project(p2, w, h);
+  std::printf("mouse drag: without the drag object %u ends at %.4f %.4f %.4f m, %.4f m from the cursor's point, "
+              "%.1f px lower on screen than with it\n",
+              static_cast<unsigned>(grabbed), p2.x(), p2.y(), p2.z(), (target - p2).norm(),
+              s1 && s2 ? s1->y - s2->y : 0.0);
+  CHECK((target - p1).norm() < (target - p2).norm() - 0.003);
+  CHECK(s1 && s2 && s1->y - s2->y > 5.0);
+
+  // The recorded session (grab, pulls, the end with the spring on) replays exactly.
+  SessionOptions r;
+  r.window = false;
+  r.ratio = 0.0;
+  r.quiet = true;
+  r.script = record;
+  World replay;
+  CHECK(run_session(start, r, &replay) == 0);
+  CHECK(state_hash(replay) == state_hash(live));
+}
+
 }  // namespace
 
 int main() {
@@ -275,6 +384,7 @@ int main() {
   if (g_xvfb > 0 || display.rfind("x11", 0) == 0) {
     if (on_path("xdotool")) {
       test_real_x_events(start);
+      test_mouse_drag(start);
     } else {
       std::printf("xdotool is not installed: the real-X-event checks did not run\n");
       CHECK(std::getenv("CI") == nullptr);  // CI installs it (.ci/run)
