@@ -11,6 +11,7 @@
 #include <sculpt/png_file.h>
 #include <sculpt/renderer.h>
 #include <sculpt/scene_loader.h>
+#include <sculpt/state_file.h>
 
 #include <sys/wait.h>
 
@@ -604,6 +605,87 @@ void test_cli_frames() {
   CHECK(r.status == 2);
 }
 
+
+// A selected tool hidden behind the bar still shows: its outline is drawn in
+// the selection colour over the material. A script lifts tool 2 over the
+// bar, carries it to the far side (-y, behind the bar in the default view)
+// and sets it down; P saves a headless shot with it selected, then one with
+// tool 3 selected.
+void test_hidden_selected_tool_shows() {
+  const char* script =
+      "0 2 down\n0 2 up\n0 shift down\n"
+      "0 pageup down\n0.5 pageup up\n"        // +z 5 cm: over the bar
+      "0.5 down down\n1.5 down up\n"          // -y 10 cm: to the far side
+      "1.5 pagedown down\n2.2 pagedown up\n"  // -z 7 cm: 2 cm under its start
+      "2.2 shift up\n2.4 p down\n2.4 p up\n"
+      "2.5 3 down\n2.5 3 up\n2.6 p down\n2.6 p up\n2.7 end\n";
+  std::ofstream("cli_hidden_tool.keys") << script;
+  for (const char* f : {"cli_hidden-000.png", "cli_hidden-001.png", "cli_hidden.state"}) std::filesystem::remove(f);
+  const int w = 960, h = 540;
+  const CommandResult r = run_sculpt("run --script cli_hidden_tool.keys --shots cli_hidden --window-size 960x540 "
+                                     "--save cli_hidden.state --quiet");
+  CHECK(r.status == 0);
+  if (r.status != 0) {
+    std::fprintf(stderr, "%s\n", r.out.c_str());
+    return;
+  }
+  const World end = load_state("cli_hidden.state").world;
+  const World start = load_default_scene();
+  // Tool 2 (manipulator-2) went from the near side to the far side of the bar.
+  const std::vector<Index> tool = objects_of_group(end, "manipulator-2");
+  const std::vector<Index> bar = bar_objects(end, false);
+  Vec3 c = Vec3::Zero(), c0 = Vec3::Zero();
+  for (Index i : tool) c += end.objects.position[i] / static_cast<double>(tool.size());
+  for (Index i : tool) c0 += start.objects.position[i] / static_cast<double>(tool.size());
+  std::printf("tool 2 moved from %.3f %.3f %.3f to %.3f %.3f %.3f m\n", c0.x(), c0.y(), c0.z(), c.x(), c.y(), c.z());
+  CHECK(c0.y() > 0.04 && c.y() < -0.04 && std::abs(c.z() - (c0.z() - 0.02)) < 4e-3);
+  // Hidden: in the default view the ray from the eye to each of the tool's
+  // objects passes through the bar's box (its objects' centres) on the way.
+  const Camera camera = fit_camera(world_bounds(start), static_cast<double>(w) / h);
+  const Vec3 eye = camera.eye();
+  Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
+  for (Index b : bar) lo = lo.cwiseMin(end.objects.position[b]), hi = hi.cwiseMax(end.objects.position[b]);
+  int hidden = 0;
+  for (Index t : tool) {
+    const Vec3 d = end.objects.position[t] - eye;  // the segment eye + s d, s in [0, 1]
+    double s_in = 0.0, s_out = 1.0;
+    for (int a = 0; a < 3; ++a) {
+      if (std::abs(d[a]) < 1e-12) continue;
+      double s0 = (lo[a] - eye[a]) / d[a], s1 = (hi[a] - eye[a]) / d[a];
+      if (s0 > s1) std::swap(s0, s1);
+      s_in = std::max(s_in, s0), s_out = std::min(s_out, s1);
+    }
+    if (s_in < s_out) ++hidden;
+  }
+  std::printf("%d of %zu tool objects are behind bar objects\n", hidden, tool.size());
+  CHECK(hidden == static_cast<int>(tool.size()));
+  // The selection colour (kSelect in session.cpp, sRGB 250 215 60), to a few levels.
+  const auto selection = [](const Rgba8& p) {
+    return std::abs(p[0] - 250) + std::abs(p[1] - 215) + std::abs(p[2] - 60) <= 24;
+  };
+  // Where the tool is on screen: its objects' projected box, a margin of 10 px.
+  double x0 = w, y0 = h, x1 = 0, y1 = 0;
+  for (Index t : tool) {
+    const auto q = camera.project(end.objects.position[t], w, h);
+    if (!q) continue;
+    x0 = std::min(x0, q->x - 10), y0 = std::min(y0, q->y - 10), x1 = std::max(x1, q->x + 10), y1 = std::max(y1, q->y + 10);
+  }
+  const auto count = [&](const Image& img, bool in_box) {
+    int n = 0;
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x)
+        if ((!in_box || (x >= x0 && x <= x1 && y >= y0 && y <= y1)) && selection(img.at(x, y))) ++n;
+    return n;
+  };
+  const Image selected = read_png("cli_hidden-000.png"), other = read_png("cli_hidden-001.png");
+  CHECK(selected.width == w && selected.height == h);
+  const int shown = count(selected, true), shown_all = count(selected, false), unselected = count(other, true);
+  std::printf("selection-colour pixels at the hidden tool: %d selected (%d in the image), %d with tool 3 selected\n",
+              shown, shown_all, unselected);
+  CHECK(shown >= 150);
+  CHECK(unselected < 10);
+}
+
 }  // namespace
 
 int main() {
@@ -627,5 +709,6 @@ int main() {
   RUN_TEST(test_resize_and_overlay);
   RUN_TEST(test_cli_render);
   RUN_TEST(test_cli_frames);
+  RUN_TEST(test_hidden_selected_tool_shows);
   return check_exit_code();
 }
