@@ -558,6 +558,17 @@ void test_cli_render() {
     CHECK(contains(r.out, "--size"));
     if (r.status != 2) std::fprintf(stderr, "  --size %s gave %d: %s\n", bad, r.status, r.out.c_str());
   }
+  // --antialias N: 1 to 4 samples a pixel side; anything else is refused.
+  r = run_sculpt("render --out cli_render_aa1.png --size 160x90 --antialias 1");
+  CHECK(r.status == 0);
+  for (const char* bad : {"0", "5", "-1", "two", "1.5"}) {
+    r = run_sculpt(std::string("render --out bad.png --size 64x64 --antialias ") + bad);
+    CHECK(r.status == 2);
+    CHECK_CONTAINS(r.out, "--antialias");
+  }
+  r = run_sculpt("run --steps 5 --antialias 2");  // nothing drawn
+  CHECK(r.status == 2);
+  CHECK_CONTAINS(r.out, "--antialias changes frames and sessions only");
   r = run_sculpt("render --size 100x100");  // no --out
   CHECK(r.status == 2);
   CHECK(contains(r.out, "--out"));
@@ -605,6 +616,65 @@ void test_cli_frames() {
   CHECK(r.status == 2);
 }
 
+
+// Anti-aliasing: the default scene drawn with 2x2 supersampling has blended
+// edges where the same view drawn with one sample a pixel steps from one
+// colour to the other; away from the edges the two pictures are the same.
+// An edge pixel counts as blended when, across a step of more than 60 levels
+// between its left and right neighbours, it lies strictly between them (15%
+// of the step from either side).
+void test_antialiased_edges() {
+  Frame f = default_frame();
+  SceneOptions aliased;
+  aliased.overlay = false;
+  aliased.supersample = 1;
+  SceneOptions smooth = aliased;
+  smooth.supersample = 2;
+  render(f, false, aliased);
+  const Image hard = f.image;
+  render(f, false, smooth);
+  const Image soft = f.image;
+  CHECK(soft.width == hard.width && soft.height == hard.height);
+  const auto blended = [](const Image& img) {
+    int n = 0;
+    for (int y = 0; y < img.height; ++y) {
+      for (int x = 1; x + 1 < img.width; ++x) {
+        const Rgba8 &l = img.at(x - 1, y), &p = img.at(x, y), &r = img.at(x + 1, y);
+        int c = 0;
+        for (int k = 1; k < 3; ++k) {
+          if (std::abs(l[k] - r[k]) > std::abs(l[c] - r[c])) c = k;
+        }
+        const int lo = std::min(l[c], r[c]), hi = std::max(l[c], r[c]), step = hi - lo;
+        if (step > 60 && p[c] > lo + 0.15 * step && p[c] < hi - 0.15 * step) ++n;
+      }
+    }
+    return n;
+  };
+  int differ = 0;
+  for (std::size_t i = 0; i + 3 < hard.rgba.size(); i += 4) {
+    int d = 0;
+    for (int k = 0; k < 3; ++k) d = std::max(d, std::abs(int(hard.rgba[i + k]) - int(soft.rgba[i + k])));
+    differ += d > 12;
+  }
+  const int hard_blends = blended(hard), soft_blends = blended(soft);
+  const double changed = static_cast<double>(differ) / (hard.width * hard.height);
+  std::printf("blended edge pixels: %d with 2x2 supersampling, %d with one sample; %.1f%% of the pixels changed by "
+              "more than 12 levels\n", soft_blends, hard_blends, 100.0 * changed);
+  CHECK(soft_blends > 300);
+  CHECK(soft_blends > 3 * hard_blends);
+  CHECK(changed < 0.08);
+  // The interiors are the same: most objects' centre pixels within 12 levels.
+  int same = 0, seen = 0;
+  for (Index i : bar_objects(f.world, false)) {
+    const auto q = f.camera.project(f.world.objects.position[i], hard.width, hard.height);
+    if (!q || !hard.contains(static_cast<int>(q->x), static_cast<int>(q->y))) continue;
+    const Rgba8 &a = hard.at(static_cast<int>(q->x), static_cast<int>(q->y)),
+                &b = soft.at(static_cast<int>(q->x), static_cast<int>(q->y));
+    ++seen;
+    same += std::abs(a[0] - b[0]) <= 12 && std::abs(a[1] - b[1]) <= 12 && std::abs(a[2] - b[2]) <= 12;
+  }
+  CHECK(seen > 100 && same > 0.9 * seen);
+}
 
 // A selected tool hidden behind the bar still shows: its outline is drawn in
 // the selection colour over the material. A script lifts tool 2 over the
@@ -707,6 +777,7 @@ int main() {
   RUN_TEST(test_broken_bar_shows_a_gap);
   RUN_TEST(test_mesh_is_drawn);
   RUN_TEST(test_resize_and_overlay);
+  RUN_TEST(test_antialiased_edges);
   RUN_TEST(test_cli_render);
   RUN_TEST(test_cli_frames);
   RUN_TEST(test_hidden_selected_tool_shows);

@@ -95,6 +95,13 @@ struct DrawGround {
   bool shadows = true;                        ///< blob shadows straight below objects and boxes
 };
 
+/// Largest SceneOptions::supersample: samples per pixel side.
+inline constexpr int kMaxSupersample = 4;
+/// SceneOptions::supersample of pictures (render, frames, SceneOptions) unless asked otherwise (`--antialias`).
+inline constexpr int kDefaultSupersample = 2;
+/// SceneOptions::supersample of the live window unless asked otherwise: 2 costs about 4x the draw (docs/rendering.md).
+inline constexpr int kWindowSupersample = 1;
+
 /// Options of build_draw_scene.
 struct SceneOptions {
   ColorMode color_mode = ColorMode::kMaterial;
@@ -107,6 +114,7 @@ struct SceneOptions {
   bool overlay = true;          ///< the text overlay
   bool ground = true;           ///< the ground grid
   bool shadows = true;          ///< blob shadows on the ground
+  int supersample = kDefaultSupersample;  ///< anti-aliasing: samples per pixel side, 1 (off) to kMaxSupersample; 2 draws 4 samples a pixel
 };
 
 /// Numbers of a run for the overlay; NaN for those that do not apply.
@@ -131,6 +139,7 @@ struct DrawScene {
   Eigen::Vector3f background{0.16f, 0.17f, 0.19f};  ///< sRGB clear colour, 0..1
   Box bounds;                          ///< of every object, radii included, m
   Index culled = 0;                    ///< objects skipped as hidden
+  int supersample = 1;                 ///< samples per pixel side the scene is drawn at (SceneOptions::supersample)
 };
 
 /// Appends the colour scale of `options.color_mode` (strain or load; nothing

@@ -35,7 +35,18 @@ struct MaterialDrawOptions {
   MaterialLook look = MaterialLook::kSkin;
   bool bound_surface = true;  ///< with imported meshes: their own bound surfaces (false: the skin)
   SkinOptions skin;           ///< how the skin is built
+  int supersample = 0;        ///< anti-aliasing, samples per pixel side (SceneOptions::supersample); 0: the default
 };
+
+/// Samples per pixel side of pictures (render, frames): options.supersample, or kDefaultSupersample.
+inline int picture_supersample(const MaterialDrawOptions& options) {
+  return options.supersample > 0 ? options.supersample : kDefaultSupersample;
+}
+
+/// Samples per pixel side of the window (and its shots): options.supersample, or kWindowSupersample.
+inline int window_supersample(const MaterialDrawOptions& options) {
+  return options.supersample > 0 ? options.supersample : kWindowSupersample;
+}
 
 /// True when `options` draw the material as spheres too (SceneOptions::material_spheres).
 inline bool draws_material_spheres(const MaterialDrawOptions& options) {

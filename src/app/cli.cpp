@@ -123,6 +123,7 @@ int command_render(const RenderCommandOptions& opt) {
   scene_options.color_mode = kColorModeNames.at(opt.color_by);
   scene_options.connections = opt.connections;
   scene_options.material_spheres = draws_material_spheres(material_draw_options(opt.mesh)) || opt.connections;
+  scene_options.supersample = picture_supersample(material_draw_options(opt.mesh));
   Renderer renderer(width, height);
   SceneBuilder builder;
   DrawScene scene;
@@ -300,6 +301,7 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
     fo.directory = opt.frames;
     fo.scene.color_mode = kColorModeNames.at(opt.color_by);
     fo.scene.material_spheres = draws_material_spheres(material_draw_options(opt.mesh));
+    fo.scene.supersample = picture_supersample(material_draw_options(opt.mesh));
     parse_image_size(opt.size, fo.width, fo.height);
     recorder = std::make_unique<FrameRecorder>(fo);
     every = opt.every ? *opt.every : std::max<long long>(1, std::llround(1.0 / (30.0 * dt)));
@@ -541,6 +543,10 @@ int run_cli(int argc, char** argv) {
     const bool drawn = !run.frames.empty() || session_requested(run_session_cli);
     if (run_cmd->count("--draw") && !drawn) {
       std::fprintf(stderr, "error: --draw changes frames and sessions only; add --frames DIR or --window\n");
+      return 2;
+    }
+    if (run_cmd->count("--antialias") && !drawn) {
+      std::fprintf(stderr, "error: --antialias changes frames and sessions only; add --frames DIR or --window\n");
       return 2;
     }
     if (run_cmd->count("--surface") && !drawn && run.mesh.export_surface.empty()) {

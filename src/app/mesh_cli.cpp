@@ -48,12 +48,19 @@ void add_draw_options(CLI::App& command, MeshCliOptions& o) {
   command.add_option("--surface", o.surface,
                      "The surface of an imported mesh: bound (default; the mesh itself, deformed) or skin (built from the objects)")
       ->check(CLI::IsMember({"bound", "skin"}));
+  command
+      .add_option("--antialias", o.antialias,
+                  "Anti-aliasing: N x N samples a pixel, averaged (1: off; default " +
+                      std::to_string(kDefaultSupersample) + " for render and frames, " +
+                      std::to_string(kWindowSupersample) + " in the window; docs/rendering.md)")
+      ->check(CLI::Range(1, kMaxSupersample));
 }
 
 MaterialDrawOptions material_draw_options(const MeshCliOptions& o) {
   MaterialDrawOptions d;
   material_look_from_name(o.draw, d.look);
   d.bound_surface = o.surface != "skin";
+  d.supersample = o.antialias;
   return d;
 }
 

@@ -30,18 +30,19 @@ struct MeshCliOptions {
   std::string load;                   ///< state file to continue from
   std::string draw = "skin";          ///< --draw: skin, spheres or both (frames, window, render)
   std::string surface = "bound";      ///< --surface: an imported mesh's own bound surface, or the skin
+  int antialias = 0;                  ///< --antialias: samples per pixel side, 1 (off) to kMaxSupersample; 0: the default
   int threads = WorkerPool::hardware_threads();  ///< threads of the mesh fill (run's --threads)
 };
 
 /// Adds --mesh, --mesh-size, --mesh-scale, --spacing, --objects, --mesh-fix,
-/// --load, --draw and --surface to `command`, and --export, --export-points
+/// --load, --draw, --surface and --antialias to `command`, and --export, --export-points
 /// and --save when `outputs` (run; render has no end of run to write at).
 void add_mesh_options(CLI::App& command, MeshCliOptions& options, bool outputs = true);
 
-/// Adds --draw and --surface to `command` (the bare `sculpt FILE` window).
+/// Adds --draw, --surface and --antialias to `command` (the bare `sculpt FILE` window).
 void add_draw_options(CLI::App& command, MeshCliOptions& options);
 
-/// What --draw and --surface ask for.
+/// What --draw, --surface and --antialias ask for.
 MaterialDrawOptions material_draw_options(const MeshCliOptions& options);
 
 /// The world `sculpt run` starts from: a state file (--load), a mesh (--mesh

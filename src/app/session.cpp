@@ -619,6 +619,7 @@ const Image& View::render(const SessionFrame& f, double update_hz) {
   SceneOptions options;
   options.color_mode = m_color_mode;
   options.material_spheres = draws_material_spheres(m_draw);
+  options.supersample = window_supersample(m_draw);
   OverlayInfo info;
   info.real_time = f.real_time;
   info.sim_real_ratio = f.ratio;
@@ -1397,6 +1398,7 @@ int LiveSession::run() {
     fo.width = m_options.frame_width;
     fo.height = m_options.frame_height;
     fo.scene.color_mode = m_options.color_mode;
+    fo.scene.supersample = picture_supersample(m_options.draw);
     m_recorder = std::make_unique<FrameRecorder>(fo);  // throws InputError, RenderError
     m_frame_every = m_options.frames_every > 0
                         ? m_options.frames_every

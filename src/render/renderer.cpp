@@ -136,7 +136,10 @@ struct Renderer::Impl {
   std::vector<DrawSphere> quads;     // each sphere four times, one per corner
   std::vector<std::uint32_t> quad_indices;
   GLuint sphere_prog = 0, tri_prog = 0, ground_prog = 0, sphere_shadow_prog = 0,
-         tri_shadow_prog = 0, line_prog = 0, overlay_prog = 0;
+         tri_shadow_prog = 0, line_prog = 0, overlay_prog = 0, resolve_prog = 0;
+  // Supersampling: the scene drawn at factor x the image into ss_fbo, then resolved.
+  GLuint ss_fbo = 0, ss_color = 0, ss_depth = 0;
+  int ss_width = 0, ss_height = 0;
   std::vector<TriVertex> tris;
   std::vector<OverlayVertex> overlay;
   std::vector<char> glyphs;  // stb_easy_font output
@@ -158,6 +161,56 @@ struct Renderer::Impl {
     tri_shadow_prog = link_program("box shadow", {kShadowCommon, kTriShadowVs}, {kTriShadowFs});
     line_prog = link_program("lines", {kLineVs}, {kLighting, kLineFs});
     overlay_prog = link_program("overlay", {kOverlayVs}, {kOverlayFs});
+    resolve_prog = link_program("resolve", {kResolveVs}, {kResolveFs});
+  }
+
+  // The samples' framebuffer, `factor` times the image on each side (made or
+  // resized when needed). False when GL cannot make one that large.
+  bool bind_samples(int factor) {
+    const int sw = image.width * factor, sh = image.height * factor;
+    if (ss_fbo == 0 || ss_width != sw || ss_height != sh) {
+      GLint max_size = 0, max_rb = 0;
+      glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
+      glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_rb);
+      if (sw > std::min(max_size, max_rb) || sh > std::min(max_size, max_rb)) return false;
+      if (ss_fbo == 0) {
+        glGenFramebuffers(1, &ss_fbo);
+        glGenTextures(1, &ss_color);
+        glGenRenderbuffers(1, &ss_depth);
+      }
+      glBindTexture(GL_TEXTURE_2D, ss_color);
+      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, sw, sh, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+      glBindRenderbuffer(GL_RENDERBUFFER, ss_depth);
+      glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, sw, sh);
+      glBindFramebuffer(GL_FRAMEBUFFER, ss_fbo);
+      glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, ss_color, 0);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, ss_depth);
+      if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+        glBindFramebuffer(GL_FRAMEBUFFER, 0);
+        throw RenderError("the supersampling framebuffer (" + std::to_string(sw) + "x" + std::to_string(sh) +
+                          ") is not complete");
+      }
+      ss_width = sw;
+      ss_height = sh;
+    }
+    glBindFramebuffer(GL_FRAMEBUFFER, ss_fbo);
+    return true;
+  }
+
+  // The mean of each pixel's samples into the image (the default framebuffer).
+  void resolve(int factor) {
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    glViewport(0, 0, image.width, image.height);
+    glDisable(GL_DEPTH_TEST);
+    glDisable(GL_BLEND);
+    glUseProgram(resolve_prog);
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_2D, ss_color);
+    glUniform1i(glGetUniformLocation(resolve_prog, "u_samples"), 0);
+    glUniform1i(glGetUniformLocation(resolve_prog, "u_factor"), factor);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
   }
 
   // Text as glyph quads at (ox, oy), `scale` pixels per font pixel.
@@ -314,6 +367,9 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   if (OSMesaGetCurrentContext() != r.context) r.make_current();
   const int w = r.image.width, h = r.image.height;
   glBindVertexArray(r.vao);
+  // Anti-aliasing by supersampling: the scene at factor x the size, each
+  // pixel the mean of its samples; the overlay is drawn after, at 1x.
+  int factor = std::clamp(scene.supersample, 1, kMaxSupersample);
 
   const Eigen::Matrix4f view = camera.view_matrix().cast<float>();
   const Eigen::Matrix4f proj = camera.projection_matrix(static_cast<double>(w) / h).cast<float>();
@@ -337,6 +393,7 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
     set_float(prog, "u_grid_step", g.grid_step);
     set_vec3(prog, "u_background", background_linear);
     glUniform1i(glGetUniformLocation(prog, "u_shadow"), 0);
+    set_float(prog, "u_supersample", static_cast<float>(factor));
   };
 
   // Upload: boxes and meshes as triangles, spheres as instances.
@@ -444,7 +501,8 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
   }
 
-  glViewport(0, 0, w, h);
+  while (factor > 1 && !r.bind_samples(factor)) --factor;  // too large for GL: fewer samples
+  glViewport(0, 0, w * factor, h * factor);
   glClearColor(scene.background.x(), scene.background.y(), scene.background.z(), 1.0f);
   glClearDepth(1.0);
   glDepthMask(GL_TRUE);
@@ -495,6 +553,8 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
     glDrawArrays(GL_LINES, 0, static_cast<GLsizei>(scene.lines.size()));
     unbind();
   }
+
+  if (factor > 1) r.resolve(factor);
 
   r.draw_overlay(scene);
   unbind();

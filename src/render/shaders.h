@@ -130,13 +130,14 @@ uniform float u_ground_z;
 uniform float u_grid_step;
 uniform vec3 u_background;   // linear
 uniform sampler2D u_shadow;  // darkening 0..1 over the ground square, seen from above
+uniform float u_supersample;  // samples per output pixel side: grid lines keep their width in output pixels
 vec3 ground_color(vec2 xy) {
   vec2 g = xy / u_grid_step;
-  vec2 fw = max(fwidth(g), vec2(1e-6));
+  vec2 fw = max(fwidth(g) * u_supersample, vec2(1e-6));
   vec2 d = abs(fract(g - 0.5) - 0.5) / fw;
   float minor = 1.0 - min(min(d.x, d.y), 1.0);
   vec2 g5 = g / 5.0;
-  vec2 d5 = abs(fract(g5 - 0.5) - 0.5) / max(fwidth(g5), vec2(1e-6));
+  vec2 d5 = abs(fract(g5 - 0.5) - 0.5) / max(fwidth(g5) * u_supersample, vec2(1e-6));
   float major = 1.0 - min(min(d5.x, d5.y) * 0.6, 1.0);
   vec3 base = vec3(0.055, 0.058, 0.062);
   vec3 col = mix(base, vec3(0.16, 0.17, 0.18), minor * 0.9);
@@ -259,6 +260,33 @@ inline constexpr const char* kOverlayFs = R"(
 in vec4 v_color;
 out vec4 o_color;
 void main() { o_color = v_color; }
+)";
+
+// Supersampling's resolve: each output pixel is the mean of its f x f
+// samples, averaged in linear light (the samples are gamma-2 encoded), then
+// encoded again. A full-screen triangle; the texture is f times the output.
+inline constexpr const char* kResolveVs = R"(
+void main() {
+  vec2 p = vec2(float((gl_VertexID & 1) << 2), float((gl_VertexID & 2) << 1)) - 1.0;
+  gl_Position = vec4(p, 0.0, 1.0);
+}
+)";
+
+inline constexpr const char* kResolveFs = R"(
+uniform sampler2D u_samples;
+uniform int u_factor;
+out vec4 o_color;
+void main() {
+  ivec2 base = ivec2(gl_FragCoord.xy) * u_factor;
+  vec3 sum = vec3(0.0);
+  for (int j = 0; j < u_factor; ++j) {
+    for (int i = 0; i < u_factor; ++i) {
+      vec3 c = texelFetch(u_samples, base + ivec2(i, j), 0).rgb;
+      sum += c * c;
+    }
+  }
+  o_color = vec4(sqrt(sum / float(u_factor * u_factor)), 1.0);
+}
 )";
 
 }  // namespace sculpt::glsl
