@@ -233,7 +233,8 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
                "#   cd DIR && lmp -in in.sculpt [-var steps N] [-var dt S] [-var dump_every N]\n"
                "#   cd DIR && mpirun -np 4 lmp -in in.sculpt\n"
                "# Writes dump.sculpt (id mol type x y z vx vy vz every dump_every steps), final.sculpt\n"
-               "# (the same at the end) and bonds.sculpt (the bonds left at the end: batom1 batom2 btype).\n",
+               "# (the same at the end) and bonds.sculpt (the bonds left at the end: batom1 batom2 btype);\n"
+               "#   sculpt import-lammps SOURCE DIR --save OUT.state reads them back.\n",
                options.source.c_str(), n, out.molecules, c.size());
   if (!out.warnings.empty()) {
     f.print( "# Left out of sculpt's model for this scene:\n");
@@ -319,11 +320,11 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
                "thermo_style custom step time atoms bonds ke pe\n"
                "thermo %lld\n"
                "dump frames all custom ${dump_every} ${dir}/dump.sculpt id mol type x y z vx vy vz\n"
-               "dump_modify frames sort id format float %%.17g\n"
+               "dump_modify frames sort id time yes format float %%.17g\n"
                "dump bonds all local ${steps} ${dir}/bonds.sculpt c_bonds[1] c_bonds[2] c_bonds[3]\n"
                "dump_modify bonds delay ${steps}\n"
                "run ${steps}\n"
-               "write_dump all custom ${dir}/final.sculpt id mol type x y z vx vy vz modify sort id format float %%.17g\n",
+               "write_dump all custom ${dir}/final.sculpt id mol type x y z vx vy vz modify sort id time yes format float %%.17g\n",
                std::max<long long>(1, out.steps / 20));
   f.commit();
   return out;
