@@ -110,6 +110,7 @@ sculpt_module(io
   src/io/run_log.cpp
   src/io/vtk_series.cpp
   src/io/lammps_export.cpp
+  src/io/lammps_import.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_scene.cpp
 )
 target_link_libraries(sculpt_io PUBLIC sculpt::core PRIVATE tomlplusplus::tomlplusplus assimp::assimp)

@@ -1,11 +1,15 @@
-// The run log and ParaView options of `run`, `sculpt plot` and `sculpt
-// export-lammps` (src/app/analysis_cli.h, docs/analysis.md).
+// The run log and ParaView options of `run`, `sculpt plot`, `sculpt
+// export-lammps` and `sculpt import-lammps` (src/app/analysis_cli.h,
+// docs/analysis.md).
 #include "analysis_cli.h"
 
 #include "bench.h"
 #include "mesh_cli.h"
 
 #include <sculpt/lammps_export.h>
+#include <sculpt/lammps_import.h>
+#include <sculpt/sphere_file.h>
+#include <sculpt/state_file.h>
 #include <sculpt/errors.h>
 #include <sculpt/output_file.h>
 
@@ -186,22 +190,32 @@ ExportLammpsCommand::ExportLammpsCommand(CLI::App& app) {
 
 bool ExportLammpsCommand::selected() const { return m_command && m_command->parsed(); }
 
-int ExportLammpsCommand::run() {
-  // A state file starts with its magic; anything else is a scene or mesh.
-  MeshCliOptions source;
-  std::string scene = m_source;
+namespace {
+
+// The world of export-lammps's SOURCE, and import-lammps's: a state file
+// (it starts with its magic), else a scene or mesh, loaded as `run` loads
+// them. `outputs` names what the command will write (checked first).
+World load_lammps_source(const std::string& path, MeshCliOptions outputs, std::vector<Surface>& surfaces,
+                         std::string& name) {
+  std::string scene = path;
   {
-    std::ifstream in(m_source, std::ios::binary);
+    std::ifstream in(path, std::ios::binary);
     char magic[8] = {};
     in.read(magic, sizeof magic);
     if (in.gcount() == 8 && std::string(magic, 8) == "SCULPTST") {
-      source.load = m_source;
+      outputs.load = path;
       scene.clear();
     }
   }
+  return load_run_world(scene, outputs, surfaces, name);
+}
+
+}  // namespace
+
+int ExportLammpsCommand::run() {
   std::vector<Surface> surfaces;
   std::string name;
-  const World world = load_run_world(scene, source, surfaces, name);
+  const World world = load_lammps_source(m_source, MeshCliOptions{}, surfaces, name);
   LammpsExportOptions options;
   options.source = name;
   options.duration = m_duration;
@@ -214,6 +228,52 @@ int ExportLammpsCommand::run() {
   std::printf("wrote %s and %s\n", e.data_path.c_str(), e.input_path.c_str());
   std::printf("run it: cd %s && lmp -in in.sculpt   (or mpirun -np N lmp -in in.sculpt)\n", m_directory.c_str());
   for (const std::string& w : e.warnings) std::fprintf(stderr, "warning: the LAMMPS run leaves out %s\n", w.c_str());
+  return 0;
+}
+
+// --- sculpt import-lammps ------------------------------------------------------
+
+ImportLammpsCommand::ImportLammpsCommand(CLI::App& app) {
+  m_command = app.add_subcommand("import-lammps",
+                                 "Read the results of an export-lammps deck run in LAMMPS (DIR/final.sculpt, "
+                                 "DIR/bonds.sculpt) back into the exported source and save it as a state file, "
+                                 "for `run --load`, `render --load` and --export");
+  m_command->add_option("source", m_source, "The scene (TOML), mesh file or state file that was exported")
+      ->required()
+      ->check(CLI::ExistingFile);
+  m_command->add_option("dir", m_directory, "The folder export-lammps wrote and LAMMPS ran in")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  m_command->add_option("--save", m_save, "State file to write: LAMMPS's final positions and velocities, the "
+                                          "connections whose bonds survived")
+      ->required();
+  m_command->add_option("--state-out", m_state_out, "Also write the imported state as CSV (id,x,y,z,vx,vy,vz)");
+}
+
+bool ImportLammpsCommand::selected() const { return m_command && m_command->parsed(); }
+
+int ImportLammpsCommand::run() {
+  MeshCliOptions outputs;
+  outputs.save = m_save;  // checked before the source is loaded
+  std::vector<Surface> surfaces;
+  std::string name;
+  World world = load_lammps_source(m_source, outputs, surfaces, name);
+  const Index connections_before = world.connections.size();
+  const LammpsImport r = import_lammps(world, m_directory);
+  save_state(m_save, world, surfaces, world.settings.dt);
+  if (!m_state_out.empty()) write_state_csv(world, m_state_out);
+  std::printf("source: %s\n", name.c_str());
+  std::printf("read %s: %u atoms at LAMMPS step %lld (%.6g s simulated)\n", r.final_path.c_str(), r.atoms,
+              r.lammps_steps, r.lammps_time);
+  if (!r.bonds_path.empty()) {
+    std::printf("read %s: %u of %u connections kept, %u broken in LAMMPS\n", r.bonds_path.c_str(), r.bonds_kept,
+                connections_before, r.bonds_broken);
+  }
+  std::printf("connections: %u\n", world.connections.size());
+  std::printf("components: %u\n", count_components(world));
+  std::printf("state saved to %s (t = %.6g s, step %llu)\n", m_save.c_str(), world.time,
+              static_cast<unsigned long long>(world.step_count));
+  if (!m_state_out.empty()) std::printf("state written to %s\n", m_state_out.c_str());
   return 0;
 }
 

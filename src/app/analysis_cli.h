@@ -1,6 +1,6 @@
 // The analysis side of the command line (docs/analysis.md): the run log and
 // the ParaView series that `run` writes as it goes (--log, --vtk), `sculpt
-// plot` of a run log, and `sculpt export-lammps`. Kept apart from cli.cpp so
+// plot` of a run log, `sculpt export-lammps` and `sculpt import-lammps`. Kept apart from cli.cpp so
 // that `run` and sessions gain them with a few lines each: a session is told
 // of its steps through StepObserver (session.h), which RunOutputs is.
 #pragma once
@@ -99,6 +99,25 @@ class ExportLammpsCommand {
   std::string m_directory;
   double m_duration = 0.0;
   long long m_dump_every = 0;
+};
+
+/// The `import-lammps` subcommand: the results of an exported deck run in
+/// LAMMPS back into the exported source, saved as a state file.
+class ImportLammpsCommand {
+ public:
+  /// Adds `import-lammps` and its options to `app`.
+  explicit ImportLammpsCommand(CLI::App& app);
+  /// True when the parsed command line chose `import-lammps`.
+  bool selected() const;
+  /// Runs it; returns the exit status (0). Throws InputError for a bad source, LAMMPS file or state file.
+  int run();
+
+ private:
+  CLI::App* m_command = nullptr;
+  std::string m_source;
+  std::string m_directory;
+  std::string m_save;
+  std::string m_state_out;
 };
 
 }  // namespace sculpt

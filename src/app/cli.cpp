@@ -507,6 +507,7 @@ int run_cli(int argc, char** argv) {
   BenchCommand bench(app);  // `sculpt bench`: the paper's timing experiment (bench.cpp)
   PlotCommand plot(app);    // `sculpt plot LOG`: a run log drawn with gnuplot (analysis_cli.cpp)
   ExportLammpsCommand export_lammps(app);  // `sculpt export-lammps SOURCE DIR` (analysis_cli.cpp)
+  ImportLammpsCommand import_lammps(app);  // `sculpt import-lammps SOURCE DIR --save OUT` (analysis_cli.cpp)
 
   // Sessions (session_cli.cpp): bare `sculpt` opens the window on the
   // default scene; `run` takes --script/--record/--window/--ratio/--headless.
@@ -528,6 +529,7 @@ int run_cli(int argc, char** argv) {
     if (bench.selected()) return bench.run();
     if (plot.selected()) return plot.run();
     if (export_lammps.selected()) return export_lammps.run();
+    if (import_lammps.selected()) return import_lammps.run();
     if (!*run_cmd) {
       std::vector<Surface> top_surfaces;
       std::string top_name;
