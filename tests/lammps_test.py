@@ -8,6 +8,14 @@
 2. A bar broken in sculpt (saved state) keeps its pieces apart once exported:
    no bond joins two pieces, LAMMPS sees as many free pieces as sculpt did,
    and after running on they are still apart and not inside one another.
+3. `sculpt import-lammps` reads both runs back: the imported state holds
+   LAMMPS's final.sculpt positions and velocities exactly (so the cantilever's
+   tip sags as sculpt's did, within the same 0.5%), the broken bar's pieces
+   are apart with fewer connections than the intact bar, bonds missing from
+   bonds.sculpt are removed, and `run --load`, `render --load` and --export
+   take the state. Bad LAMMPS files (truncated, a wrong atom count, a garbage
+   or NaN number, an unknown atom or bond, a missing file) are refused with
+   exit 1 and a message naming the file and line; this part needs no LAMMPS.
 
 Exits 77 (skipped) when no LAMMPS binary (lmp, lmp_serial) is on PATH.
 
@@ -141,6 +149,135 @@ def pieces(free, bonds):
     return list(groups.values())
 
 
+def read_csv_state(path):
+    """A --state-out CSV: {atom id (object + 1): (x, y, z, vx, vy, vz)}."""
+    with open(path) as f:
+        return {int(row['id']) + 1: tuple(float(row[k]) for k in ('x', 'y', 'z', 'vx', 'vy', 'vz'))
+                for row in csv.DictReader(f)}
+
+
+def printed(pattern, text):
+    m = re.search(pattern, text, re.M)
+    return int(m.group(1)) if m else None
+
+
+def fake_lammps_results(folder):
+    """final.sculpt and bonds.sculpt as LAMMPS writes them, from data.sculpt
+    (every atom where it was, moved by +1 mm in z, every bond kept): the
+    import's input without running LAMMPS."""
+    atoms, bonds = [], []
+    section = None
+    with open(os.path.join(folder, 'data.sculpt')) as f:
+        for line in f:
+            s = line.split('#')[0].strip()
+            if s in ('Atoms', 'Velocities', 'Bonds'):
+                section = s
+                continue
+            if not s or section is None:
+                continue
+            v = s.split()
+            if section == 'Atoms':
+                atoms.append((int(v[0]), int(v[7]), int(v[1]), float(v[2]), float(v[3]), float(v[4]) + 1e-3))
+            elif section == 'Bonds':
+                bonds.append((int(v[2]), int(v[3]), int(v[1])))
+    box = 'ITEM: BOX BOUNDS ss ss ss\n-1 1\n-1 1\n-1 1\n'
+    with open(os.path.join(folder, 'final.sculpt'), 'w') as f:
+        f.write('ITEM: TIME\n0.5\nITEM: TIMESTEP\n100\nITEM: NUMBER OF ATOMS\n%d\n%s' % (len(atoms), box))
+        f.write('ITEM: ATOMS id mol type x y z vx vy vz\n')
+        for i, mol, t, x, y, z in atoms:
+            f.write('%d %d %d %.17g %.17g %.17g 0 0 0.25\n' % (i, mol, t, x, y, z))
+    with open(os.path.join(folder, 'bonds.sculpt'), 'w') as f:
+        f.write('ITEM: TIMESTEP\n100\nITEM: NUMBER OF ENTRIES\n%d\n%s' % (len(bonds), box))
+        f.write('ITEM: ENTRIES c_bonds[1] c_bonds[2] c_bonds[3] \n')
+        for a, b, t in bonds:
+            f.write('%d %d %d \n' % (a, b, t))
+    return atoms, bonds
+
+
+def edit_file(path, edit):
+    with open(path) as f:
+        lines = f.read().split('\n')
+    with open(path, 'w') as f:
+        f.write('\n'.join(edit(lines)))
+
+
+def test_import_bad_input(sculpt):
+    """import-lammps of hand-made LAMMPS results: the values arrive, bad files are refused."""
+    with open('bar.toml', 'w') as f:
+        f.write(BAR)
+    shutil.rmtree('fake', ignore_errors=True)
+    r = run([sculpt, 'export-lammps', 'bar.toml', 'fake'])
+    check(r.returncode == 0, 'export-lammps writes the folder to import from')
+    atoms, bonds = fake_lammps_results('fake')
+    r = run([sculpt, 'import-lammps', 'bar.toml', 'fake', '--save', 'fake.state', '--state-out', 'fake.csv'])
+    check(r.returncode == 0, 'import-lammps reads hand-made results')
+    back = read_csv_state('fake.csv') if r.returncode == 0 else {}
+    check(len(back) == 425 and all(back[i][:3] == (x, y, z) and back[i][3:] == (0.0, 0.0, 0.25)
+                                   for i, _, _, x, y, z in atoms),
+          'every object has final.sculpt\'s position and velocity exactly')
+    check(printed(r'^connections: (\d+)', r.stdout) == 3928 and '3928 of 3928 connections kept, 0 broken' in r.stdout,
+          'all 3928 bonds listed: all connections kept')
+    check('(0.5 s simulated)' in r.stdout and 't = 0.5 s, step 100' in r.stdout, 'the clock goes on by the LAMMPS run')
+    r = run([sculpt, 'run', '--load', 'fake.state', '--steps', '1', '--threads', '1'])
+    check(r.returncode == 0 and 'final: 3928' in r.stdout, 'run --load continues the imported state')
+    shutil.copytree('fake', 'untimed', dirs_exist_ok=True)
+    edit_file(os.path.join('untimed', 'final.sculpt'), lambda l: l[2:])  # a dump without ITEM: TIME
+    r = run([sculpt, 'import-lammps', 'bar.toml', 'untimed', '--save', 'untimed.state'])
+    check(r.returncode == 0 and '(0.004 s simulated)' in r.stdout,
+          'without ITEM: TIME the clock is TIMESTEP times the deck\'s dt (100 x 4e-5 s)')
+
+    def refused(name, expect, code=1, args=None):
+        if os.path.exists('bad.state'):
+            os.remove('bad.state')
+        r = run(args or [sculpt, 'import-lammps', 'bar.toml', 'bad', '--save', 'bad.state'])
+        message = (r.stderr + r.stdout).strip().split('\n')[-1]
+        check(r.returncode == code and re.search(expect, r.stderr + r.stdout) is not None
+              and not os.path.exists('bad.state'),
+              '%s is refused with exit %d (%s)' % (name, code, message))
+
+    def variant(edit_final=None, edit_bonds=None):
+        shutil.rmtree('bad', ignore_errors=True)
+        shutil.copytree('fake', 'bad')
+        if edit_final:
+            edit_file(os.path.join('bad', 'final.sculpt'), edit_final)
+        if edit_bonds:
+            edit_file(os.path.join('bad', 'bonds.sculpt'), edit_bonds)
+
+    # final.sculpt: the header is 11 lines (TIME, TIMESTEP, NUMBER OF ATOMS, BOX BOUNDS, ATOMS), atom 1 on line 12.
+    variant(lambda l: l[:200] + [l[200][:20]])
+    refused('a final.sculpt cut inside a line', r'final\.sculpt:201: expected 9 values .*found 4 .*truncated')
+    variant(lambda l: l[:200])
+    refused('a final.sculpt cut after a line', r'final\.sculpt:200: the file ends after 189 of the 425 atoms')
+    variant(lambda l: l[:5] + ['424'] + l[6:-2])
+    refused('a wrong atom count', r'final\.sculpt:6: NUMBER OF ATOMS is 424, but the source has 425 objects')
+    variant(lambda l: l[:14] + [l[14].replace(l[14].split()[4], '0.0x1', 1)] + l[15:])
+    refused('a garbage number', r"final\.sculpt:15: y is '0\.0x1'; expected a finite number")
+    variant(lambda l: l[:20] + [' '.join(l[20].split()[:5] + ['nan'] + l[20].split()[6:])] + l[21:])
+    refused('a NaN', r"final\.sculpt:21: z is 'nan'; expected a finite number")
+    variant(lambda l: l[:11] + ['426' + l[11][1:]] + l[12:])
+    refused('an atom id beyond the source', r'final\.sculpt:12: atom id 426 is not one of the source\'s objects')
+    variant(lambda l: l[:12] + ['1' + l[12][1:]] + l[13:])
+    refused('an atom listed twice', r'final\.sculpt:13: atom id 1 again \(first on line 12\)')
+    variant(edit_bonds=lambda l: l[:9] + ['1 425 1 '] + l[10:])
+    refused('a bond the source does not have', r'bonds\.sculpt:10: a bond between atoms 1 and 425, which no connection')
+    variant(edit_bonds=lambda l: ['ITEM: TIMESTEP', '99'] + l[2:])
+    refused('bonds of another step', r'bonds\.sculpt: the bonds of step 99, but .*final\.sculpt is of step 100')
+    variant()
+    os.remove(os.path.join('bad', 'final.sculpt'))
+    refused('a missing final.sculpt', r"cannot open LAMMPS final state 'bad/final\.sculpt': No such file")
+    variant()
+    os.remove(os.path.join('bad', 'bonds.sculpt'))
+    refused('a missing bonds.sculpt', r"cannot open LAMMPS bond list 'bad/bonds\.sculpt': No such file")
+    with open('small.toml', 'w') as f:
+        f.write(BAR.replace('counts = [17, 5, 5]', 'counts = [16, 5, 5]'))
+    variant()
+    refused('results of another source', r'final\.sculpt:6: NUMBER OF ATOMS is 425, but the source has 400',
+            args=[sculpt, 'import-lammps', 'small.toml', 'bad', '--save', 'bad.state'])
+    refused('no --save', r'--save', 2, [sculpt, 'import-lammps', 'bar.toml', 'bad'])
+    refused('a missing folder', r'no_such_dir', 2,
+            [sculpt, 'import-lammps', 'bar.toml', 'no_such_dir', '--save', 'bad.state'])
+
+
 def test_cantilever(sculpt, lmp):
     with open('bar.toml', 'w') as f:
         f.write(BAR)
@@ -170,6 +307,25 @@ def test_cantilever(sculpt, lmp):
     with open(os.path.join('bar_lammps', 'bonds.sculpt')) as f:
         n = int(f.read().split('ITEM: NUMBER OF ENTRIES')[1].split()[0])
     check(n == 3928, 'no bond broke in LAMMPS (%d left)' % n)
+    # Back into sculpt: the imported state is LAMMPS's final state.
+    r = run([sculpt, 'import-lammps', 'bar.toml', 'bar_lammps', '--save', 'bar_back.state',
+             '--state-out', 'bar_back.csv'])
+    check(r.returncode == 0, 'import-lammps reads the cantilever back')
+    back = read_csv_state('bar_back.csv') if r.returncode == 0 else {}
+    check(len(back) == 425 and all(back[i] == tuple(theirs[i][k] for k in ('x', 'y', 'z', 'vx', 'vy', 'vz'))
+                                   for i in theirs),
+          'every imported position and velocity is final.sculpt\'s')
+    sag_back = sum(back[i][2] for i in tip) / len(tip) if back else 0.0
+    check(sag_back == sag_lammps and abs(sag_back - sag_sculpt) / abs(sag_sculpt) < 0.005,
+          'the imported tip sags %.6f mm, as in LAMMPS and within 0.5%% of sculpt' % (1e3 * sag_back))
+    check('3928 of 3928 connections kept, 0 broken in LAMMPS' in r.stdout, 'the import keeps every bond')
+    r = run([sculpt, 'run', '--load', 'bar_back.state', '--duration', '0.01', '--threads', '1',
+             '--state-out', 'bar_more.csv'])
+    check(r.returncode == 0 and 'final: 3928' in r.stdout, 'run --load continues the imported cantilever')
+    more = read_csv_state('bar_more.csv') if r.returncode == 0 else {}
+    sag_more = sum(more[i][2] for i in tip) / len(tip) if more else 0.0
+    check(abs(sag_more - sag_back) < 1e-4 * abs(sag_back) + 1e-7,
+          'and it stays where LAMMPS left it (tip %.6f mm after 10 ms more)' % (1e3 * sag_more))
 
 
 def test_fractured(sculpt, lmp):
@@ -203,6 +359,53 @@ def test_fractured(sculpt, lmp):
     closest = min(math.dist((final[a]['x'], final[a]['y'], final[a]['z']), (final[b]['x'], final[b]['y'], final[b]['z']))
                   for p in before for q in before if p is not q for a in p for b in q)
     check(closest > 0.005, 'no piece inside another at the end (closest %.4f m)' % closest)
+    # Back into sculpt: the pieces stay apart, the connections are LAMMPS's bonds.
+    r = run([sculpt, 'export-lammps', 'brittle.toml', 'intact_lammps'])
+    intact = printed(r'^bonds: (\d+)', r.stdout)
+    check(r.returncode == 0 and intact is not None, 'the intact bar has %s connections' % intact)
+    r = run([sculpt, 'import-lammps', 'broken.state', 'broken_lammps', '--save', 'broken_back.state',
+             '--state-out', 'broken_back.csv'])
+    check(r.returncode == 0, 'import-lammps reads the broken bar back')
+    back_pieces = printed(r'^components: (\d+)', r.stdout)
+    back_connections = printed(r'^connections: (\d+)', r.stdout)
+    check(back_pieces == len(after) and back_pieces >= sculpt_pieces,
+          'the imported bar is in %s pieces, as LAMMPS left it (%d)' % (back_pieces, len(after)))
+    check(back_connections == len(left) and intact is not None and back_connections < intact,
+          'its %s connections are the %d bonds left, fewer than the intact bar\'s %s' % (
+              back_connections, len(left), intact))
+    back = read_csv_state('broken_back.csv') if r.returncode == 0 else {}
+    check(len(back) == len(final) and all(back[i][:3] == (final[i]['x'], final[i]['y'], final[i]['z']) for i in final),
+          'the imported positions are final.sculpt\'s')
+    r = run([sculpt, 'run', '--load', 'broken_back.state', '--steps', '1', '--threads', '1', '--export',
+             'broken_back.obj'])
+    check(r.returncode == 0 and printed(r'^components: (\d+)', r.stdout) == back_pieces,
+          'run --load continues it in its %s pieces' % back_pieces)
+    skin = printed(r'skin written to broken_back\.obj \(\d+ vertices, \d+ triangles, (\d+) pieces\)', r.stdout)
+    with open('broken_back.obj') if os.path.exists('broken_back.obj') else open(os.devnull) as f:
+        faces = sum(1 for line in f if line.startswith('f '))
+    check(skin is not None and skin >= back_pieces and faces > 100,
+          '--export writes its skin (%s pieces, %d triangles)' % (skin, faces))
+    r = run([sculpt, 'render', '--load', 'broken_back.state', '--out', 'broken_back.png', '--size', '320x180'])
+    if r.returncode == 0:
+        with open('broken_back.png', 'rb') as f:
+            check(f.read(8) == b'\x89PNG\r\n\x1a\n', 'render --load draws the imported state')
+    else:
+        print('note: render --load could not draw here (no OSMesa context?): ' + r.stderr.strip()[-200:])
+    # A bond LAMMPS broke is a connection removed: drop every bond of one free atom.
+    shutil.rmtree('cut_lammps', ignore_errors=True)
+    shutil.copytree('broken_lammps', 'cut_lammps')
+    loner = max(free)
+    gone = [b for b in left if loner in b]
+    edit_file(os.path.join('cut_lammps', 'bonds.sculpt'),
+              lambda l: [x for x in l if not (x.strip() and x[0].isdigit() and loner in map(int, x.split()[:2])
+                                              and len(x.split()) == 3)])
+    edit_file(os.path.join('cut_lammps', 'bonds.sculpt'),
+              lambda l: l[:3] + [str(len(left) - len(gone))] + l[4:])
+    r = run([sculpt, 'import-lammps', 'broken.state', 'cut_lammps', '--save', 'cut_back.state'])
+    check(r.returncode == 0 and printed(r'^connections: (\d+)', r.stdout) == len(left) - len(gone)
+          and ('%d broken in LAMMPS' % len(gone)) in r.stdout
+          and printed(r'^components: (\d+)', r.stdout) == len(after) + 1,
+          'the %d bonds missing from bonds.sculpt are removed: atom %d is a piece of its own' % (len(gone), loner))
 
 
 def test_bad_input(sculpt):
@@ -231,6 +434,7 @@ def main():
     os.makedirs(work, exist_ok=True)
     os.chdir(work)
     test_bad_input(sculpt)
+    test_import_bad_input(sculpt)
     lmp = shutil.which('lmp') or shutil.which('lmp_serial')
     if not lmp:
         print('skipped: no LAMMPS binary (lmp or lmp_serial) on PATH; apt-get install lammps')
