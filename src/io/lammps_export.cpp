@@ -4,7 +4,8 @@
 // hybrid sphere bond, harmonic bonds (E = K (r - r0)^2, so K = k / 2),
 // fix bond/break per bond type at r0 + t / k (sculpt's k (L - l) > t), and
 // no contacts inside one connected piece (neigh_modify exclude
-// molecule/intra), since the lattice's overlapping neighbours are bonded.
+// molecule/intra), since the lattice's overlapping neighbours are bonded,
+// nor between bonded atoms (special_bonds 0 0 0).
 #include <sculpt/lammps_export.h>
 
 #include <sculpt/errors.h>
@@ -251,7 +252,11 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
                "boundary s s s\n"
                "newton off\n"
                "comm_modify vel yes cutoff %.9g\n"
-               "special_bonds lj/coul 1 1 1\n"
+               // Bonded pairs get no contact (as in sculpt, where a connected pair
+               // never does); 1-3 and 1-4 pairs are inside one piece, excluded
+               // anyway. With weights 1 (or 0 1 1), LAMMPS 29 Sep 2021 crashes
+               // once fix bond/break breaks a bond.
+               "special_bonds lj/coul 0 0 0\n"
                "read_data ${dir}/data.sculpt\n",
                out.steps, out.time_step, dump_every, longest + skin);
   // Bonds: K = k / 2 (LAMMPS's harmonic energy has no 1/2).
