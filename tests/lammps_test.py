@@ -8,6 +8,8 @@
 2. A bar broken in sculpt (saved state) keeps its pieces apart once exported:
    no bond joins two pieces, LAMMPS sees as many free pieces as sculpt did,
    and after running on they are still apart and not inside one another.
+   The intact bar exported from its scene breaks in LAMMPS (fix bond/break)
+   without crashing it.
 3. `sculpt import-lammps` reads both runs back: the imported state holds
    LAMMPS's final.sculpt positions and velocities exactly (so the cantilever's
    tip sags as sculpt's did, within the same 0.5%), the broken bar's pieces
@@ -360,9 +362,23 @@ def test_fractured(sculpt, lmp):
                   for p in before for q in before if p is not q for a in p for b in q)
     check(closest > 0.005, 'no piece inside another at the end (closest %.4f m)' % closest)
     # Back into sculpt: the pieces stay apart, the connections are LAMMPS's bonds.
-    r = run([sculpt, 'export-lammps', 'brittle.toml', 'intact_lammps'])
+    shutil.rmtree('intact_lammps', ignore_errors=True)
+    r = run([sculpt, 'export-lammps', 'brittle.toml', 'intact_lammps', '--duration', '0.05'])
     intact = printed(r'^bonds: (\d+)', r.stdout)
     check(r.returncode == 0 and intact is not None, 'the intact bar has %s connections' % intact)
+    # The intact bar broken in LAMMPS itself: fix bond/break's bonds are connections removed.
+    r = run([lmp, '-in', 'in.sculpt', '-log', 'none'], cwd='intact_lammps')
+    check(r.returncode == 0, 'LAMMPS runs the intact brittle bar (and breaks bonds without crashing)')
+    with open(os.path.join('intact_lammps', 'bonds.sculpt')) if r.returncode == 0 else open(os.devnull) as f:
+        text = f.read()
+    kept = len([l for l in text.split('ITEM: ENTRIES')[-1].split('\n')[1:] if l.strip()]) if text else 0
+    check(intact is not None and 0 < kept < intact, 'LAMMPS broke %s of its bonds' % (intact - kept if intact else None))
+    r = run([sculpt, 'import-lammps', 'brittle.toml', 'intact_lammps', '--save', 'intact_back.state'])
+    check(r.returncode == 0 and printed(r'^connections: (\d+)', r.stdout) == kept
+          and ('%d of %d connections kept, %d broken in LAMMPS' % (kept, intact, intact - kept)) in r.stdout,
+          'imported back, it has the %d connections of the bonds left' % kept)
+    r = run([sculpt, 'run', '--load', 'intact_back.state', '--steps', '10', '--threads', '1'])
+    check(r.returncode == 0, 'run --load continues the bar LAMMPS broke')
     r = run([sculpt, 'import-lammps', 'broken.state', 'broken_lammps', '--save', 'broken_back.state',
              '--state-out', 'broken_back.csv'])
     check(r.returncode == 0, 'import-lammps reads the broken bar back')
