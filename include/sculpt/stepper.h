@@ -85,6 +85,8 @@ class Stepper {
 
  private:
   void prepare(World& world);
+  // Per-connection buffers and chunk sums sized for the connections' capacity.
+  void reserve_connection_buffers(World& world);
   bool substep(World& world, double& h, bool implicit);
   int substep_count(const World& world, double dt);
   void vicinity_phase(World& world);

@@ -31,6 +31,9 @@ double seconds_since(Clock::time_point start) {
 // than the world had when the stepper first saw it.
 constexpr double kConnectionHeadroom = 0.5;
 constexpr std::size_t kConnectionSlack = 4096;
+// Connections per task of the force phases: fixed, so per-chunk sums (the
+// elastic energy) do not depend on the thread count.
+constexpr Index kConnectionChunk = 8192;
 
 // An adjacency entry is a connection index with two flag bits (block_cg.h):
 // the object is the connection's b (it receives the negated force), and the
@@ -98,8 +101,14 @@ void Stepper::prepare(World& world) {
     m_material_yield[m] = world.materials[m].yield_strain;
   }
   if (world.connections.size() != m_connections_seen) m_adjacency_valid = false;
-  // Reserve every per-connection buffer with headroom for contacts, so the
-  // step does not allocate once warmed up.
+  reserve_connection_buffers(world);
+}
+
+void Stepper::reserve_connection_buffers(World& world) {
+  // Every per-connection buffer (and the chunk sums) with headroom for
+  // contacts, so the step does not allocate once warmed up. Called again
+  // after the vicinity phase appends contacts: a burst of them (a scene
+  // whose spheres overlap far) may pass the headroom.
   const std::size_t want = static_cast<std::size_t>(
       static_cast<double>(world.connections.size()) * (1.0 + kConnectionHeadroom)) + kConnectionSlack;
   if (world.connections.a.capacity() < world.connections.size() + kConnectionSlack / 4) {
@@ -111,7 +120,7 @@ void Stepper::prepare(World& world) {
   if (world.settings.integrator == Integrator::kImplicitEuler && m_conn_block.capacity() < cap) {
     m_conn_block.reserve(cap);
   }
-  const std::size_t conn_chunks = cap / 8192 + 2;
+  const std::size_t conn_chunks = cap / kConnectionChunk + 2;
   if (m_chunk_broken.size() < conn_chunks) {
     m_chunk_broken.assign(conn_chunks, 0);
     m_chunk_flowed.assign(conn_chunks, 0);
@@ -223,14 +232,11 @@ void Stepper::vicinity_phase(World& world) {
                           p.friction, p.tolerance, ConnectionKind::kContact);
   }
   m_counters.created += m_new_contacts.size();
+  reserve_connection_buffers(world);
   rebuild_adjacency(world);
 }
 
 namespace {
-
-// Connections per task of the force phases: fixed, so per-chunk sums (the
-// elastic energy) do not depend on the thread count.
-constexpr Index kConnectionChunk = 8192;
 
 Index chunk_count(Index n, Index chunk) { return (n + chunk - 1) / chunk; }
 
