@@ -3,7 +3,8 @@
 # sculpt_add_test(NAME LABEL label [LIBS lib...] [TIMEOUT seconds] [BINARY] [SERIAL])
 # builds tests/NAME.cpp against the given module libraries (sculpt::core when
 # none is given), labels it (unit, cli, render, session: `ctest -L unit`), and
-# gives it a timeout (default 300 s; a hung test fails instead of stalling CI).
+# gives it a timeout (default 300 s, 4x that in a sanitizer build; a hung test
+# fails instead of stalling CI).
 # BINARY: the test runs the sculpt executable (SCULPT_BINARY is its path).
 # SERIAL: never run beside another test (it paces against the wall clock).
 # Exit status 77 means skipped (no OSMesa context, no display).
@@ -17,6 +18,9 @@ function(sculpt_add_test name)
   endif()
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
+  endif()
+  if(SCULPT_SANITIZE)
+    math(EXPR ARG_TIMEOUT "${ARG_TIMEOUT} * 4")  # sanitized code runs several times slower
   endif()
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS})

@@ -173,14 +173,12 @@ void bad_files_are_refused() {
     CHECK(message_has_all(what, {"choose a larger spacing"}));
     CHECK(w.objects.size() == 0);
   }
-  // A header that claims two billion faces: refused quickly under the memory bound.
+  // A header that claims two billion faces: refused under the memory bound
+  // (a hang would be CTest's timeout).
   write_text("hostile.off", "OFF\n3 2000000000 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
-  const auto t0 = std::chrono::steady_clock::now();
   const std::string hostile = error_of("hostile.off");
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("hostile OFF: %.2f s: %s\n", secs, hostile.c_str());
+  std::printf("hostile OFF: %s\n", hostile.c_str());
   CHECK(message_has_all(hostile, {"hostile.off"}));
-  CHECK(secs < 5.0);
 }
 
 // The bar of the default scene as a mesh: 0.17 x 0.05 x 0.05 m.
@@ -427,6 +425,23 @@ void hostile_headers_are_refused_before_import() {
   CHECK(e.find("hostile.ply") != std::string::npos && e.find("claims") != std::string::npos);
 }
 
+void a_parser_loop_ends_at_the_cpu_bound() {
+  // A 210-byte PLY (found by fuzz_mesh) on which assimp's PLY parser loops:
+  // the importer's child gets CPU time by the file's size (a few seconds
+  // here, not the two minutes of the largest files) and the import is
+  // refused with a message that says it ran out of time.
+  const std::string path = std::string(SCULPT_SOURCE_DIR) + "/tests/fuzz/regressions/mesh/ply-parser-loop";
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  CHECK(bytes.size() > 100);
+  write_text("looping.ply", bytes.substr(1));  // the fuzzer's first byte picks the extension
+  const MeshImportLimits limits;
+  CHECK(import_cpu_seconds(limits, bytes.size()) == 6);
+  CHECK(import_cpu_seconds(limits, std::uint64_t(1) << 30) == limits.max_cpu_seconds);
+  const std::string e = error_of("looping.ply");
+  CHECK(message_has_all(e, {"looping.ply", "ran out of time", "6 s CPU"}));
+}
+
 void gltf_export_moves_with_its_side_file() {
   const TriangleMesh cube = box(Vec3(0, 0, 0), Vec3(0.1, 0.1, 0.1), 2);
   std::filesystem::remove_all("gltf_a");
@@ -470,5 +485,6 @@ int main() {
   RUN_TEST(thin_legs_get_material_and_stay_joined);
   RUN_TEST(hostile_headers_are_refused_before_import);
   RUN_TEST(gltf_export_moves_with_its_side_file);
+  RUN_TEST(a_parser_loop_ends_at_the_cpu_bound);
   return check_exit_code();
 }

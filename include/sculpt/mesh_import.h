@@ -11,6 +11,7 @@
 #include <sculpt/surface_binding.h>
 #include <sculpt/world.h>
 
+#include <cstdint>
 #include <string>
 
 namespace sculpt {
@@ -19,8 +20,15 @@ namespace sculpt {
 struct MeshImportLimits {
   std::size_t max_file_bytes = std::size_t(1) << 30;     ///< larger files are refused, bytes
   std::size_t max_memory_bytes = std::size_t(3) << 30;   ///< address space the importer may add, bytes
-  int max_cpu_seconds = 120;                             ///< CPU time of the importer, s
+  int max_cpu_seconds = 120;                             ///< CPU time of the importer at most, s
+  double cpu_seconds_per_mib = 2.0;                      ///< CPU time allowed per MiB of file, s
+  double min_cpu_seconds = 5.0;                          ///< CPU time allowed for any file, s
 };
+
+/// CPU seconds the importer gets for a file of `bytes`: min_cpu_seconds plus
+/// cpu_seconds_per_mib a MiB, at most max_cpu_seconds (a small hostile file
+/// that sends assimp's parser into a loop fails in seconds, not minutes).
+int import_cpu_seconds(const MeshImportLimits& limits, std::uint64_t bytes);
 
 /// Reads every triangle of the file at `path` (node transforms applied,
 /// points and lines skipped), welded by position. Throws InputError naming

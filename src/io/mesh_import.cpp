@@ -74,7 +74,7 @@ void collect(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent
   for (unsigned c = 0; c < node->mNumChildren; ++c) collect(scene, node->mChildren[c], m, out);
 }
 
-[[noreturn]] void child_import(const std::string& path, const MeshImportLimits& limits, int fd) {
+[[noreturn]] void child_import(const std::string& path, const MeshImportLimits& limits, int cpu_seconds, int fd) {
   const auto send_error = [&](const std::string& message) {
     const char tag = 'E';
     write_all(fd, &tag, 1);
@@ -92,7 +92,7 @@ void collect(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent
   const rlim_t used = static_cast<rlim_t>(pages) * static_cast<rlim_t>(::sysconf(_SC_PAGESIZE));
   rlimit as{used + limits.max_memory_bytes, used + limits.max_memory_bytes};
   ::setrlimit(RLIMIT_AS, &as);
-  rlimit cpu{static_cast<rlim_t>(limits.max_cpu_seconds), static_cast<rlim_t>(limits.max_cpu_seconds) + 1};
+  rlimit cpu{static_cast<rlim_t>(cpu_seconds), static_cast<rlim_t>(cpu_seconds) + 1};
   ::setrlimit(RLIMIT_CPU, &cpu);
   try {
     TriangleMesh mesh;
@@ -229,6 +229,12 @@ bool is_mesh_file(const std::string& path) {
   return importer.IsExtensionSupported("." + ext);
 }
 
+int import_cpu_seconds(const MeshImportLimits& limits, std::uint64_t bytes) {
+  const double mib = static_cast<double>(bytes) / double(1 << 20);
+  const double seconds = std::ceil(limits.min_cpu_seconds + limits.cpu_seconds_per_mib * mib);
+  return static_cast<int>(std::clamp(seconds, 1.0, static_cast<double>(std::max(limits.max_cpu_seconds, 1))));
+}
+
 TriangleMesh import_mesh(const std::string& path, const MeshImportLimits& limits) {
   const std::string where = "mesh file '" + path + "'";
   struct stat st{};
@@ -248,6 +254,7 @@ TriangleMesh import_mesh(const std::string& path, const MeshImportLimits& limits
   const std::string problem = claimed_size_problem(path, extension_of(path), static_cast<std::uint64_t>(st.st_size));
   if (!problem.empty()) throw InputError("cannot import " + where + ": " + problem);
 
+  const int cpu_seconds = import_cpu_seconds(limits, static_cast<std::uint64_t>(st.st_size));
   int fds[2];
   if (::pipe(fds) != 0) throw InputError("cannot import " + where + ": pipe: " + std::strerror(errno));
   std::fflush(nullptr);
@@ -259,7 +266,7 @@ TriangleMesh import_mesh(const std::string& path, const MeshImportLimits& limits
   }
   if (pid == 0) {
     ::close(fds[0]);
-    child_import(path, limits, fds[1]);
+    child_import(path, limits, cpu_seconds, fds[1]);
   }
   ::close(fds[1]);
   std::string data;
@@ -277,7 +284,8 @@ TriangleMesh import_mesh(const std::string& path, const MeshImportLimits& limits
   if (WIFSIGNALED(status)) {
     const int sig = WTERMSIG(status);
     std::string why = sig == SIGXCPU || sig == SIGKILL
-                          ? "the importer ran out of time (" + std::to_string(limits.max_cpu_seconds) + " s CPU)"
+                          ? "the importer ran out of time (" + std::to_string(cpu_seconds) +
+                                " s CPU for a file of this size: assimp may be looping on a malformed file)"
                           : std::string("the importer crashed (") + strsignal(sig) + ")";
     throw InputError("cannot import " + where + ": " + why);
   }
