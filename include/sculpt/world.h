@@ -10,6 +10,7 @@
 
 #include <sculpt/types.h>
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -215,6 +216,13 @@ Index count_components(const World& world);
 /// object i (numbered in order of each piece's smallest object), -1 for a
 /// fixed object. Returns the number of pieces.
 Index label_components(const World& world, std::vector<std::int32_t>& label);
+
+/// Pieces of the graph of the objects for which `member` holds, joined by the
+/// connections (both ends members) for which `joins` holds. piece[i]: its
+/// piece, numbered in the order of their smallest objects; kNoIndex for an
+/// object that is not a member. Returns the number of pieces.
+Index label_pieces(const World& world, const std::function<bool(Index)>& member,
+                   const std::function<bool(Index)>& joins, std::vector<Index>& piece);
 /// A 64-bit hash of every position, velocity and connection (for determinism checks).
 std::uint64_t state_hash(const World& world);
 

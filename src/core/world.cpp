@@ -4,6 +4,7 @@
 #include <sculpt/hash.h>
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -290,7 +291,8 @@ Vec3 total_momentum(const World& world) {
   return m;
 }
 
-Index label_components(const World& world, std::vector<std::int32_t>& label) {
+Index label_pieces(const World& world, const std::function<bool(Index)>& member,
+                   const std::function<bool(Index)>& joins, std::vector<Index>& piece) {
   const ObjectStore& obj = world.objects;
   const ConnectionStore& con = world.connections;
   std::vector<Index> parent(obj.size());
@@ -301,19 +303,30 @@ Index label_components(const World& world, std::vector<std::int32_t>& label) {
   };
   for (Index c = 0; c < con.size(); ++c) {
     const Index i = con.a[c], j = con.b[c];
-    if (obj.fixed[i] || obj.fixed[j]) continue;
+    if (!member(i) || !member(j) || !joins(c)) continue;
     const Index ri = find(i), rj = find(j);
     if (ri != rj) parent[std::max(ri, rj)] = std::min(ri, rj);
   }
-  // A root is its piece's smallest object, so it is labelled before the rest.
-  label.assign(obj.size(), -1);
-  Index roots = 0;
+  // A root is its piece's smallest object, so it is numbered before the rest:
+  // pieces are numbered in the order of their smallest objects.
+  piece.assign(obj.size(), kNoIndex);
+  Index count = 0;
   for (Index i = 0; i < obj.size(); ++i) {
-    if (obj.fixed[i]) continue;
+    if (!member(i)) continue;
     const Index r = find(i);
-    label[i] = r == i ? static_cast<std::int32_t>(roots++) : label[r];
+    piece[i] = r == i ? count++ : piece[r];
   }
-  return roots;
+  return count;
+}
+
+Index label_components(const World& world, std::vector<std::int32_t>& label) {
+  const ObjectStore& obj = world.objects;
+  std::vector<Index> piece;
+  const Index count = label_pieces(
+      world, [&](Index i) { return obj.fixed[i] == 0; }, [](Index) { return true; }, piece);
+  label.resize(piece.size());
+  for (std::size_t i = 0; i < piece.size(); ++i) label[i] = piece[i] == kNoIndex ? -1 : static_cast<std::int32_t>(piece[i]);
+  return count;
 }
 
 Index count_components(const World& world) {

@@ -177,31 +177,13 @@ void append_piece(const World& world, const Index* members, std::size_t count, d
 }  // namespace
 
 Index skin_components(const World& world, std::vector<Index>& component) {
+  // Bond-graph pieces (lattice and explicit connections; contacts do not
+  // join) of the objects outside rigid groups.
   const ObjectStore& obj = world.objects;
   const ConnectionStore& con = world.connections;
-  std::vector<Index> parent(obj.size());
-  std::iota(parent.begin(), parent.end(), Index{0});
-  const auto find = [&](Index x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  for (Index c = 0; c < con.size(); ++c) {
-    if (con.kind[c] == ConnectionKind::kContact) continue;
-    const Index i = con.a[c], j = con.b[c];
-    if (obj.group[i] != kNoGroup || obj.group[j] != kNoGroup) continue;
-    const Index ri = find(i), rj = find(j);
-    if (ri != rj) parent[std::max(ri, rj)] = std::min(ri, rj);
-  }
-  // Roots are the smallest object of their component, so numbering roots in
-  // object order numbers components by their smallest object.
-  component.assign(obj.size(), kNoIndex);
-  Index count = 0;
-  for (Index i = 0; i < obj.size(); ++i) {
-    if (obj.group[i] != kNoGroup) continue;
-    const Index r = find(i);
-    component[i] = r == i ? count++ : component[r];
-  }
-  return count;
+  return label_pieces(
+      world, [&](Index i) { return obj.group[i] == kNoGroup; },
+      [&](Index c) { return con.kind[c] != ConnectionKind::kContact; }, component);
 }
 
 Skin build_skin(const World& world, const SkinOptions& options) {

@@ -30,7 +30,7 @@ for r in $(seq "$rounds"); do
     # shellcheck disable=SC2086
     "$sculpt" $args > "$out/$name-$r.log"
     ratio=$(awk '/^ratio simulated\/real/ { print $3 }' "$out/$name-$r.log")
-    cg=$(awk '/^substeps:/ { print $7 }' "$out/$name-$r.log")
+    cg=$(awk '/^substeps:/ { print $8 }' "$out/$name-$r.log")
     sub=$(awk '/^substeps:/ { gsub("\\(", "", $3); print $3 }' "$out/$name-$r.log")
     phases=$(awk '/^phase ms\/step/ { $1 = $2 = ""; print }' "$out/$name-$r.log")
     printf "%-22s round %d  ratio %-9s CG/substep %-5s substeps/step %-5s ms/step:%s\n" \
