@@ -7,6 +7,7 @@
 #include <functional>
 #include <cmath>
 #include <cstring>
+#include <iterator>
 #include <limits>
 #include <numeric>
 
@@ -114,63 +115,57 @@ void ConnectionStore::clear() {
 
 Material default_clay() { return material_preset("clay"); }
 
-std::vector<std::string> material_preset_names() { return {"clay", "plasticine", "dough", "rubber", "steel"}; }
+namespace {
+
+// The presets, one row each; measured behaviour of each in
+// docs/scene-format.md ("Material presets"). adhesion < 0: the tolerance.
+struct PresetRow {
+  const char* name;
+  double density, stiffness, bond_damping, drag, friction, tolerance, adhesion, yield_strain, flow_rate;
+  float red, green, blue;
+};
+
+constexpr double kNeverBreaks = std::numeric_limits<double>::infinity();
+
+constexpr PresetRow kPresets[] = {
+    // soft, flows past 1% strain, a little sticky
+    {"clay", 2000.0, 5000.0, 0.3, 0.001, 0.3, 4.0, -1.0, 0.01, 10.0, 0.85f, 0.55f, 0.35f},
+    // stiffer and tougher than clay, flows more slowly
+    {"plasticine", 1800.0, 8000.0, 0.4, 0.001, 0.4, 8.0, 2.0, 0.015, 15.0, 0.35f, 0.55f, 0.8f},
+    // very plastic and sticky
+    {"dough", 1200.0, 2000.0, 0.4, 0.002, 0.6, 3.0, 3.0, 0.005, 80.0, 0.93f, 0.85f, 0.65f},
+    // elastic, springs back, does not stick
+    {"rubber", 1100.0, 3000.0, 0.1, 0.0, 0.8, 20.0, 0.0, 0.0, 0.0, 0.25f, 0.25f, 0.28f},
+    // tools and walls: stiff (400x clay: a bar of it sags under 0.1 mm where
+    // clay's sags 9 mm), never breaks, never sticks; also what an unknown name gets
+    {"steel", 8000.0, 2e6, 1.0, 0.0, 0.3, kNeverBreaks, 0.0, 0.0, 0.0, 0.55f, 0.6f, 0.68f},
+};
+
+}  // namespace
+
+std::vector<std::string> material_preset_names() {
+  std::vector<std::string> names;
+  for (const PresetRow& row : kPresets) names.emplace_back(row.name);
+  return names;
+}
 
 Material material_preset(const std::string& name) {
-  // Measured behaviour of each in docs/scene-format.md ("Material presets").
+  const PresetRow* row = &kPresets[std::size(kPresets) - 1];
+  for (const PresetRow& r : kPresets) {
+    if (name == r.name) row = &r;
+  }
   Material m;
   m.name = name;
-  if (name == "clay") {  // soft, flows past 1% strain, a little sticky
-    m.density = 2000.0;
-    m.stiffness = 5000.0;
-    m.bond_damping = 0.3;
-    m.drag = 0.001;
-    m.friction = 0.3;
-    m.tolerance = 4.0;
-    m.yield_strain = 0.01;
-    m.flow_rate = 10.0;
-    m.color = Eigen::Vector3f(0.85f, 0.55f, 0.35f);
-  } else if (name == "plasticine") {  // stiffer and tougher than clay, flows more slowly
-    m.density = 1800.0;
-    m.stiffness = 8000.0;
-    m.bond_damping = 0.4;
-    m.drag = 0.001;
-    m.friction = 0.4;
-    m.tolerance = 8.0;
-    m.adhesion = 2.0;
-    m.yield_strain = 0.015;
-    m.flow_rate = 15.0;
-    m.color = Eigen::Vector3f(0.35f, 0.55f, 0.8f);
-  } else if (name == "dough") {  // very plastic and sticky
-    m.density = 1200.0;
-    m.stiffness = 2000.0;
-    m.bond_damping = 0.4;
-    m.drag = 0.002;
-    m.friction = 0.6;
-    m.tolerance = 3.0;
-    m.adhesion = 3.0;
-    m.yield_strain = 0.005;
-    m.flow_rate = 80.0;
-    m.color = Eigen::Vector3f(0.93f, 0.85f, 0.65f);
-  } else if (name == "rubber") {  // elastic, springs back, does not stick
-    m.density = 1100.0;
-    m.stiffness = 3000.0;
-    m.bond_damping = 0.1;
-    m.drag = 0.0;
-    m.friction = 0.8;
-    m.tolerance = 20.0;
-    m.adhesion = 0.0;
-    m.color = Eigen::Vector3f(0.25f, 0.25f, 0.28f);
-  } else {  // steel: tools and walls; stiff, never breaks, never sticks
-    m.density = 8000.0;
-    m.stiffness = 2e6;  // 400x clay: a bar of it sags under 0.1 mm where clay's sags 9 mm
-    m.bond_damping = 1.0;
-    m.drag = 0.0;
-    m.friction = 0.3;
-    m.tolerance = std::numeric_limits<double>::infinity();
-    m.adhesion = 0.0;
-    m.color = Eigen::Vector3f(0.55f, 0.6f, 0.68f);
-  }
+  m.density = row->density;
+  m.stiffness = row->stiffness;
+  m.bond_damping = row->bond_damping;
+  m.drag = row->drag;
+  m.friction = row->friction;
+  m.tolerance = row->tolerance;
+  m.adhesion = row->adhesion;
+  m.yield_strain = row->yield_strain;
+  m.flow_rate = row->flow_rate;
+  m.color = Eigen::Vector3f(row->red, row->green, row->blue);
   return m;
 }
 
