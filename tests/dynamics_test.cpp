@@ -20,6 +20,7 @@
 #include <numbers>
 
 #include "check.h"
+#include "test_materials.h"
 
 using namespace sculpt;
 
@@ -28,17 +29,7 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kPi = std::numbers::pi;
 
-// A material with no drag, no friction, no damping and unbreakable bonds.
-Material plain_material(double k = 1000.0) {
-  Material m;
-  m.name = "plain";
-  m.stiffness = k;
-  m.bond_damping = 0.0;
-  m.drag = 0.0;
-  m.friction = 0.0;
-  m.tolerance = kInf;
-  return m;
-}
+Material plain_material(double k = 1000.0) { return lossless_material(k, "plain"); }
 
 // Two free objects on the x axis joined by one connection of rest length l,
 // started at length l + stretch, at rest (zero total momentum).

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "check.h"
+#include "test_materials.h"
 
 using namespace sculpt;
 
@@ -27,16 +28,7 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kPi = 3.14159265358979323846;
 
-Material elastic_material(double k = 1000.0) {
-  Material m;
-  m.name = "elastic";
-  m.stiffness = k;
-  m.bond_damping = 0.0;
-  m.drag = 0.0;
-  m.friction = 0.0;
-  m.tolerance = kInf;
-  return m;
-}
+Material elastic_material(double k = 1000.0) { return lossless_material(k, "elastic"); }
 
 // Two free objects on the x axis joined by one connection, stretched, at rest.
 World pair_world(double m1, double m2, double k, double l, double stretch) {
