@@ -78,6 +78,7 @@ sculpt_module(core
   src/core/lattice.cpp
   src/core/stepper.cpp
   src/core/block_cg.cpp
+  src/core/coarse_space.cpp
   src/core/bench_suite.cpp
   src/core/mesh.cpp
   src/core/mesh_fill.cpp

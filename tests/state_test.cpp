@@ -146,7 +146,7 @@ void checksum_is_the_published_fnv1a() {
   World w = load_default_scene();
   save_state("fnv.state", w, {}, 0.0);
   const std::string file = read_all("fnv.state");
-  CHECK(field_at<std::uint32_t>(file, 8) == 3);  // version 3: the corrected checksum
+  CHECK(field_at<std::uint32_t>(file, 8) == 4);  // version 4 (3 and 4: the corrected checksum)
   const auto size = field_at<std::uint64_t>(file, 16);
   CHECK(file.size() == 24 + size + 8);
   CHECK(field_at<std::uint64_t>(file, 24 + size) == published_fnv1a(std::string_view(file).substr(24, size)));
@@ -168,25 +168,81 @@ std::string framed(std::uint32_t version, const std::string& payload, std::uint6
   return file;
 }
 
-void version_2_files_still_load() {
-  // Version 2: this payload, checksummed with the mistyped basis.
+// The bytes of the coarse level's section in a saved world without surfaces:
+// it sits just before the final surface count.
+std::size_t coarse_section_bytes(const CoarseLevel& c) {
+  return 4 + c.aggregate.size() * (4 + 24) + 4 + c.row_offset.size() * 4 + 4 + c.column.size() * (4 + 36 * 8) + 8;
+}
+
+void versions_2_and_3_files_still_load() {
+  // Versions 2 and 3: this payload without the coarse level, checksummed
+  // with the mistyped basis (2) or the published one (3).
   World w = load_default_scene();
   Stepper s(1);
   run_steps(w, s, 50);
-  save_state("v3.state", w, {}, s.time_step(w));
-  const std::string file = read_all("v3.state");
+  CHECK(w.coarse.aggregates() > 0);  // the implicit default scene built one
+  save_state("v4.state", w, {}, s.time_step(w));
+  const std::string file = read_all("v4.state");
   const auto size = field_at<std::uint64_t>(file, 16);
-  const std::string payload = file.substr(24, size);
-  write_all("v2.state", framed(2, payload, kMistypedBasis));
-  const SimulationState loaded = load_state("v2.state");
-  CHECK(state_hash(loaded.world) == state_hash(w));
-  CHECK(loaded.world.step_count == 50);
-  CHECK(loaded.world.settings.floor.enabled == w.settings.floor.enabled);
+  const std::string v4 = file.substr(24, size);
+  const std::size_t cut = v4.size() - 4 - coarse_section_bytes(w.coarse);
+  const std::string payload = v4.substr(0, cut) + v4.substr(v4.size() - 4);
+  World without = w;
+  without.coarse.clear();
+  for (const std::uint32_t version : {2u, 3u}) {
+    const std::string name = "v" + std::to_string(version) + ".state";
+    write_all(name, framed(version, payload, version == 2 ? kMistypedBasis : kFnvOffsetBasis));
+    const SimulationState loaded = load_state(name);
+    CHECK(state_hash(loaded.world) == state_hash(w));
+    CHECK(loaded.world.step_count == 50);
+    CHECK(loaded.world.settings.floor.enabled == w.settings.floor.enabled);
+    CHECK(loaded.world.coarse.aggregates() == 0);  // the next solve builds it
+    CHECK(loaded.world.velocity_change == w.velocity_change);
+  }
   // A version 2 header on a version 3 checksum is corrupt, and the reverse.
   write_all("v2-bad.state", framed(2, payload, kFnvOffsetBasis));
   CHECK(message_has_all(load_error("v2-bad.state"), {"v2-bad.state", "checksum"}));
   write_all("v3-bad.state", framed(3, payload, kMistypedBasis));
   CHECK(message_has_all(load_error("v3-bad.state"), {"v3-bad.state", "checksum"}));
+  // The version 3 payload under a version 4 header is refused, not misread.
+  write_all("v3-as-v4.state", framed(4, payload, kFnvOffsetBasis));
+  CHECK(load_error("v3-as-v4.state") != "no error");
+  // Resumed from a version 3 file (no coarse level), the run goes on.
+  World resumed = load_state("v3.state").world;
+  run_steps(resumed, s, 20);
+  CHECK(resumed.coarse.aggregates() > 0);
+}
+
+void a_bad_coarse_level_is_refused() {
+  World w = load_default_scene();
+  Stepper s(1);
+  run_steps(w, s, 5);
+  save_state("coarse.state", w, {}, s.time_step(w));
+  const std::string file = read_all("coarse.state");
+  const auto size = field_at<std::uint64_t>(file, 16);
+  const std::string good = file.substr(24, size);
+  const std::size_t section = good.size() - 4 - coarse_section_bytes(w.coarse);
+  Index active = 0;
+  while (w.objects.inv_mass[active] == 0.0) ++active;
+  const auto with = [&](std::size_t offset, const auto& value) {
+    std::string p = good;
+    std::memcpy(p.data() + offset, &value, sizeof value);
+    write_all("bad-coarse.state", framed(4, p, kFnvOffsetBasis));
+    return load_error("bad-coarse.state");
+  };
+  // An object's aggregate out of range.
+  const std::string object = "object " + std::to_string(active);
+  CHECK(message_has_all(with(section + 4 + 4 * active, std::int32_t(999999)),
+                        {"bad-coarse.state", "coarse level", object.c_str(), "999999"}));
+  // An offset that is not finite.
+  const std::size_t offsets = section + 4 + 4 * w.coarse.aggregate.size();
+  CHECK(message_has_all(with(offsets, std::numeric_limits<double>::quiet_NaN()), {"coarse level", "offset", "not finite"}));
+  // A count of objects that is not the world's.
+  CHECK(message_has_all(with(section, std::uint32_t(3)), {"coarse level", "3 objects"}));
+  // A block column past its row.
+  const std::size_t rows = offsets + 24 * w.coarse.offset.size() + 4;
+  const std::size_t columns = rows + 4 * w.coarse.row_offset.size() + 4;
+  CHECK(message_has_all(with(columns, std::uint32_t(12345)), {"coarse level", "row 0"}));
 }
 
 // Appends the bytes of `v`.
@@ -365,7 +421,8 @@ int main() {
   RUN_TEST(bad_files_are_refused);
   RUN_TEST(failed_save_keeps_the_previous_file);
   RUN_TEST(checksum_is_the_published_fnv1a);
-  RUN_TEST(version_2_files_still_load);
+  RUN_TEST(versions_2_and_3_files_still_load);
+  RUN_TEST(a_bad_coarse_level_is_refused);
   RUN_TEST(version_1_files_still_load);
   RUN_TEST(bad_values_are_refused);
   RUN_TEST(a_state_without_connections_loads);

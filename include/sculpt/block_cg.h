@@ -1,6 +1,10 @@
 // The linear solve of the implicit step: conjugate gradients on a sparse
 // symmetric positive definite system with 3x3 blocks, matrix-free.
 //
+// The preconditioner is block-Jacobi plus, when the caller gives a coarse
+// level, a rigid-body coarse correction (coarse_space.h), which carries the
+// slow modes of whole pieces.
+//
 // The system is A x = rhs with
 //   A = D + sum over connections c of  C_c on the pattern [[+1, -1], [-1, +1]]
 // where D is a symmetric 3x3 block per object (mass, drag, floor, point
@@ -23,9 +27,13 @@
 #include <sculpt/worker_pool.h>
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace sculpt {
+
+class CoarseSpace;
+struct CoarseLevel;
 
 /// A symmetric 3x3 matrix stored by its six distinct entries.
 struct Sym3 {
@@ -82,29 +90,44 @@ struct BlockSystem {
   const Index* adj_offset = nullptr;    ///< (objects + 1) CSR offsets
   const Index* adj = nullptr;           ///< CSR entries (kAdjSecond flag, index)
   const Vec3* rhs = nullptr;            ///< (objects) right-hand side
+  const Vec3* position = nullptr;       ///< (objects) positions (the coarse level's rotations)
 };
 
 /// Outcome of a solve.
 struct SolveStats {
   int iterations = 0;        ///< CG iterations taken
+  bool coarse_built = false; ///< the coarse level was rebuilt for this solve
   double residual = 0.0;     ///< final preconditioned residual relative to the rhs's
   bool converged = false;    ///< residual <= tolerance
 };
 
-/// Block-Jacobi preconditioned conjugate gradients over the worker pool.
+/// Preconditioned conjugate gradients over the worker pool.
 class BlockCG {
  public:
+  BlockCG();
+  ~BlockCG();
+  BlockCG(BlockCG&&) noexcept;
+  BlockCG& operator=(BlockCG&&) noexcept;
+
   /// Objects per reduction chunk: fixed, so sums do not depend on the threads.
   static constexpr Index kChunk = 512;
   /// m/s: the solve also stops once its error is below tolerance times this
   /// speed (rms over the moving mass): 1e-8 m/s at the default tolerance.
   static constexpr double kVelocityScale = 1e-5;
 
+  /// A coarse level is rebuilt when a solve takes more than this many times
+  /// the iterations of the first solve after its build (plus kRebuildSlack).
+  static constexpr int kRebuildFactor = 2;
+  static constexpr int kRebuildSlack = 2;
+
   /// Solves A x = rhs. x holds the initial guess (its inactive entries are
-  /// zeroed) and receives the solution. Stops when the preconditioned residual
-  /// is below `tolerance` times the rhs's, or after max_iterations.
+  /// zeroed) and receives the solution. Stops when the block-Jacobi weighted
+  /// residual is below `tolerance` times the rhs's, or after max_iterations.
+  /// With `coarse` (and system.position) the coarse correction is used: the
+  /// level is rebuilt from the system when it no longer fits or no longer
+  /// serves, and its iteration counts updated.
   SolveStats solve(WorkerPool& pool, const BlockSystem& system, std::vector<Vec3>& x,
-                   double tolerance, int max_iterations);
+                   double tolerance, int max_iterations, CoarseLevel* coarse = nullptr);
 
  private:
   void resize(const BlockSystem& system);
@@ -117,6 +140,7 @@ class BlockCG {
   std::vector<Sym3> m_inverse;           // (objects) inverse diagonal blocks of A
   std::vector<double> m_partial;         // (3 x chunks) per-chunk partial sums
   Index m_chunks = 0;
+  std::unique_ptr<CoarseSpace> m_coarse;  // the coarse level's factor
 };
 
 }  // namespace sculpt

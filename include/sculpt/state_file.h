@@ -18,7 +18,7 @@ namespace sculpt {
 /// Version written by save_state. load_state reads versions 1 to this one:
 /// 1 and 2 were checksummed with a mistyped FNV offset basis, and 1 has no
 /// floor, solver settings, plastic material values or solver guess.
-inline constexpr std::uint32_t kStateFormatVersion = 3;
+inline constexpr std::uint32_t kStateFormatVersion = 4;
 
 /// Largest state file load_state reads, bytes.
 inline constexpr std::size_t kMaxStateFileBytes = std::size_t(4) << 30;

@@ -38,6 +38,7 @@ struct StepCounters {
   std::uint64_t substeps = 0;       ///< substeps taken (implicit: >= steps; explicit: = steps)
   std::uint64_t cg_iterations = 0;  ///< implicit: CG iterations over all substeps
   std::uint64_t unconverged = 0;    ///< implicit: substeps whose CG stopped at the iteration cap
+  std::uint64_t coarse_builds = 0;  ///< implicit: substeps that rebuilt the solve's coarse level
   std::uint64_t flowed = 0;         ///< connection updates by plastic flow
 };
 

@@ -13,6 +13,7 @@
 namespace sculpt {
 
 using Vec3 = Eigen::Vector3d;  ///< metres, metres per second or newtons, by context
+using Mat3 = Eigen::Matrix3d;  ///< a 3x3 block
 using Index = std::uint32_t;   ///< dense index of an object or a connection
 
 inline constexpr Index kNoIndex = std::numeric_limits<Index>::max();  ///< "none"

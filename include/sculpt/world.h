@@ -10,6 +10,7 @@
 
 #include <sculpt/types.h>
 
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -157,6 +158,28 @@ struct PointSpring {
 };
 
 /// Everything that is simulated.
+/// The coarse level of the implicit solve's preconditioner (coarse_space.h):
+/// aggregates of objects that move as rigid bodies, and the Galerkin coarse
+/// operator on their six unknowns each, lower block triangle, CSR by block
+/// row with the diagonal block last in its row. Rebuilt by the stepper when
+/// it no longer serves (a solve takes far more iterations than the first one
+/// after the build); kept with the world so that a saved, loaded or copied
+/// world preconditions, and so solves, exactly as the original.
+struct CoarseLevel {
+  std::vector<std::int32_t> aggregate;  ///< (objects) its aggregate, or -1 (immovable)
+  std::vector<Vec3> offset;             ///< (objects) from the aggregate's centre, in units of its size
+  std::vector<Index> row_offset;        ///< (aggregates + 1) block-row offsets into column and block
+  std::vector<Index> column;            ///< (blocks) block column, ascending in a row, the diagonal last
+  std::vector<double> block;            ///< (blocks x 36) 6x6 blocks, row-major
+  std::int32_t fresh_iterations = 0;    ///< CG iterations of the first solve after the build
+  std::int32_t last_iterations = 0;     ///< CG iterations of the last solve
+
+  /// Aggregates (coarse block rows).
+  Index aggregates() const { return row_offset.empty() ? 0 : static_cast<Index>(row_offset.size() - 1); }
+  /// Forgets the level: the next implicit solve builds one.
+  void clear() { *this = CoarseLevel{}; }
+};
+
 struct World {
   WorldSettings settings;
   std::vector<Material> materials;
@@ -168,6 +191,9 @@ struct World {
   /// next solve's first guess. Part of the state, so that a saved or copied
   /// world continues bit-identically; written by the stepper.
   std::vector<Vec3> velocity_change;
+  /// The implicit solve's coarse level as last built (coarse_space.h):
+  /// written by the stepper, part of the state like velocity_change.
+  CoarseLevel coarse;
   double time = 0.0;                     ///< simulated time, s
   std::uint64_t step_count = 0;          ///< steps taken
 

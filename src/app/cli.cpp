@@ -365,10 +365,10 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
               1e3 * p.vicinity / steps, 1e3 * p.forces / steps, 1e3 * p.solve / steps,
               1e3 * p.integrate / steps, 1e3 * p.total / steps);
   if (implicit) {
-    say("substeps: %llu (%.3g a step)  CG iterations: %.3g a substep  capped: %llu substeps\n",
+    say("substeps: %llu (%.3g a step)  CG iterations: %.3g a substep  capped: %llu substeps  coarse builds: %llu\n",
                 static_cast<unsigned long long>(c.substeps), static_cast<double>(c.substeps) / steps,
                 c.substeps ? static_cast<double>(c.cg_iterations) / c.substeps : 0.0,
-                static_cast<unsigned long long>(c.unconverged));
+                static_cast<unsigned long long>(c.unconverged), static_cast<unsigned long long>(c.coarse_builds));
   }
   if (c.flowed) say("plastic flow: %llu connection updates\n", static_cast<unsigned long long>(c.flowed));
   outputs.finish(world, stepper);

@@ -1,9 +1,13 @@
-// Block-Jacobi preconditioned conjugate gradients (block_cg.h explains why
-// it is our own). Each iteration is four passes over the pool: connection
-// products, A p with its dot product, the x/r/z update with its dot product,
-// the new direction. Dot products are summed per fixed chunk of objects and
+// Preconditioned conjugate gradients (block_cg.h explains why it is our
+// own). Each iteration is four passes over the pool: connection products,
+// A p with its dot product, the x/r/z update with its dot product, the new
+// direction; with the coarse level, its correction (on the calling thread)
+// and one more dot product. Dot products are summed per fixed chunk of objects and
 // the chunk sums added in order, so nothing depends on the thread count.
 #include <sculpt/block_cg.h>
+
+#include <sculpt/coarse_space.h>
+#include <sculpt/world.h>
 
 #include <algorithm>
 #include <cmath>
@@ -49,6 +53,11 @@ inline Vec3 gather(const BlockSystem& s, const Vec3* u, Index i) {
 
 }  // namespace
 
+BlockCG::BlockCG() = default;
+BlockCG::~BlockCG() = default;
+BlockCG::BlockCG(BlockCG&&) noexcept = default;
+BlockCG& BlockCG::operator=(BlockCG&&) noexcept = default;
+
 void BlockCG::resize(const BlockSystem& s) {
   const std::size_t n = s.object_count;
   if (m_r.size() != n) {
@@ -85,7 +94,7 @@ void BlockCG::connection_products(WorkerPool& pool, const BlockSystem& s, const 
 }
 
 SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Vec3>& x,
-                          double tolerance, int max_iterations) {
+                          double tolerance, int max_iterations, CoarseLevel* level) {
   resize(s);
   const Index n = s.object_count;
   const auto chunk_range = [&](int chunk) {
@@ -118,7 +127,42 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
   });
   const double mass = sum_chunks(2);
 
-  // r = rhs - A x, z = P r, p = z.
+  // The coarse level: rebuilt when it does not fit this system or when the
+  // last solve took far more iterations than the first one after its build.
+  SolveStats stats;
+  bool coarse = false;
+  if (level != nullptr && s.position != nullptr) {
+    const bool fits = level->aggregate.size() == n && level->aggregates() > 0;
+    const bool served = level->fresh_iterations < 0 ||
+                        level->last_iterations <= kRebuildFactor * level->fresh_iterations + kRebuildSlack;
+    if (!m_coarse) m_coarse = std::make_unique<CoarseSpace>();
+    if (!fits || !served || !m_coarse->prepare(s, *level)) {
+      CoarseSpace::build(s, *level);
+      stats.coarse_built = true;
+    }
+    coarse = m_coarse->prepare(s, *level);
+  }
+  // z += the coarse correction of r, and r . z.
+  const auto correct = [&]() {
+    m_coarse->add_correction(s, *level, m_r.data(), m_z.data());
+    pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+      const auto [begin, end] = chunk_range(chunk);
+      double sum = 0.0;
+      for (Index i = begin; i < end; ++i) sum += m_r[i].dot(m_z[i]);
+      part_b[chunk] = sum;
+    });
+    return sum_chunks(1);
+  };
+  const auto finish = [&]() {
+    if (coarse) {
+      if (level->fresh_iterations < 0) level->fresh_iterations = stats.iterations;
+      level->last_iterations = stats.iterations;
+    }
+    return stats;
+  };
+
+  // r = rhs - A x, z = P r, p = z. The stopping test uses the block-Jacobi
+  // weighted residual r . J^{-1} r (rj below), whatever the preconditioner.
   connection_products(pool, s, x.data());
   pool.run(static_cast<int>(m_chunks), [&](int chunk) {
     const auto [begin, end] = chunk_range(chunk);
@@ -133,26 +177,29 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
       const Vec3 ax = s.diagonal[i] * x[i] + gather(s, m_u.data(), i);
       m_r[i] = s.rhs[i] - ax;
       m_z[i] = m_inverse[i] * m_r[i];
-      m_p[i] = m_z[i];
       rz += m_r[i].dot(m_z[i]);
       bb += s.rhs[i].dot(m_inverse[i] * s.rhs[i]);
     }
     part_a[chunk] = rz;
     part_b[chunk] = bb;
   });
-  double rz = sum_chunks(0);
+  double rj = sum_chunks(0);
   const double bb = sum_chunks(1);
-  SolveStats stats;
   // Relative to the right-hand side, but never finer than a velocity error
   // of tolerance x kVelocityScale over the moving mass: near rest the
   // right-hand side vanishes, and a relative goal alone would chase rounding.
   const double floor_velocity = tolerance * kVelocityScale;
   const double goal = std::max(tolerance * tolerance * bb, mass * floor_velocity * floor_velocity);
-  if (!(bb > 0.0) || rz <= goal) {
+  if (!(bb > 0.0) || rj <= goal) {
     stats.converged = true;
-    stats.residual = bb > 0.0 ? std::sqrt(rz / bb) : 0.0;
-    return stats;
+    stats.residual = bb > 0.0 ? std::sqrt(rj / bb) : 0.0;
+    return finish();
   }
+  double rz = coarse ? correct() : rj;
+  pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+    const auto [begin, end] = chunk_range(chunk);
+    for (Index i = begin; i < end; ++i) m_p[i] = m_z[i];
+  });
 
   for (int it = 1; it <= max_iterations; ++it) {
     // q = A p, and p . q.
@@ -171,7 +218,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
     if (!(pq > 0.0)) break;  // A is positive definite; a zero direction means done
     const double alpha = rz / pq;
 
-    // x += alpha p, r -= alpha q, z = P r, and r . z.
+    // x += alpha p, r -= alpha q, z = J^{-1} r, and r . z.
     pool.run(static_cast<int>(m_chunks), [&](int chunk) {
       const auto [begin, end] = chunk_range(chunk);
       double sum = 0.0;
@@ -184,15 +231,16 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
       }
       part_a[chunk] = sum;
     });
-    const double rz_next = sum_chunks(0);
+    rj = sum_chunks(0);
     stats.iterations = it;
-    stats.residual = std::sqrt(std::max(rz_next, 0.0) / bb);
-    if (rz_next <= goal) {
+    stats.residual = std::sqrt(std::max(rj, 0.0) / bb);
+    if (rj <= goal) {
       stats.converged = true;
-      return stats;
+      return finish();
     }
 
     // p = z + beta p.
+    const double rz_next = coarse ? correct() : rj;
     const double beta = rz_next / rz;
     rz = rz_next;
     pool.run(static_cast<int>(m_chunks), [&](int chunk) {
@@ -202,7 +250,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
       }
     });
   }
-  return stats;
+  return finish();
 }
 
 }  // namespace sculpt

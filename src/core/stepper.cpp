@@ -753,10 +753,13 @@ bool Stepper::substep(World& world, double& h, bool implicit) {
     system.adj_offset = m_adj_offset.data();
     system.adj = m_adj.data();
     system.rhs = m_rhs.data();
+    system.position = world.objects.position.data();
+    system.position = world.objects.position.data();
     m_last_solve = m_cg.solve(m_pool, system, world.velocity_change, world.settings.solver_tolerance,
-                              world.settings.solver_iterations);
+                              world.settings.solver_iterations, &world.coarse);
     m_counters.cg_iterations += static_cast<std::uint64_t>(m_last_solve.iterations);
     if (!m_last_solve.converged) ++m_counters.unconverged;
+    if (m_last_solve.coarse_built) ++m_counters.coarse_builds;
     implicit_contact_forces(world, h);
     m_profile.solve += seconds_since(t);
   } else {

@@ -343,6 +343,7 @@ LammpsImport import_lammps(World& world, const std::string& directory) {
   imported.objects.velocity = std::move(final_state.velocity);
   imported.connections.compact(keep);
   imported.velocity_change.clear();  // the implicit solve's guess belongs to sculpt's last step
+  imported.coarse.clear();           // and so does its coarse level
   imported.time += out.lammps_time;
   imported.step_count += static_cast<std::uint64_t>(s.step);
   check_world_values(imported, out.final_path);

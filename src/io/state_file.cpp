@@ -4,8 +4,10 @@
 // Versions 1 and 2 were written with a mistyped FNV offset basis (one digit
 // short); version 3 uses the published one. Version 1 lacks the floor, the
 // solver settings, the plastic material values and the solver guess (version
-// 2 added them). Older files are still read, their checksum computed the way
-// it was written and the missing values left at their defaults.
+// 2 added them). Version 4 adds the implicit solve's coarse level. Older
+// files are still read, their checksum computed the way it was written and
+// the missing values left at their defaults (no coarse level: the next
+// implicit solve builds one).
 #include <sculpt/errors.h>
 #include <sculpt/hash.h>
 #include <sculpt/output_file.h>
@@ -121,6 +123,55 @@ double checked_setting(const Reader& r, double x, const char* what, double low, 
   return x;
 }
 
+
+// The coarse level: its shape checked whole (a level that fits is one the
+// solver can use; its numbers only need to be finite: a level that no longer
+// serves is rebuilt by the next solve).
+void read_coarse_level(Reader& r, World& world) {
+  CoarseLevel& cl = world.coarse;
+  const std::uint32_t n = r.count("coarse level", 4 + 24);
+  if (n != 0 && n != world.objects.size()) {
+    r.fail("coarse level: " + std::to_string(n) + " objects for " + std::to_string(world.objects.size()));
+  }
+  r.get_array(cl.aggregate, n, "coarse level aggregates");
+  r.get_array(cl.offset, n, "coarse level offsets");
+  const std::uint32_t rows = r.count("coarse level rows", 4);
+  r.get_array(cl.row_offset, rows, "coarse level rows");
+  const std::uint32_t blocks = r.count("coarse level blocks", 4 + 36 * 8);
+  r.get_array(cl.column, blocks, "coarse level columns");
+  r.get_array(cl.block, 36 * static_cast<std::size_t>(blocks), "coarse level blocks");
+  cl.fresh_iterations = r.get<std::int32_t>("coarse level");
+  cl.last_iterations = r.get<std::int32_t>("coarse level");
+  const Index aggregates = cl.aggregates();
+  if ((n == 0) != (rows == 0)) r.fail("coarse level: aggregates without objects, or objects without aggregates");
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const std::int32_t g = cl.aggregate[i];
+    const bool active = world.objects.inv_mass[i] != 0.0;
+    if (active ? !(g >= 0 && static_cast<Index>(g) < aggregates) : g != -1) {
+      r.fail("coarse level: object " + std::to_string(i) + " has aggregate " + std::to_string(g));
+    }
+    if (!cl.offset[i].allFinite()) r.fail("coarse level: an offset is not finite");
+  }
+  if (rows != 0) {
+    if (cl.row_offset.front() != 0 || cl.row_offset.back() != blocks) r.fail("coarse level: row offsets do not span the blocks");
+    for (Index row = 0; row < aggregates; ++row) {
+      const Index begin = cl.row_offset[row], end = cl.row_offset[row + 1];
+      if (!(begin < end && end <= blocks) || cl.column[end - 1] != row) {
+        r.fail("coarse level: row " + std::to_string(row) + " is not a row of the lower triangle");
+      }
+      for (Index k = begin + 1; k < end; ++k) {
+        if (!(cl.column[k - 1] < cl.column[k])) r.fail("coarse level: row " + std::to_string(row) + " has its columns out of order");
+      }
+    }
+  } else if (blocks != 0) {
+    r.fail("coarse level: blocks without rows");
+  }
+  for (const double v : cl.block) {
+    if (!std::isfinite(v)) r.fail("coarse level: a block value is not finite");
+  }
+  if (cl.fresh_iterations < -1 || cl.last_iterations < 0) r.fail("coarse level: negative iteration counts");
+}
+
 }  // namespace
 
 void save_state(const std::string& path, const World& world, const std::vector<Surface>& surfaces,
@@ -189,6 +240,19 @@ void save_state(const std::string& path, const World& world, const std::vector<S
   // The implicit solve's first guess (empty unless the implicit integrator ran).
   w.put(static_cast<std::uint32_t>(world.velocity_change.size()));
   w.put_array(world.velocity_change);
+
+  // The implicit solve's coarse level (empty unless the implicit integrator ran).
+  const CoarseLevel& cl = world.coarse;
+  w.put(static_cast<std::uint32_t>(cl.aggregate.size()));
+  w.put_array(cl.aggregate);
+  w.put_array(cl.offset);
+  w.put(static_cast<std::uint32_t>(cl.row_offset.size()));
+  w.put_array(cl.row_offset);
+  w.put(static_cast<std::uint32_t>(cl.column.size()));
+  w.put_array(cl.column);
+  w.put_array(cl.block);
+  w.put(cl.fresh_iterations);
+  w.put(cl.last_iterations);
 
   w.put(static_cast<std::uint32_t>(surfaces.size()));
   for (const Surface& sf : surfaces) {
@@ -384,6 +448,8 @@ SimulationState parse_state(std::string_view file, const std::string& where) {
       if (!v.allFinite()) r.fail("solver guess: a value is not finite");
     }
   }
+
+  if (version >= 4) read_coarse_level(r, world);
 
   const std::uint32_t ns = r.count("surfaces", 8);
   for (std::uint32_t si = 0; si < ns; ++si) {

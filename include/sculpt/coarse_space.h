@@ -1,0 +1,70 @@
+// The coarse level of the implicit solve's preconditioner: rigid-body modes of
+// aggregates of objects (the idea of smoothed-aggregation multigrid, on two
+// levels and without the smoothing of the prolongator).
+//
+// Block-Jacobi alone reaches one neighbour per CG iteration, so the slow
+// modes of a soft piece (bending and twisting as a whole) take about as many
+// iterations as the piece is objects long. The coarse level carries those
+// modes. The active objects are grouped into aggregates, a root and its
+// neighbours over the connections (greedy, in object order; an object left
+// over joins a neighbouring root's aggregate). Each aggregate may translate
+// and rotate as one body, six unknowns: an object at offset o from its
+// aggregate's centre moves by v = t + theta x o (P, the prolongation). The
+// coarse operator is the Galerkin product A_c = P^T A P, assembled from the
+// same 3x3 blocks the CG multiplies with, and factored exactly (Eigen's
+// sparse LDL^T). The preconditioner is additive:
+//   z = J^{-1} r + P A_c^{-1} P^T r,   J the block diagonal of A.
+//
+// Rotations are what a coarse level of translations alone lacks (tried, and
+// no fewer iterations): a cell that can only translate cannot bend without
+// shearing its bonds, so its coarse stiffness is far above the bending
+// mode's.
+//
+// The level (aggregates, offsets, A_c) is data of the world (CoarseLevel in
+// world.h); this class holds its factor, recomputed whenever the level's
+// blocks differ from the ones it factored (a rebuild, a loaded or undone
+// world). Everything here runs on the calling thread in object and
+// connection order, so nothing depends on the number of workers.
+#pragma once
+
+#include <sculpt/block_cg.h>
+#include <sculpt/types.h>
+#include <sculpt/world.h>
+
+#include <Eigen/Geometry>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+
+#include <cstdint>
+#include <vector>
+
+namespace sculpt {
+
+class CoarseSpace {
+ public:
+  /// Aggregates the active objects of s and assembles A_c = P^T A P into
+  /// `level` (its iteration counts reset).
+  static void build(const BlockSystem& s, CoarseLevel& level);
+
+  /// Makes the factor that of `level`'s operator (a no-op when it already
+  /// is). False if the level does not fit s or cannot be factored.
+  bool prepare(const BlockSystem& s, const CoarseLevel& level);
+
+  /// z += P A_c^{-1} P^T r over all objects (inactive ones untouched).
+  void add_correction(const BlockSystem& s, const CoarseLevel& level, const Vec3* r, Vec3* z);
+
+ private:
+  using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+
+  SparseMatrix m_matrix;
+  std::vector<Eigen::Triplet<double, int>> m_triplets;
+  Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower> m_factor;
+  bool m_analysed = false;
+  bool m_factored = false;
+  // What the factor was computed from (compared on every prepare).
+  std::vector<Index> m_row_offset, m_column;
+  std::vector<double> m_block;
+  Eigen::VectorXd m_rc, m_xc;  // coarse right-hand side and solution
+};
+
+}  // namespace sculpt
