@@ -155,13 +155,50 @@ void count_steps(int threads) {
   CHECK(frees == 0);
 }
 
+// The implicit step at 1/60 s on the same scene: no allocation in a step
+// after warm-up, except in a step that rebuilt the solve's coarse level
+// (docs/model.md: a build allocates its factorization's workspace).
+void count_implicit_steps(int threads) {
+  World w = bouncing_scene();
+  w.settings.integrator = Integrator::kImplicitEuler;
+  w.settings.dt = 0.0;  // auto: 1/60 s
+  Stepper stepper(threads);
+  for (int n = 0; n < 60; ++n) stepper.step(w);
+  long allocations = 0;
+  int counted = 0, rebuilt = 0;
+  for (int n = 0; n < 240; ++n) {
+    const std::uint64_t builds = stepper.counters().coarse_builds;
+    const long before = g_new_calls.load();
+    stepper.step(w);
+    const long made = g_new_calls.load() - before;
+    if (stepper.counters().coarse_builds != builds) {
+      ++rebuilt;
+      continue;
+    }
+    allocations += made;
+    ++counted;
+  }
+  const StepCounters c = stepper.counters();
+  std::printf("  implicit, %d thread(s): %d steps counted, %ld allocations; %d steps rebuilt the coarse level; %llu CG iterations in %llu substeps\n",
+              threads, counted, allocations, rebuilt, (unsigned long long)c.cg_iterations,
+              (unsigned long long)c.substeps);
+  CHECK(c.coarse_builds >= 1);     // the coarse level is in use
+  CHECK(c.cg_iterations > 0);      // and the solver iterates
+  CHECK(counted >= 200);           // most steps are counted
+  CHECK(allocations == 0);
+}
+
 void test_no_allocation_one_thread() { count_steps(1); }
 void test_no_allocation_three_threads() { count_steps(3); }
+void test_no_allocation_implicit_one_thread() { count_implicit_steps(1); }
+void test_no_allocation_implicit_two_threads() { count_implicit_steps(2); }
 
 }  // namespace
 
 int main() {
   RUN_TEST(test_no_allocation_one_thread);
   RUN_TEST(test_no_allocation_three_threads);
+  RUN_TEST(test_no_allocation_implicit_one_thread);
+  RUN_TEST(test_no_allocation_implicit_two_threads);
   return check_exit_code();
 }

@@ -64,7 +64,7 @@ class CoarseSpace {
   // What the factor was computed from (compared on every prepare).
   std::vector<Index> m_row_offset, m_column;
   std::vector<double> m_block;
-  Eigen::VectorXd m_rc, m_xc;  // coarse right-hand side and solution
+  Eigen::VectorXd m_rc, m_xc, m_yc;  // coarse right-hand side, solution, work
 };
 
 }  // namespace sculpt

@@ -212,6 +212,7 @@ bool CoarseSpace::prepare(const BlockSystem& s, const CoarseLevel& level) {
   m_block = level.block;
   m_rc.resize(dofs);
   m_xc.resize(dofs);
+  m_yc.resize(dofs);
   // A level from a file holds finite numbers but perhaps not a definite
   // operator: refused here, and rebuilt.
   m_factored = m_factor.info() == Eigen::Success && m_factor.vectorD().minCoeff() > 0.0;
@@ -227,7 +228,13 @@ void CoarseSpace::add_correction(const BlockSystem& s, const CoarseLevel& level,
     m_rc.segment<3>(6 * g) += r[i];
     m_rc.segment<3>(6 * g + 3) += level.offset[i].cross(r[i]);
   }
-  m_xc = m_factor.solve(m_rc);
+  // The factor's solve, step by step into our own vectors: Eigen's solve()
+  // permutes its result in place, which allocates a mask every call.
+  m_yc = m_factor.permutationP() * m_rc;
+  m_factor.matrixL().solveInPlace(m_yc);
+  m_yc.array() /= m_factor.vectorD().array();
+  m_factor.matrixU().solveInPlace(m_yc);
+  m_xc = m_factor.permutationPinv() * m_yc;
   for (Index i = 0; i < object_count; ++i) {
     const std::int32_t g = level.aggregate[i];
     if (g < 0 || !active(s, i)) continue;
