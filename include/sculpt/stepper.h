@@ -101,6 +101,7 @@ class Stepper {
   void remove_broken(World& world);
   void rebuild_adjacency(const World& world);
   bool connected(Index i, Index j) const;
+  bool joined(Index i, Index j) const;
 
   WorkerPool m_pool;
   PairSearch m_search;                     // the pairs of the vicinity phase, per worker
@@ -113,6 +114,7 @@ class Stepper {
   std::vector<std::vector<Index>> m_part_count;  // (workers) x (objects) counts, then cursors, of a rebuild
   std::vector<Index> m_adj;                // (2 connections) incident connection ids, ascending
   std::vector<Index> m_adj_other;          // (2 connections) the other object of m_adj
+  std::vector<std::uint64_t> m_joined_near;  // (objects) bit k of i: joined to object i + 1 + k
   std::vector<Vec3> m_force;               // (objects) total force; written by forces
   std::vector<Vec3> m_contact_force;       // (objects) contact part of m_force
   std::vector<Index> m_chunk_diverged;     // (object chunks) first diverged object per chunk

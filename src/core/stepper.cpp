@@ -39,6 +39,10 @@ constexpr Index kConnectionChunk = 8192;
 // the object is the connection's b (it receives the negated force), and the
 // connection is a contact. Connection indices stay below 2^30.
 
+// Joins of an object to the next this many objects (by index) are kept as
+// bits (m_joined_near).
+constexpr Index kJoinedNear = 64;
+
 // Fewer connections than this: the adjacency is rebuilt on one thread.
 constexpr std::size_t kParallelAdjacencyMinimum = 8192;
 
@@ -72,6 +76,7 @@ void Stepper::prepare(World& world) {
     m_force.assign(n, Vec3::Zero());
     m_contact_force.assign(n, Vec3::Zero());
     m_adj_offset.assign(static_cast<std::size_t>(n) + 1, 0);
+    m_joined_near.assign(n, 0);
     for (auto& count : m_part_count) count.assign(n, 0);
     // Touching pairs per object stay near the 6 face neighbours of a lattice
     // (12 at the densest packing); room for 8 each, and for a new contact on
@@ -180,6 +185,17 @@ void Stepper::rebuild_adjacency(const World& world) {
       m_adj_other[cursor[b]++] = a;
     }
   });
+  // The joins of each object to the 64 objects after it, one bit each.
+  m_pool.parallel_for(n, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      std::uint64_t mask = 0;
+      for (Index k = m_adj_offset[i]; k < m_adj_offset[i + 1]; ++k) {
+        const Index d = m_adj_other[k] - static_cast<Index>(i);  // wraps for an earlier object
+        if (d - 1 < kJoinedNear) mask |= std::uint64_t{1} << (d - 1);
+      }
+      m_joined_near[i] = mask;
+    }
+  });
   m_adjacency_valid = true;
 }
 
@@ -191,6 +207,15 @@ bool Stepper::connected(Index i, Index j) const {
   unsigned hit = 0;
   for (Index k = 0; k < count; ++k) hit |= static_cast<unsigned>(other[k] == j);
   return hit != 0;
+}
+
+bool Stepper::joined(Index i, Index j) const {
+  // i < j. Joins to one of the next 64 objects are a bit of i's mask: one
+  // load instead of i's adjacency, and the lattice bonds of a block of
+  // objects are almost all that near in index.
+  const Index d = j - i;
+  if (d - 1 < kJoinedNear) return (m_joined_near[i] >> (d - 1)) & 1;
+  return connected(i, j);
 }
 
 void Stepper::vicinity_phase(World& world) {
@@ -208,14 +233,15 @@ void Stepper::vicinity_phase(World& world) {
 
   // New contacts: touching, not joined yet, not both immovable, not one
   // rigid group. Each list is filtered into its own output (in parallel).
+  // Most touching pairs of a lattice are joined: that test comes first.
   m_pool.run(m_search.worker_count(), [&](int list) {
     std::vector<SpherePair>& out = m_part_new[static_cast<std::size_t>(list)];
     out.clear();
     for (const SpherePair& pair : m_search.worker_pairs(list)) {
       const Index i = pair.first, j = pair.second;
+      if (joined(i, j)) continue;
       if (obj.inv_mass[i] == 0.0 && obj.inv_mass[j] == 0.0) continue;
       if (obj.group[i] != kNoGroup && obj.group[i] == obj.group[j]) continue;
-      if (connected(i, j)) continue;
       out.push_back(pair);
     }
   });
