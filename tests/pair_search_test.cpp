@@ -1,6 +1,7 @@
 // The parallel pair search finds exactly the pairs of the brute-force
 // reference, for both schedules, both split rules and 1 to 4 threads; the
-// cross-tree search finds exactly the pairs between two sets.
+// cross-tree search finds exactly the pairs between two sets; a search with
+// a skin finds, find after find, the same pairs as a rebuild.
 #include <sculpt/lattice.h>
 #include <sculpt/pair_search.h>
 
@@ -148,6 +149,38 @@ void test_empty_and_tiny() {
   }
 }
 
+void test_skin_equals_rebuild() {
+  // Spheres drifting toward and away from each other: with a skin, every
+  // find gives exactly the brute-force pairs of that moment, whether it
+  // reused the candidates or rebuilt them (and both happen).
+  Set s = mixed_set(5);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  std::vector<Vec3> velocity;
+  for (std::size_t i = 0; i < s.c.size(); ++i) velocity.emplace_back(normal(rng), normal(rng), normal(rng));
+  for (int threads : {1, 2, 3}) {
+    WorkerPool pool(threads);
+    PairSearch search(pool);
+    PairSearchSettings settings;
+    settings.skin = 0.2;
+    search.set_settings(settings);
+    Set moving = s;
+    int reused = 0, rebuilt = 0;
+    bool all_equal = true;
+    for (int find = 0; find < 60; ++find) {
+      for (std::size_t i = 0; i < moving.c.size(); ++i) moving.c[i] += 0.01 * velocity[i];
+      if (find == 30) moving.r[7] *= 1.5;  // a grown sphere: the candidates no longer hold
+      search.find(moving.c, moving.r);
+      (search.rebuilt() ? rebuilt : reused) += 1;
+      if (find == 30) CHECK(search.rebuilt());
+      all_equal &= search.sorted_pairs() == brute(moving);
+    }
+    CHECK(all_equal);
+    CHECK(reused > 20);
+    CHECK(rebuilt > 2);
+  }
+}
+
 }  // namespace
 
 int main() {
@@ -155,5 +188,6 @@ int main() {
   RUN_TEST(test_cross_tree);
   RUN_TEST(test_node_ranges_partition_the_search);
   RUN_TEST(test_empty_and_tiny);
+  RUN_TEST(test_skin_equals_rebuild);
   return check_exit_code();
 }

@@ -15,7 +15,8 @@ constexpr int kRangesPerWorker = 8;
 PairSearch::PairSearch(WorkerPool& pool)
     : m_pool(pool),
       m_trees(static_cast<std::size_t>(pool.thread_count())),
-      m_worker_pairs(static_cast<std::size_t>(pool.thread_count())) {
+      m_worker_pairs(static_cast<std::size_t>(pool.thread_count())),
+      m_part_holds(static_cast<std::size_t>(pool.thread_count()), 0) {
   for (auto& b : m_bounds) b.reserve(static_cast<std::size_t>(pool.thread_count() * kRangesPerWorker + 1));
 }
 
@@ -40,6 +41,75 @@ void PairSearch::find(std::span<const Vec3> centers, std::span<const double> rad
     pairs.clear();
     if (pairs.capacity() < expect) pairs.reserve(expect);
   }
+  if (m_settings.skin <= 0.0 || m_settings.brute) {
+    m_skin = 0.0;
+    m_rebuilt = true;
+    find_trees(centers, radii);
+    return;
+  }
+  m_rebuilt = !candidates_hold(centers, radii);
+  if (m_rebuilt) build_candidates(centers, radii);
+  // The candidates that intersect, the list cut into one range per worker;
+  // the test is the tree's (sphere_tree.h), so the set is the same.
+  const std::size_t parts = m_worker_pairs.size(), count = m_candidates.size();
+  m_pool.run(static_cast<int>(parts), [&](int part, int worker) {
+    auto& out = m_worker_pairs[static_cast<std::size_t>(worker)];
+    const std::size_t b = count * static_cast<std::size_t>(part) / parts;
+    const std::size_t e = count * (static_cast<std::size_t>(part) + 1) / parts;
+    for (std::size_t k = b; k < e; ++k) {
+      const SpherePair pair = m_candidates[k];
+      if (spheres_intersect(centers[pair.first], radii[pair.first], centers[pair.second], radii[pair.second])) {
+        out.push_back(pair);
+      }
+    }
+  });
+}
+
+bool PairSearch::candidates_hold(std::span<const Vec3> centers, std::span<const double> radii) {
+  // Every sphere within s / 2 of where it was at the build, its radius the
+  // same, the same number of spheres, the same skin setting.
+  const std::size_t n = centers.size();
+  if (m_skin <= 0.0 || n != m_built_centers.size()) return false;
+  const double reach2 = 0.25 * m_skin * m_skin;
+  const std::size_t parts = m_part_holds.size();
+  m_pool.run(static_cast<int>(parts), [&](int part) {
+    const std::size_t b = n * static_cast<std::size_t>(part) / parts;
+    const std::size_t e = n * (static_cast<std::size_t>(part) + 1) / parts;
+    bool holds = true;
+    for (std::size_t i = b; i < e; ++i) {
+      holds &= (centers[i] - m_built_centers[i]).squaredNorm() <= reach2;
+      holds &= radii[i] == m_built_radii[i];
+    }
+    m_part_holds[static_cast<std::size_t>(part)] = holds;
+  });
+  for (const std::uint8_t holds : m_part_holds) {
+    if (!holds) return false;
+  }
+  return true;
+}
+
+void PairSearch::build_candidates(std::span<const Vec3> centers, std::span<const double> radii) {
+  // The trees over the grown spheres; their pairs, gathered worker by worker,
+  // are the candidates (their order does not matter: each find tests them all).
+  const std::size_t n = centers.size();
+  double rmax = 0.0;
+  for (const double r : radii) rmax = std::max(rmax, r);
+  m_skin = m_settings.skin * rmax;
+  m_built_centers.assign(centers.begin(), centers.end());
+  m_built_radii.assign(radii.begin(), radii.end());
+  m_grown_radii.resize(n);
+  for (std::size_t i = 0; i < n; ++i) m_grown_radii[i] = radii[i] + m_skin;
+  find_trees(centers, m_grown_radii);
+  m_candidates.clear();
+  const std::size_t total = pair_count();
+  if (m_candidates.capacity() < total) m_candidates.reserve(total + total / 2);
+  for (auto& pairs : m_worker_pairs) {
+    m_candidates.insert(m_candidates.end(), pairs.begin(), pairs.end());
+    pairs.clear();
+  }
+}
+
+void PairSearch::find_trees(std::span<const Vec3> centers, std::span<const double> radii) {
   if (m_settings.brute) {
     brute_force_pairs(centers, radii, m_worker_pairs[0]);
   } else if (m_settings.schedule == PairSchedule::kPartitioned && m_pool.thread_count() > 1) {
