@@ -1,7 +1,7 @@
 // The parallel pair search finds exactly the pairs of the brute-force
 // reference, for both schedules, both split rules and 1 to 4 threads; the
 // cross-tree search finds exactly the pairs between two sets; a search with
-// a skin finds, find after find, the same pairs as a rebuild.
+// a margin finds, find after find, the same pairs as a rebuild.
 #include <sculpt/lattice.h>
 #include <sculpt/pair_search.h>
 
@@ -149,8 +149,8 @@ void test_empty_and_tiny() {
   }
 }
 
-void test_skin_equals_rebuild() {
-  // Spheres drifting toward and away from each other: with a skin, every
+void test_margin_equals_rebuild() {
+  // Spheres drifting toward and away from each other: with a margin, every
   // find gives exactly the brute-force pairs of that moment, whether it
   // reused the candidates or rebuilt them (and both happen).
   Set s = mixed_set(5);
@@ -162,7 +162,7 @@ void test_skin_equals_rebuild() {
     WorkerPool pool(threads);
     PairSearch search(pool);
     PairSearchSettings settings;
-    settings.skin = 0.2;
+    settings.margin = 0.2;
     search.set_settings(settings);
     Set moving = s;
     int reused = 0, rebuilt = 0;
@@ -188,6 +188,6 @@ int main() {
   RUN_TEST(test_cross_tree);
   RUN_TEST(test_node_ranges_partition_the_search);
   RUN_TEST(test_empty_and_tiny);
-  RUN_TEST(test_skin_equals_rebuild);
+  RUN_TEST(test_margin_equals_rebuild);
   return check_exit_code();
 }

@@ -18,8 +18,8 @@
 // Either way every pair is found once, in some worker's list. Which worker
 // holds which pair depends on scheduling; the set of pairs does not.
 //
-// A skin (settings.skin > 0) lets one tree serve several finds: the trees
-// are built over the spheres grown by the skin s, and the pairs they find
+// A margin (settings.margin > 0) lets one tree serve several finds: the trees
+// are built over the spheres grown by the margin s, and the pairs they find
 // are kept as candidates. While no sphere has moved more than s / 2 from
 // where it was at that build (and no radius changed), a pair that was not a
 // candidate is still at least s apart, so the intersecting pairs are exactly
@@ -47,7 +47,7 @@ struct PairSearchSettings {
   bool brute = false;                            ///< O(n^2) reference instead of trees
   PairSchedule schedule = PairSchedule::kPartitioned;
   std::size_t split_minimum = 2048;  ///< balanced: fewer spheres use one tree on one thread
-  double skin = 0.0;  ///< candidate margin, a fraction of the largest radius, >= 0 (0: rebuild every find)
+  double margin = 0.0;  ///< candidate margin, a fraction of the largest radius, >= 0 (0: rebuild every find)
 };
 
 class PairSearch {
@@ -69,7 +69,7 @@ class PairSearch {
   const std::vector<SpherePair>& worker_pairs(int w) const { return m_worker_pairs[w]; }
   /// Number of pairs found by the last find().
   std::size_t pair_count() const;
-  /// Whether the last find() rebuilt the trees (always, without a skin).
+  /// Whether the last find() rebuilt the trees (always, without a margin).
   bool rebuilt() const { return m_rebuilt; }
   /// Every pair of the last find(), sorted (allocates; for listing).
   std::vector<SpherePair> sorted_pairs() const;
@@ -90,13 +90,13 @@ class PairSearch {
   std::vector<SphereTree> m_trees;                   // (workers) partitioned schedule
   std::vector<std::vector<SpherePair>> m_worker_pairs;  // (workers) found pairs
   std::vector<std::size_t> m_bounds[2];              // node ranges of the two sides' searches
-  // The skin: candidates of the last build and the spheres they were found for.
+  // The margin: candidates of the last build and the spheres they were found for.
   std::vector<SpherePair> m_candidates;              // (candidates) pairs of the grown spheres
   std::vector<Vec3> m_built_centers;                 // (n) centres at the last build
   std::vector<double> m_built_radii;                 // (n) radii at the last build
-  std::vector<double> m_grown_radii;                 // (n) radii + skin, for the build
+  std::vector<double> m_grown_radii;                 // (n) radii + margin, for the build
   std::vector<std::uint8_t> m_part_holds;            // (workers) no sphere of the part moved too far
-  double m_skin = 0.0;                               // skin of the last build, m; 0: none
+  double m_margin = 0.0;                             // margin of the last build, m; 0: none
   bool m_rebuilt = true;
 };
 

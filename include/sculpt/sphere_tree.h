@@ -1,7 +1,7 @@
 // The BSP sphere tree of the vicinity phase: all pairs of intersecting spheres.
 //
 // The tree is rebuilt from scratch at each build (the spheres all move;
-// PairSearch's skin lets one build serve several steps). Each
+// PairSearch's margin lets one build serve several steps). Each
 // node splits its spheres by an axis-aligned plane, cycling x, y, z with
 // depth; a sphere that crosses the plane stays at that node ("spanning"), the
 // others go to the child on their side. Because no sphere of the left subtree

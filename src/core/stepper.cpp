@@ -39,11 +39,11 @@ constexpr Index kConnectionChunk = 8192;
 // the object is the connection's b (it receives the negated force), and the
 // connection is a contact. Connection indices stay below 2^30.
 
-// The vicinity phase's skin, a fraction of the largest radius (pair_search.h):
+// The vicinity phase's margin, a fraction of the largest radius (pair_search.h):
 // its trees are rebuilt once some object has moved half of it. 0.2 keeps the
 // diagonal neighbours of a lattice (1.41 spacings apart, radius 0.55
 // spacing) out of the candidates; 0.1 to 0.25 measure alike on the 64 bars.
-constexpr double kVicinitySkin = 0.2;
+constexpr double kVicinityMargin = 0.2;
 
 // Joins of an object to the next this many objects (by index) are kept as
 // bits (m_joined_near).
@@ -233,7 +233,7 @@ void Stepper::vicinity_phase(World& world) {
   search.tree = SphereTreeParams{split_rule_of(world.settings.vicinity), world.settings.leaf_size, 64};
   search.brute = world.settings.vicinity == VicinityMethod::kBrute;
   search.schedule = m_schedule;
-  search.skin = kVicinitySkin;
+  search.margin = kVicinityMargin;
   m_search.set_settings(search);
   m_search.find(obj.position, obj.radius);
   m_counters.pairs = m_search.pair_count();

@@ -41,8 +41,8 @@ void PairSearch::find(std::span<const Vec3> centers, std::span<const double> rad
     pairs.clear();
     if (pairs.capacity() < expect) pairs.reserve(expect);
   }
-  if (m_settings.skin <= 0.0 || m_settings.brute) {
-    m_skin = 0.0;
+  if (m_settings.margin <= 0.0 || m_settings.brute) {
+    m_margin = 0.0;
     m_rebuilt = true;
     find_trees(centers, radii);
     return;
@@ -67,10 +67,10 @@ void PairSearch::find(std::span<const Vec3> centers, std::span<const double> rad
 
 bool PairSearch::candidates_hold(std::span<const Vec3> centers, std::span<const double> radii) {
   // Every sphere within s / 2 of where it was at the build, its radius the
-  // same, the same number of spheres, the same skin setting.
+  // same, the same number of spheres, the same margin setting.
   const std::size_t n = centers.size();
-  if (m_skin <= 0.0 || n != m_built_centers.size()) return false;
-  const double reach2 = 0.25 * m_skin * m_skin;
+  if (m_margin <= 0.0 || n != m_built_centers.size()) return false;
+  const double reach2 = 0.25 * m_margin * m_margin;
   const std::size_t parts = m_part_holds.size();
   m_pool.run(static_cast<int>(parts), [&](int part) {
     const std::size_t b = n * static_cast<std::size_t>(part) / parts;
@@ -94,11 +94,11 @@ void PairSearch::build_candidates(std::span<const Vec3> centers, std::span<const
   const std::size_t n = centers.size();
   double rmax = 0.0;
   for (const double r : radii) rmax = std::max(rmax, r);
-  m_skin = m_settings.skin * rmax;
+  m_margin = m_settings.margin * rmax;
   m_built_centers.assign(centers.begin(), centers.end());
   m_built_radii.assign(radii.begin(), radii.end());
   m_grown_radii.resize(n);
-  for (std::size_t i = 0; i < n; ++i) m_grown_radii[i] = radii[i] + m_skin;
+  for (std::size_t i = 0; i < n; ++i) m_grown_radii[i] = radii[i] + m_margin;
   find_trees(centers, m_grown_radii);
   m_candidates.clear();
   const std::size_t total = pair_count();
