@@ -78,7 +78,7 @@ class PairSearch {
   void find_balanced(std::span<const Vec3> centers, std::span<const double> radii);
   void find_partitioned(std::span<const Vec3> centers, std::span<const double> radii);
   void find_trees(std::span<const Vec3> centers, std::span<const double> radii);
-  bool candidates_hold(std::span<const Vec3> centers, std::span<const double> radii);
+  bool test_candidates(std::span<const Vec3> centers, std::span<const double> radii, bool check);
   void build_candidates(std::span<const Vec3> centers, std::span<const double> radii);
 
   WorkerPool& m_pool;
@@ -95,7 +95,7 @@ class PairSearch {
   std::vector<Vec3> m_built_centers;                 // (n) centres at the last build
   std::vector<double> m_built_radii;                 // (n) radii at the last build
   std::vector<double> m_grown_radii;                 // (n) radii + margin, for the build
-  std::vector<std::uint8_t> m_part_holds;            // (workers) no sphere of the part moved too far
+  std::vector<std::uint8_t> m_part_holds;            // (workers) no sphere of the part moved too far or grew
   double m_margin = 0.0;                             // margin of the last build, m; 0: none
   bool m_rebuilt = true;
 };

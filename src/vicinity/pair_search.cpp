@@ -47,12 +47,37 @@ void PairSearch::find(std::span<const Vec3> centers, std::span<const double> rad
     find_trees(centers, radii);
     return;
   }
-  m_rebuilt = !candidates_hold(centers, radii);
-  if (m_rebuilt) build_candidates(centers, radii);
-  // The candidates that intersect, the list cut into one range per worker;
-  // the test is the tree's (sphere_tree.h), so the set is the same.
-  const std::size_t parts = m_worker_pairs.size(), count = m_candidates.size();
+  // Test the candidates and, in the same pass, whether they still hold
+  // (one hand-off to the workers a step); only when they do not are the
+  // trees rebuilt and the new candidates tested.
+  m_rebuilt = !(m_margin > 0.0 && centers.size() == m_built_centers.size() &&
+                test_candidates(centers, radii, true));
+  if (m_rebuilt) {
+    for (auto& pairs : m_worker_pairs) pairs.clear();
+    build_candidates(centers, radii);
+    test_candidates(centers, radii, false);
+  }
+}
+
+bool PairSearch::test_candidates(std::span<const Vec3> centers, std::span<const double> radii,
+                                 bool check) {
+  // The candidates that intersect, the list cut into one range per part; the
+  // test is the tree's (sphere_tree.h), so the set is the same. With `check`,
+  // each part also checks its range of spheres: within s / 2 of where it was
+  // at the build, its radius the same.
+  const std::size_t parts = m_part_holds.size(), count = m_candidates.size(), n = centers.size();
+  const double reach2 = 0.25 * m_margin * m_margin;
   m_pool.run(static_cast<int>(parts), [&](int part, int worker) {
+    bool holds = true;
+    if (check) {
+      const std::size_t b = n * static_cast<std::size_t>(part) / parts;
+      const std::size_t e = n * (static_cast<std::size_t>(part) + 1) / parts;
+      for (std::size_t i = b; i < e; ++i) {
+        holds &= (centers[i] - m_built_centers[i]).squaredNorm() <= reach2;
+        holds &= radii[i] == m_built_radii[i];
+      }
+    }
+    m_part_holds[static_cast<std::size_t>(part)] = holds;
     auto& out = m_worker_pairs[static_cast<std::size_t>(worker)];
     const std::size_t b = count * static_cast<std::size_t>(part) / parts;
     const std::size_t e = count * (static_cast<std::size_t>(part) + 1) / parts;
@@ -62,25 +87,6 @@ void PairSearch::find(std::span<const Vec3> centers, std::span<const double> rad
         out.push_back(pair);
       }
     }
-  });
-}
-
-bool PairSearch::candidates_hold(std::span<const Vec3> centers, std::span<const double> radii) {
-  // Every sphere within s / 2 of where it was at the build, its radius the
-  // same, the same number of spheres, the same margin setting.
-  const std::size_t n = centers.size();
-  if (m_margin <= 0.0 || n != m_built_centers.size()) return false;
-  const double reach2 = 0.25 * m_margin * m_margin;
-  const std::size_t parts = m_part_holds.size();
-  m_pool.run(static_cast<int>(parts), [&](int part) {
-    const std::size_t b = n * static_cast<std::size_t>(part) / parts;
-    const std::size_t e = n * (static_cast<std::size_t>(part) + 1) / parts;
-    bool holds = true;
-    for (std::size_t i = b; i < e; ++i) {
-      holds &= (centers[i] - m_built_centers[i]).squaredNorm() <= reach2;
-      holds &= radii[i] == m_built_radii[i];
-    }
-    m_part_holds[static_cast<std::size_t>(part)] = holds;
   });
   for (const std::uint8_t holds : m_part_holds) {
     if (!holds) return false;
