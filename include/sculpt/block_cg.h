@@ -111,6 +111,10 @@ class BlockCG {
 
   /// Objects per reduction chunk: fixed, so sums do not depend on the threads.
   static constexpr Index kChunk = 512;
+  /// Fewer connections than this: the solve runs on the calling thread (each
+  /// hand-off to the pool costs more than its share of the work; the chunks,
+  /// and so the results, are the same either way).
+  static constexpr Index kParallelMinimum = 16384;
   /// m/s: the solve also stops once its error is below tolerance times this
   /// speed (rms over the moving mass): 1e-8 m/s at the default tolerance.
   static constexpr double kVelocityScale = 1e-5;
@@ -134,12 +138,22 @@ class BlockCG {
   // u_c = C_c (v_a - v_b), or with v = z + beta p computed on the fly when fused.
   void connection_products(WorkerPool& pool, const BlockSystem& s, const Vec3* v);
   double sum_chunks(int which) const;
+  // The pool's run, or the same tasks in order on this thread (m_serial).
+  template <class F>
+  void run(WorkerPool& pool, int tasks, F&& f) {
+    if (m_serial) {
+      for (int t = 0; t < tasks; ++t) f(t);
+    } else {
+      pool.run(tasks, f);
+    }
+  }
 
   std::vector<Vec3> m_r, m_z, m_p, m_q;  // (objects) residual, preconditioned, direction, A p
   std::vector<Vec3> m_u;                 // (connections) C_c (p_a - p_b)
   std::vector<Sym3> m_inverse;           // (objects) inverse diagonal blocks of A
   std::vector<double> m_partial;         // (3 x chunks) per-chunk partial sums
   Index m_chunks = 0;
+  bool m_serial = false;                 // this solve runs on the calling thread
   std::unique_ptr<CoarseSpace> m_coarse;  // the coarse level's factor
 };
 

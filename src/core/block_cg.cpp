@@ -83,8 +83,9 @@ double BlockCG::sum_chunks(int which) const {
 
 void BlockCG::connection_products(WorkerPool& pool, const BlockSystem& s, const Vec3* v) {
   const std::size_t nc = s.connection_count;
-  const std::size_t parts = static_cast<std::size_t>(pool.thread_count());
-  pool.run(pool.thread_count(), [&](int part) {
+  const int part_count = m_serial ? 1 : pool.thread_count();
+  const std::size_t parts = static_cast<std::size_t>(part_count);
+  run(pool, part_count, [&](int part) {
     const std::size_t begin = nc * static_cast<std::size_t>(part) / parts;
     const std::size_t end = nc * static_cast<std::size_t>(part + 1) / parts;
     for (std::size_t c = begin; c < end; ++c) {
@@ -96,6 +97,7 @@ void BlockCG::connection_products(WorkerPool& pool, const BlockSystem& s, const 
 SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Vec3>& x,
                           double tolerance, int max_iterations, CoarseLevel* level) {
   resize(s);
+  m_serial = s.connection_count < kParallelMinimum;
   const Index n = s.object_count;
   const auto chunk_range = [&](int chunk) {
     const Index begin = static_cast<Index>(chunk) * kChunk;
@@ -107,7 +109,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
 
   // Preconditioner (inverse diagonal blocks of A) and the initial guess's
   // inactive entries zeroed.
-  pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+  run(pool, static_cast<int>(m_chunks), [&](int chunk) {
     const auto [begin, end] = chunk_range(chunk);
     double mass = 0.0;
     for (Index i = begin; i < end; ++i) {
@@ -145,7 +147,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
   // z += the coarse correction of r, and r . z.
   const auto correct = [&]() {
     m_coarse->add_correction(s, *level, m_r.data(), m_z.data());
-    pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+    run(pool, static_cast<int>(m_chunks), [&](int chunk) {
       const auto [begin, end] = chunk_range(chunk);
       double sum = 0.0;
       for (Index i = begin; i < end; ++i) sum += m_r[i].dot(m_z[i]);
@@ -164,7 +166,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
   // r = rhs - A x, z = P r, p = z. The stopping test uses the block-Jacobi
   // weighted residual r . J^{-1} r (rj below), whatever the preconditioner.
   connection_products(pool, s, x.data());
-  pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+  run(pool, static_cast<int>(m_chunks), [&](int chunk) {
     const auto [begin, end] = chunk_range(chunk);
     double rz = 0.0, bb = 0.0;
     for (Index i = begin; i < end; ++i) {
@@ -196,7 +198,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
     return finish();
   }
   double rz = coarse ? correct() : rj;
-  pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+  run(pool, static_cast<int>(m_chunks), [&](int chunk) {
     const auto [begin, end] = chunk_range(chunk);
     for (Index i = begin; i < end; ++i) m_p[i] = m_z[i];
   });
@@ -204,7 +206,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
   for (int it = 1; it <= max_iterations; ++it) {
     // q = A p, and p . q.
     connection_products(pool, s, m_p.data());
-    pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+    run(pool, static_cast<int>(m_chunks), [&](int chunk) {
       const auto [begin, end] = chunk_range(chunk);
       double pq = 0.0;
       for (Index i = begin; i < end; ++i) {
@@ -219,7 +221,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
     const double alpha = rz / pq;
 
     // x += alpha p, r -= alpha q, z = J^{-1} r, and r . z.
-    pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+    run(pool, static_cast<int>(m_chunks), [&](int chunk) {
       const auto [begin, end] = chunk_range(chunk);
       double sum = 0.0;
       for (Index i = begin; i < end; ++i) {
@@ -243,7 +245,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
     const double rz_next = coarse ? correct() : rj;
     const double beta = rz_next / rz;
     rz = rz_next;
-    pool.run(static_cast<int>(m_chunks), [&](int chunk) {
+    run(pool, static_cast<int>(m_chunks), [&](int chunk) {
       const auto [begin, end] = chunk_range(chunk);
       for (Index i = begin; i < end; ++i) {
         if (s.inv_mass[i] != 0.0) m_p[i] = m_z[i] + beta * m_p[i];
