@@ -82,6 +82,15 @@ void CoarseSpace::build(const BlockSystem& s, CoarseLevel& level) {
   const Index n = s.object_count;
   const std::int32_t count = aggregate(s, level.aggregate);
   const std::vector<std::int32_t>& of = level.aggregate;
+  level.fresh_iterations = -1;  // set by the first solve with it
+  level.last_iterations = 0;
+  if (count == 0) {  // nothing movable: an empty level, built again (cheaply, without allocating) next solve
+    level.offset.assign(n, Vec3::Zero());
+    level.row_offset.clear();
+    level.column.clear();
+    level.block.clear();
+    return;
+  }
 
   // Centres, and offsets in units of each aggregate's rms size, so that the
   // rotation unknowns are of the translations' magnitude.
@@ -176,8 +185,6 @@ void CoarseSpace::build(const BlockSystem& s, CoarseLevel& level) {
     const double shift = 1e-6 * d.topLeftCorner<3, 3>().trace() / 3.0;
     for (int r = 3; r < 6; ++r) d(r, r) += shift;
   }
-  level.fresh_iterations = -1;  // set by the first solve with it
-  level.last_iterations = 0;
 }
 
 bool CoarseSpace::prepare(const BlockSystem& s, const CoarseLevel& level) {
