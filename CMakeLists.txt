@@ -7,8 +7,8 @@ project(sculpt VERSION 0.1.0 LANGUAGES CXX)
 # links toml++ and assimp, only skin links OpenVDB, only png links libpng, only render links OSMesa,
 # only the session library links SDL2, only app links CLI11.
 #
-#   sculpt::parallel <- sculpt::vicinity <- sculpt::core <- sculpt::io <- sculpt::png (its output files)
-#   sculpt::core <- sculpt::skin;  sculpt::png, sculpt::skin <- sculpt::render;  io, png, render <- sculpt::session <- sculpt::app <- sculpt
+#   sculpt::parallel <- sculpt::vicinity <- sculpt::core <- sculpt::mesh <- sculpt::io <- sculpt::png (its output files)
+#   sculpt::mesh <- sculpt::skin;  sculpt::png, sculpt::skin <- sculpt::render;  io, png, render <- sculpt::session <- sculpt::app <- sculpt
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -72,21 +72,27 @@ target_link_libraries(sculpt_parallel PUBLIC Threads::Threads)
 sculpt_module(vicinity src/vicinity/sphere_tree.cpp src/vicinity/pair_search.cpp)
 target_link_libraries(sculpt_vicinity PUBLIC sculpt::parallel Eigen3::Eigen)
 
-# core: the world, lattices, the step, meshes as material, manipulators.
+# core: the world, lattices, the step, manipulators.
 sculpt_module(core
   src/core/world.cpp
   src/core/lattice.cpp
   src/core/stepper.cpp
   src/core/block_cg.cpp
   src/core/coarse_space.cpp
-  src/core/bench_suite.cpp
-  src/core/mesh.cpp
-  src/core/mesh_fill.cpp
-  src/core/surface_binding.cpp
   src/core/manipulator.cpp
 )
 target_link_libraries(sculpt_core PUBLIC sculpt::vicinity Eigen3::Eigen Threads::Threads)
 target_compile_definitions(sculpt_core PUBLIC SCULPT_VERSION="${PROJECT_VERSION}")
+
+# mesh: triangle meshes as material (the winding-number fill over the worker
+# pool) and the surface bound to the objects; between core and the file
+# formats of io.
+sculpt_module(mesh
+  src/mesh/mesh.cpp
+  src/mesh/mesh_fill.cpp
+  src/mesh/surface_binding.cpp
+)
+target_link_libraries(sculpt_mesh PUBLIC sculpt::core)
 
 # io: scene, sphere, mesh, state and key-script files; the only module that
 # sees toml++ and assimp. The embedded default scene is
@@ -114,7 +120,7 @@ sculpt_module(io
   src/io/lammps_import.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_scene.cpp
 )
-target_link_libraries(sculpt_io PUBLIC sculpt::core PRIVATE tomlplusplus::tomlplusplus assimp::assimp)
+target_link_libraries(sculpt_io PUBLIC sculpt::mesh PRIVATE tomlplusplus::tomlplusplus assimp::assimp)
 # Where an installed binary finds its scenes and demos, relative to its own
 # folder (bin/ -> share/sculpt/): see src/io/data_path.cpp.
 file(RELATIVE_PATH SCULPT_BIN_TO_DATA ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/sculpt)
@@ -131,7 +137,7 @@ find_path(SCULPT_OPENVDB_MODULE_DIR FindOpenVDB.cmake
 list(APPEND CMAKE_MODULE_PATH ${SCULPT_OPENVDB_MODULE_DIR})
 find_package(OpenVDB REQUIRED)
 sculpt_module(skin src/skin/skin.cpp)
-target_link_libraries(sculpt_skin PUBLIC sculpt::core PRIVATE OpenVDB::openvdb)
+target_link_libraries(sculpt_skin PUBLIC sculpt::mesh PRIVATE OpenVDB::openvdb)  # mesh: TriangleMesh
 
 # png: PNG images (libpng); used by the renderer's frames and by sessions.
 sculpt_module(png src/io/png_file.cpp)
@@ -148,7 +154,7 @@ sculpt_module(render
   src/render/draw_surface.cpp
 )
 target_include_directories(sculpt_render SYSTEM PRIVATE ${STB_INCLUDE_DIR})
-target_link_libraries(sculpt_render PUBLIC sculpt::core sculpt::skin sculpt::png PRIVATE PkgConfig::OSMESA)
+target_link_libraries(sculpt_render PUBLIC sculpt::mesh sculpt::skin sculpt::png PRIVATE PkgConfig::OSMESA)
 
 # session: the keyboard, the pacing, the simulation thread and the SDL
 # window (window.cpp is the only file that sees SDL).
@@ -156,9 +162,11 @@ sculpt_module(session src/app/session.cpp src/app/window.cpp)
 target_include_directories(sculpt_session PUBLIC src/app)
 target_link_libraries(sculpt_session PUBLIC sculpt::render sculpt::io sculpt::png PRIVATE SDL2::SDL2)
 
-# app: the command line (CLI11) and `sculpt bench`; the executable is its main().
+# app: the command line (CLI11) and `sculpt bench` (with its suite of
+# scattered bars); the executable is its main().
 sculpt_module(app
   src/app/cli.cpp
+  src/app/bench_suite.cpp
   src/app/bench_cli.cpp
   src/app/bench_run.cpp
   src/app/bench_files.cpp

@@ -2,7 +2,6 @@
 // seed, bars apart at the start, the paper's counts), the option lists, the
 // CSV and gnuplot files of a tiny run, and the command line's errors.
 // SCULPT_BINARY is the path of the built executable.
-#include <sculpt/bench_suite.h>
 #include <sculpt/sphere_tree.h>
 #include <sculpt/stepper.h>
 
@@ -19,6 +18,7 @@
 #include <vector>
 
 #include "bench.h"
+#include "bench_suite.h"
 #include "check.h"
 #include "run_command.h"
 

@@ -4,8 +4,8 @@
 // deterministic and the pair set does not depend on the tree). Only the clock
 // differs.
 #include "bench.h"
+#include "bench_suite.h"
 
-#include <sculpt/bench_suite.h>
 #include <sculpt/names.h>
 #include <sculpt/statistics.h>
 

@@ -1,5 +1,5 @@
-// The benchmark suite of the paper's timing experiment (include/sculpt/bench_suite.h).
-#include <sculpt/bench_suite.h>
+// The benchmark suite of the paper's timing experiment (bench_suite.h).
+#include "bench_suite.h"
 
 #include <sculpt/lattice.h>
 
