@@ -275,9 +275,10 @@ void fracture_splits_the_surface() {
 void ten_thousand_triangles_convert_fast() {
   const TriangleMesh t = torus(0.1, 0.04, 200, 50);  // 20,000 triangles
   World w = empty_world();
+  WorkerPool pool(2);
   MeshFillOptions o;
   o.target_objects = 20000;
-  o.threads = 2;
+  o.pool = &pool;
   const auto t0 = std::chrono::steady_clock::now();
   const MeshFill f = fill_mesh(w, t, o);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -289,9 +290,10 @@ void ten_thousand_triangles_convert_fast() {
 MeshFill fill_count(World& w, const std::string& path, long long objects, double* seconds = nullptr) {
   const auto t0 = std::chrono::steady_clock::now();
   const TriangleMesh mesh = import_mesh(path);
+  WorkerPool pool(2);
   MeshFillOptions o;
   o.target_objects = objects;
-  o.threads = 2;
+  o.pool = &pool;
   const MeshFill f = fill_mesh(w, mesh, o);
   if (seconds) *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return f;
@@ -367,6 +369,33 @@ void thin_mesh_fill_stops_with_a_message() {
               message.c_str());
   CHECK(message.find("thinner") != std::string::npos);
   CHECK(message.find("10 objects asked") != std::string::npos || message.find("the 10 objects") != std::string::npos);
+}
+
+void fill_is_the_same_on_any_pool() {
+  // By count (the spacing correction and the half-spacing offsets) and with
+  // thin parts: no pool, a pool of 1 and one of 2 give the same objects,
+  // connections and lattice.
+  TriangleMesh m = torus(0.1, 0.04, 60, 20);
+  add_box(m, Vec3(0.0, 0.0, 0.05), Vec3(0.007, 0.007, 0.12));  // a post thinner than the spacing
+  const auto fill = [&](WorkerPool* pool, std::uint64_t& hash) {
+    World w = empty_world();
+    MeshFillOptions o;
+    o.target_objects = 3000;
+    o.pool = pool;
+    const MeshFill f = fill_mesh(w, m, o);
+    hash = state_hash(w);
+    return f;
+  };
+  WorkerPool one(1), two(2);
+  std::uint64_t h0 = 0, h1 = 0, h2 = 0;
+  const MeshFill f0 = fill(nullptr, h0), f1 = fill(&one, h1), f2 = fill(&two, h2);
+  std::printf("fill on 0/1/2 workers: %u objects, hashes %016llx %016llx %016llx\n", f0.count,
+              static_cast<unsigned long long>(h0), static_cast<unsigned long long>(h1),
+              static_cast<unsigned long long>(h2));
+  CHECK(f0.count > 2000);
+  CHECK(h0 == h1 && h1 == h2);
+  CHECK(f0.object == f1.object && f1.object == f2.object);
+  CHECK(f0.spacing == f2.spacing && f0.origin == f2.origin && f0.dims == f2.dims);
 }
 
 void thin_legs_get_material_and_stay_joined() {
@@ -482,6 +511,7 @@ int main() {
   RUN_TEST(inward_and_mixed_winding_fill_like_outward);
   RUN_TEST(count_and_volume_within_three_percent);
   RUN_TEST(thin_mesh_fill_stops_with_a_message);
+  RUN_TEST(fill_is_the_same_on_any_pool);
   RUN_TEST(thin_legs_get_material_and_stay_joined);
   RUN_TEST(hostile_headers_are_refused_before_import);
   RUN_TEST(gltf_export_moves_with_its_side_file);

@@ -12,6 +12,7 @@
 #include <sculpt/lattice.h>
 #include <sculpt/mesh.h>
 #include <sculpt/world.h>
+#include <sculpt/worker_pool.h>
 
 #include <functional>
 #include <vector>
@@ -58,7 +59,10 @@ struct MeshFillOptions {
   std::vector<Box> fixed_boxes;  ///< world-space boxes: objects inside are fixed
   Index group = kNoGroup;        ///< rigid group of every object
   long long max_objects = 5'000'000;  ///< refuse fills larger than this (MeshError)
-  int threads = 1;               ///< threads that evaluate the winding number, >= 1
+  /// Workers that evaluate the winding number, borrowed (the run's pool of
+  /// --threads, shared with its stepper or not); null: the calling thread
+  /// alone. The fill is the same whatever the pool's size.
+  WorkerPool* pool = nullptr;
   bool thin_features = true;     ///< parts thinner than the spacing (down to half of it) get material too
   ProgressFn progress;           ///< may be empty
 };

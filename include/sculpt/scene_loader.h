@@ -15,13 +15,16 @@
 namespace sculpt {
 
 struct Surface;
+class WorkerPool;
 
 /// Reads the scene file at `path`. Throws InputError.
 World load_scene_file(const std::string& path);
 
 /// Reads the scene file at `path`; the bound surfaces of its [[import]]
-/// meshes are appended to `surfaces`. Throws InputError.
-World load_scene_file(const std::string& path, std::vector<Surface>& surfaces);
+/// meshes are appended to `surfaces`. The imports are filled over `pool`
+/// (borrowed; null: on the calling thread), with the same result whatever
+/// its size. Throws InputError.
+World load_scene_file(const std::string& path, std::vector<Surface>& surfaces, WorkerPool* pool = nullptr);
 
 /// Reads a scene from `text`; `source` names it in messages. Throws InputError.
 World load_scene_text(std::string_view text, const std::string& source);

@@ -11,6 +11,7 @@
 #include <sculpt/state_file.h>
 #include <sculpt/world_check.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <unistd.h>
@@ -127,9 +128,11 @@ World load_unchecked(const std::string& scene, const MeshCliOptions& o, std::vec
   }
   std::string mesh = o.mesh;
   if (mesh.empty() && !scene.empty() && is_mesh_file(scene)) mesh = scene;
+  // The mesh fills (--mesh, a scene's [[import]]s) run on --threads workers.
+  WorkerPool pool(std::max(1, o.threads));
   if (mesh.empty()) {
     name = scene.empty() ? "<default scene>" : scene;
-    return scene.empty() ? load_default_scene() : load_scene_file(scene, surfaces);  // with its [[import]]s
+    return scene.empty() ? load_default_scene() : load_scene_file(scene, surfaces, &pool);  // with its [[import]]s
   }
   if (!o.mesh.empty() && !scene.empty()) throw InputError("--mesh " + o.mesh + " and the scene " + scene + ": give one");
   MeshMaterialOptions mo;
@@ -138,7 +141,7 @@ World load_unchecked(const std::string& scene, const MeshCliOptions& o, std::vec
   if (o.spacing) mo.fill.spacing = *o.spacing;
   if (o.objects) mo.fill.target_objects = *o.objects;
   mo.fix_side = o.fix_side;
-  mo.fill.threads = o.threads;
+  mo.fill.pool = &pool;
   Progress progress;
   mo.fill.progress = [&progress](double f) { progress(f); };
   Surface surface;

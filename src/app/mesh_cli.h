@@ -31,7 +31,7 @@ struct MeshCliOptions {
   std::string draw = "skin";          ///< --draw: skin, spheres or both (frames, window, render)
   std::string surface = "bound";      ///< --surface: an imported mesh's own bound surface, or the skin
   int antialias = 0;                  ///< --antialias: samples per pixel side, 1 (off) to kMaxSupersample; 0: the default
-  int threads = WorkerPool::hardware_threads();  ///< threads of the mesh fill (run's --threads)
+  int threads = WorkerPool::hardware_threads();  ///< workers of the mesh fills (the run's --threads)
 };
 
 /// Adds --mesh, --mesh-size, --mesh-scale, --spacing, --objects, --mesh-fix,

@@ -115,8 +115,8 @@ struct ImportEntry {
 /// The scene schema over the checked TOML reader (checked_toml.h).
 class SceneReader : private CheckedToml {
  public:
-  explicit SceneReader(std::string source, std::vector<Surface>* surfaces = nullptr)
-      : CheckedToml(std::move(source), section_of), surfaces_(surfaces) {
+  explicit SceneReader(std::string source, std::vector<Surface>* surfaces = nullptr, WorkerPool* pool = nullptr)
+      : CheckedToml(std::move(source), section_of), surfaces_(surfaces), pool_(pool) {
     // Scene files run on the implicit integrator unless [world] says otherwise.
     world_.settings.integrator = Integrator::kImplicitEuler;
   }
@@ -522,6 +522,7 @@ class SceneReader : private CheckedToml {
                                       "a positive integer (at most " + std::to_string(kMaxBlockObjects) + ")");
     }
     o.fill.max_objects = kMaxBlockObjects;
+    o.fill.pool = pool_;
     if (const toml::node* v = t.get("fixed_faces")) {
       const std::uint8_t bits = faces(*v, path + ".fixed_faces");
       constexpr const char* kSides[] = {"x-", "x+", "y-", "y+", "z-", "z+"};
@@ -575,6 +576,7 @@ class SceneReader : private CheckedToml {
   std::vector<ConnectionEntry> connections_;
   std::vector<ImportEntry> imports_;
   std::vector<Surface>* surfaces_ = nullptr;  // where the imports' surfaces go, or null
+  WorkerPool* pool_ = nullptr;                // the workers of the imports' fills, or null
   std::map<std::pair<Index, Index>, std::size_t> pairs_;
   long long total_objects_ = 0;
 };
@@ -589,8 +591,8 @@ World load_scene_file(const std::string& path) {
   return load_scene_text(read_text_file(path, "scene file"), path);
 }
 
-World load_scene_file(const std::string& path, std::vector<Surface>& surfaces) {
-  return SceneReader(path, &surfaces).read(read_text_file(path, "scene file"));
+World load_scene_file(const std::string& path, std::vector<Surface>& surfaces, WorkerPool* pool) {
+  return SceneReader(path, &surfaces, pool).read(read_text_file(path, "scene file"));
 }
 
 World load_default_scene() { return load_scene_text(default_scene_text(), "<default scene>"); }

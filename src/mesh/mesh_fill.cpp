@@ -10,7 +10,6 @@
 #include <cmath>
 #include <numeric>
 #include <string>
-#include <thread>
 #include <numbers>
 #include <tuple>
 
@@ -187,16 +186,18 @@ Grid make_grid(const Box& bounds, double spacing) {
   return g;
 }
 
-// Winding number > 0.5 at each grid point, computed over z slices by a few threads.
-// Only the points whose `only` flag is set are evaluated when `only` is not null.
-std::vector<std::uint8_t> inside_points(const WindingNumber& wn, const Grid& g, int thread_count,
+// Winding number > 0.5 at each grid point, one z slice per task of the pool
+// (each slice writes only its own points, so the flags do not depend on who
+// ran which slice). Only the points whose `only` flag is set are evaluated
+// when `only` is not null.
+std::vector<std::uint8_t> inside_points(const WindingNumber& wn, const Grid& g, WorkerPool* pool,
                                         const ProgressFn& progress, double progress_from, double progress_to,
                                         const std::vector<std::uint8_t>* only = nullptr) {
   std::vector<std::uint8_t> inside(g.size(), 0);
-  std::atomic<int> next_slice{0};
   std::atomic<int> slices_done{0};
   // One z slice of lattice points: inside where the winding number is over 1/2.
-  const auto fill_slice = [&](int z) {
+  // The calling thread (worker 0) reports progress after its slices.
+  const auto fill_slice = [&](int z, int worker) {
     for (int y = 0; y < g.dims[1]; ++y) {
       for (int x = 0; x < g.dims[0]; ++x) {
         const std::size_t i = (static_cast<std::size_t>(z) * g.dims[1] + y) * g.dims[0] + x;
@@ -205,21 +206,14 @@ std::vector<std::uint8_t> inside_points(const WindingNumber& wn, const Grid& g, 
         inside[i] = std::fabs(wn.at(p)) > 0.5;
       }
     }
-    slices_done.fetch_add(1);
+    const int done = slices_done.fetch_add(1) + 1;
+    if (progress && worker == 0) progress(progress_from + (progress_to - progress_from) * done / g.dims[2]);
   };
-  const auto work = [&]() {
-    for (int z; (z = next_slice.fetch_add(1)) < g.dims[2];) fill_slice(z);
-  };
-  std::vector<std::thread> threads;
-  for (int t = 1; t < thread_count; ++t) threads.emplace_back(work);
-  // The calling thread works too, reporting progress between its slices.
-  for (int z; (z = next_slice.fetch_add(1)) < g.dims[2];) {
-    fill_slice(z);
-    if (progress) {
-      progress(progress_from + (progress_to - progress_from) * slices_done.load() / g.dims[2]);
-    }
+  if (pool != nullptr && pool->thread_count() > 1) {
+    pool->run(g.dims[2], fill_slice);
+  } else {
+    for (int z = 0; z < g.dims[2]; ++z) fill_slice(z, 0);
   }
-  for (std::thread& t : threads) t.join();
   return inside;
 }
 
@@ -278,7 +272,7 @@ std::pair<Grid, std::vector<std::uint8_t>> best_offset(const Grid& fine, const s
 // gets material, joined to what the mesh joins it to.
 constexpr double kMaxThinSamples = 4e7;  // finer points evaluated at most
 
-std::size_t add_thin_parts(const WindingNumber& wn, const Grid& g, int threads, std::vector<std::uint8_t>& inside) {
+std::size_t add_thin_parts(const WindingNumber& wn, const Grid& g, WorkerPool* pool, std::vector<std::uint8_t>& inside) {
   Grid fine;
   fine.spacing = 0.5 * g.spacing;
   for (int k = 0; k < 3; ++k) {
@@ -298,7 +292,7 @@ std::size_t add_thin_parts(const WindingNumber& wn, const Grid& g, int threads, 
           for (int dy = 1; dy < 3; ++dy)
             for (int dx = 1; dx < 3; ++dx) needed[at(fine, 2 * x + dx, 2 * y + dy, 2 * z + dz)] = 1;
       }
-  const std::vector<std::uint8_t> fine_inside = inside_points(wn, fine, threads, ProgressFn(), 0.0, 1.0, &needed);
+  const std::vector<std::uint8_t> fine_inside = inside_points(wn, fine, pool, ProgressFn(), 0.0, 1.0, &needed);
   const auto valid = [&](int x, int y, int z) {
     return x >= 0 && y >= 0 && z >= 0 && x < g.dims[0] && y < g.dims[1] && z < g.dims[2];
   };
@@ -385,7 +379,7 @@ MeshFill fill_mesh(World& world, const TriangleMesh& input, const MeshFillOption
                       std::to_string(options.max_objects) + " objects allow; choose a larger spacing");
     }
   };
-  const int threads = std::max(1, options.threads);
+  WorkerPool* const pool = options.pool;
   const long long target = std::max(1LL, options.target_objects);
   Grid grid;
   std::vector<std::uint8_t> inside;
@@ -393,7 +387,7 @@ MeshFill fill_mesh(World& world, const TriangleMesh& input, const MeshFillOption
   if (!by_count) {
     grid = make_grid(bounds, spacing);
     check_size(grid);
-    inside = inside_points(wn, grid, threads, options.progress, 0.0, 1.0);
+    inside = inside_points(wn, grid, pool, options.progress, 0.0, 1.0);
     count = static_cast<std::size_t>(std::count(inside.begin(), inside.end(), 1));
   } else {
     // By count: the spacing corrected by the cube root of the count it missed
@@ -417,7 +411,7 @@ MeshFill fill_mesh(World& world, const TriangleMesh& input, const MeshFillOption
         }
       }
       check_size(g);
-      std::vector<std::uint8_t> in = inside_points(wn, g, threads, options.progress, from, to);
+      std::vector<std::uint8_t> in = inside_points(wn, g, pool, options.progress, from, to);
       if (with_offsets) std::tie(g, in) = best_offset(g, in, target);
       return std::make_pair(g, std::move(in));
     };
@@ -472,7 +466,7 @@ MeshFill fill_mesh(World& world, const TriangleMesh& input, const MeshFillOption
   }
   if (by_count) spacing = grid.spacing;
   if (options.thin_features && count > 0 && 8.0 * static_cast<double>(grid.size()) <= kMaxThinSamples) {
-    count += add_thin_parts(wn, grid, threads, inside);
+    count += add_thin_parts(wn, grid, pool, inside);
   }
   if (options.progress) options.progress(1.0);
   if (count == 0) {
