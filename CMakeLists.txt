@@ -158,7 +158,15 @@ target_link_libraries(sculpt_render PUBLIC sculpt::mesh sculpt::skin sculpt::png
 
 # session: the keyboard, the pacing, the simulation thread and the SDL
 # window (window.cpp is the only file that sees SDL).
-sculpt_module(session src/app/session.cpp src/app/window.cpp)
+sculpt_module(session
+  src/app/session_core.cpp
+  src/app/session_clock.cpp
+  src/app/session_view.cpp
+  src/app/session.cpp
+  src/app/session_outputs.cpp
+  src/app/session_window.cpp
+  src/app/window.cpp
+)
 target_include_directories(sculpt_session PUBLIC src/app)
 target_link_libraries(sculpt_session PUBLIC sculpt::render sculpt::io sculpt::png PRIVATE SDL2::SDL2)
 

@@ -729,7 +729,7 @@ void test_hidden_selected_tool_shows() {
   }
   std::printf("%d of %zu tool objects are behind bar objects\n", hidden, tool.size());
   CHECK(hidden == static_cast<int>(tool.size()));
-  // The selection colour (kSelect in session.cpp, sRGB 250 215 60), to a few levels.
+  // The selection colour (kSelect in session_view.cpp, sRGB 250 215 60), to a few levels.
   const auto selection = [](const Rgba8& p) {
     return std::abs(p[0] - 250) + std::abs(p[1] - 215) + std::abs(p[2] - 60) <= 24;
   };

@@ -13,6 +13,12 @@
 //   with the simulated time of the step boundary where it is applied (the
 //   recorded time), hands the view a snapshot of the world through a triple
 //   buffer, and draws it (in an SDL window, src/app/window.cpp, or headless).
+//
+// Sources, one job each: session_core.cpp (SessionCore), session_clock.cpp
+// (FrameClock, RateMeter), session_view.cpp (View), and LiveSession
+// (live_session.h): session.cpp (the simulation thread, run_session),
+// session_outputs.cpp (what a session writes), session_window.cpp (the
+// window and render threads).
 #pragma once
 
 #include <sculpt/camera.h>

@@ -1,0 +1,128 @@
+// The session that run_session (session.h) runs, internal to the session
+// library: the simulation thread, which applies keys and commands between
+// steps (session.cpp); what it writes (shots, exports, saves, the key record,
+// the summary: session_outputs.cpp); the window and render threads
+// (session_window.cpp).
+#pragma once
+
+#include "session.h"
+
+#include <sculpt/draw_surface.h>
+#include <sculpt/frame_recorder.h>
+#include <sculpt/key_script.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace sculpt {
+
+class Window;
+
+/// One run of a session: the core, the clock, the key script and log, the
+/// snapshots handed to the view, and the session's outputs.
+class LiveSession {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  LiveSession(World world, const SessionOptions& options)
+      : m_options(options), m_core(std::move(world), options.threads, options.schedule), m_clock(options.ratio > 0 ? options.ratio : 1.0) {
+    m_start = Clock::now();
+    m_recent_ratio.window = 0.3;
+    if (m_options.script) m_script = *m_options.script;
+    m_end = m_options.duration;
+    if (m_script.end) m_end = m_script.end;
+    if (!m_end && !m_options.window) {
+      m_end = m_options.script ? m_script.last_time() : m_core.world().settings.duration;
+    }
+  }
+
+  int run();
+  const World& world() const { return m_core.world(); }
+
+ private:
+  double wall() const { return std::chrono::duration<double>(Clock::now() - m_start).count(); }
+  void boundary();
+  void deliver(KeyEvent e);
+  bool step_once();
+  void sim_loop();
+  void publish();
+  void pace_tools(double now);
+  void fill(SessionFrame& f);
+  void window_loop(Window& window);
+  void render_loop(View& view);
+  void save_shot(const Image& image);
+  // --frames: a frame every m_frame_every steps, rendered on the simulation thread.
+  void record_frame();
+  std::unique_ptr<FrameRecorder> m_recorder;
+  long long m_frame_every = 1;
+  std::uint64_t m_first_step = 0;
+  SurfaceDeformer m_frame_deformer;
+  // E and K: write the deformed surface (or the objects) and the state.
+  void export_now(const World& world);
+  void save_now(const World& world, double time_step);
+  // --log, --vtk and T (SessionOptions::observer), always on the simulation thread.
+  bool observe_start();
+  void vtk_frame_now();
+  int m_exports = 0;
+  int m_saves = 0;
+  int finish(int status);
+
+  SessionOptions m_options;
+  SessionCore m_core;
+  FrameClock m_clock;
+  KeyScript m_script;
+  std::size_t m_next_event = 0;
+  std::optional<double> m_end;
+  Clock::time_point m_start;
+  std::vector<KeyEvent> m_log;
+  std::atomic<bool> m_quit{false};
+  bool m_paused = false;
+  int m_status = 0;
+  std::string m_error;
+
+  // Live key events from the window to the simulation thread.
+  std::mutex m_in_mutex;
+  std::vector<KeyEvent> m_in;
+  std::vector<KeyEvent> m_in_taken;
+  std::atomic<bool> m_has_in{false};
+  // View events from the simulation thread (stamped) to the window thread.
+  std::vector<KeyEvent> m_view_out;
+  // Snapshots: the simulation fills m_back, swaps it with m_middle under the
+  // mutex; the window swaps m_middle with m_front. No copy under the lock.
+  std::mutex m_frame_mutex;
+  SessionFrame m_back, m_middle;
+  bool m_fresh = false;
+  RateMeter m_sim_rate, m_step_rate;
+  std::uint64_t m_serial = 0;
+  // Headless view (P in a headless session renders on the simulation thread).
+  std::unique_ptr<View> m_headless_view;
+  int m_shots = 0;
+  // Window statistics, written by the window thread, read after it ends.
+  long long m_frames_drawn = 0;
+  long long m_updates_shown = 0;
+  double m_frame_seconds = 0.0;
+  double m_window_start = 0.0, m_window_end = 0.0;
+  std::vector<double> m_frame_times;
+  // The render thread's snapshot and view, and the image it hands the window.
+  std::mutex m_view_mutex;
+  SessionFrame m_front;
+  bool m_have_frame = false;
+  std::mutex m_present_mutex;
+  Image m_present;
+  bool m_present_fresh = false;
+  // Tool speed in real seconds (pace_tools): the distance asked for and moved
+  // since the move began, and the ratio achieved lately.
+  bool m_moving = false;
+  double m_move_wall = 0.0, m_move_sim = 0.0;
+  double m_asked = 0.0, m_moved = 0.0;
+  Vec3 m_move_from = Vec3::Zero();
+  RateMeter m_recent_ratio;
+};
+
+}  // namespace sculpt

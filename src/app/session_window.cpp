@@ -1,0 +1,225 @@
+// A session in a window (live_session.h): the window thread, which polls
+// input (keys, the mouse's picks and grabs, the camera) and presents, and the
+// render thread, which draws the newest snapshot.
+#include "live_session.h"
+#include "window.h"
+
+#include <sculpt/errors.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <thread>
+
+namespace sculpt {
+
+namespace {
+
+// Key order of the manipulator of rigid group `group` (find_manipulators: by name), or -1.
+int tool_of(const World& world, Index group) {
+  if (group >= world.group_names.size()) return -1;
+  std::vector<std::string> tools;
+  for (const std::string& n : world.group_names) {
+    if (n.rfind(kManipulatorPrefix, 0) == 0) tools.push_back(n);
+  }
+  std::sort(tools.begin(), tools.end());
+  const auto it = std::find(tools.begin(), tools.end(), world.group_names[group]);
+  return it == tools.end() ? -1 : static_cast<int>(it - tools.begin());
+}
+
+}  // namespace
+
+// The window thread only polls input and presents finished images, so a key
+// reaches the simulation within a few milliseconds however long a frame
+// takes to draw; a render thread of its own (with its own OSMesa context)
+// draws the newest snapshot. The view (camera, colouring) and the snapshot
+// it drew are shared under m_view_mutex: the render thread holds it while
+// drawing, the window thread while the mouse picks or orbits.
+void LiveSession::render_loop(View& view) {
+  SessionFrame front_local;
+  std::vector<KeyEvent> view_events;
+  RateMeter updates;
+  std::uint64_t shown_serial = 0;
+  bool shot_pending = false;
+  const double period = 1.0 / std::max(1.0, m_options.max_frames_per_second);
+  while (!m_quit) {
+    const double t0 = wall();
+    {
+      std::lock_guard<std::mutex> view_lock(m_view_mutex);
+      {
+        std::lock_guard<std::mutex> lock(m_frame_mutex);
+        if (m_fresh) {
+          std::swap(m_front, m_middle);
+          m_fresh = false;
+          m_have_frame = true;
+        }
+        view_events.swap(m_view_out);
+      }
+      for (const KeyEvent& e : view_events) {
+        if (e.key == Key::kP && e.down) {
+          shot_pending = true;
+        } else if (e.key == Key::kE && e.down) {
+          if (m_have_frame) export_now(m_front.world);
+        } else if (e.key == Key::kK && e.down) {
+          if (m_have_frame) save_now(m_front.world, m_front.time_step);
+        } else {
+          view.handle_key(e.key, e.down);
+        }
+      }
+      view_events.clear();
+      if (m_have_frame) {
+        if (m_front.serial != shown_serial) {
+          updates.add(wall(), 1.0);
+          shown_serial = m_front.serial;
+          ++m_updates_shown;
+        }
+        try {
+          const double f0 = wall();
+          const Image& image = view.render(m_front, updates.rate(wall()));
+          {
+            std::lock_guard<std::mutex> lock(m_present_mutex);
+            m_present = image;
+            m_present_fresh = true;
+          }
+          m_frame_times.push_back(wall() - f0);
+          ++m_frames_drawn;
+          if (shot_pending) save_shot(image);
+          shot_pending = false;
+        } catch (const RenderError& e) {
+          m_error = std::string("error: ") + e.what();
+          m_status = 1;
+          m_quit = true;
+        }
+      }
+    }
+    const double spent = wall() - t0;
+    if (spent < period) std::this_thread::sleep_for(std::chrono::duration<double>(period - spent));
+  }
+}
+
+void LiveSession::window_loop(Window& window) {
+  View view(m_options.width, m_options.height);
+  view.set_surfaces(&m_options.surfaces);
+  view.set_color_mode(m_options.color_mode);
+  view.set_draw(m_options.draw, true);
+  std::vector<WindowEvent> events;
+  const auto send = [this](const KeyEvent& e) {
+    std::lock_guard<std::mutex> lock(m_in_mutex);
+    m_in.push_back(e);
+    m_has_in = true;
+  };
+  // The mouse: a left press on an object picks it; dragged more than a few
+  // pixels it becomes a grab (a spring to the cursor, or the tool follows);
+  // released without a drag on a tool, it selects the tool. A left press on
+  // nothing, or a right drag, orbits the camera. Live sessions only: a
+  // script plays its own grabs.
+  enum class Drag { kNone, kCamera, kPending, kGrab } drag = Drag::kNone;
+  Index picked = kNoIndex;
+  Vec3 hit = Vec3::Zero(), picked_center = Vec3::Zero();
+  double press_x = 0.0, press_y = 0.0;
+  const auto mouse = [&](const WindowEvent& e) {
+    std::lock_guard<std::mutex> view_lock(m_view_mutex);
+    const SessionFrame& front = m_front;
+    const double sx = e.width > 0 ? static_cast<double>(view.width()) / e.width : 1.0;
+    const double sy = e.height > 0 ? static_cast<double>(view.height()) / e.height : 1.0;
+    const double x = e.x * sx, y = e.y * sy;
+    if (e.type == WindowEvent::Type::kMouseDown) {
+      drag = Drag::kCamera;
+      if (e.button == 1 && m_have_frame && !m_options.script) {
+        picked = view.pick(front.world, x, y, hit);
+        const bool movable = picked != kNoIndex && (front.world.objects.inv_mass[picked] > 0.0 ||
+                                                    front.world.objects.group[picked] != kNoGroup);
+        if (movable) {
+          drag = Drag::kPending;
+          picked_center = front.world.objects.position[picked];
+          press_x = x;
+          press_y = y;
+        }
+      }
+    } else if (e.type == WindowEvent::Type::kMouseUp) {
+      if (drag == Drag::kGrab) send(KeyEvent{0.0, Key::kRelease, true});
+      if (drag == Drag::kPending) {
+        // A click on a tool selects it.
+        const int m = tool_of(front.world, front.world.objects.group[picked]);
+        if (m >= 0 && m < 3) {
+          const Key k = static_cast<Key>(static_cast<int>(Key::k1) + m);
+          send(KeyEvent{0.0, k, true});
+          send(KeyEvent{0.0, k, false});
+        }
+      }
+      drag = Drag::kNone;
+    } else if (drag == Drag::kCamera || (e.button & 4)) {
+      view.drag(e.dx, e.dy);
+    } else if (drag == Drag::kPending && std::hypot(x - press_x, y - press_y) > 3.0) {
+      KeyEvent g{0.0, Key::kGrab, true};
+      g.values = {static_cast<double>(picked), picked_center.x(), picked_center.y(), picked_center.z()};
+      send(g);
+      drag = Drag::kGrab;
+    }
+    if (drag == Drag::kGrab && e.type == WindowEvent::Type::kMouseMove) {
+      const Vec3 target = picked_center + (view.point_on_view_plane(x, y, hit) - hit);
+      KeyEvent p{0.0, Key::kPull, true};
+      p.values = {target.x(), target.y(), target.z(), 0.0};
+      send(p);
+    }
+  };
+  // The arrows move in the view: the camera's angles go to the simulation as
+  // `view` commands (recorded) whenever they change. Not while a script plays.
+  double sent_azimuth = std::numeric_limits<double>::quiet_NaN(), sent_elevation = sent_azimuth;
+  m_window_start = wall();
+  std::thread render([&] { render_loop(view); });
+  while (!m_quit) {
+    events.clear();
+    window.poll(events);
+    for (const WindowEvent& e : events) {
+      switch (e.type) {
+        case WindowEvent::Type::kQuit:
+          m_quit = true;
+          break;
+        case WindowEvent::Type::kKey:
+          send(KeyEvent{0.0, e.key, e.down});
+          break;
+        case WindowEvent::Type::kMouseDown:
+        case WindowEvent::Type::kMouseUp:
+        case WindowEvent::Type::kMouseMove:
+          mouse(e);
+          break;
+        case WindowEvent::Type::kWheel: {
+          std::lock_guard<std::mutex> view_lock(m_view_mutex);
+          view.wheel(e.dx);
+          break;
+        }
+        case WindowEvent::Type::kResize:
+          break;
+      }
+    }
+    if (!m_options.script) {
+      double azimuth, elevation;
+      {
+        std::lock_guard<std::mutex> view_lock(m_view_mutex);
+        azimuth = view.camera().azimuth;
+        elevation = view.camera().elevation;
+      }
+      if (azimuth != sent_azimuth || elevation != sent_elevation) {
+        sent_azimuth = azimuth;
+        sent_elevation = elevation;
+        KeyEvent v{0.0, Key::kView, true};
+        v.values = {azimuth, elevation, 0.0, 0.0};
+        send(v);
+      }
+    }
+    {
+      std::lock_guard<std::mutex> lock(m_present_mutex);
+      if (m_present_fresh) {
+        window.present(m_present);
+        m_present_fresh = false;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  render.join();
+  m_window_end = wall();
+}
+
+}  // namespace sculpt
