@@ -522,7 +522,7 @@ int run_cli(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
 
-  run.mesh.threads = run.threads;  // the mesh fill uses the run's threads
+  run.mesh.threads = run.threads;  // the mesh fills run on a pool of the run's threads
   try {
     if (*pairs_cmd) return command_pairs(pairs);
     if (*render_cmd) return command_render(render);
