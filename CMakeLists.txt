@@ -80,6 +80,7 @@ sculpt_module(core
   src/core/block_cg.cpp
   src/core/coarse_space.cpp
   src/core/manipulator.cpp
+  src/core/solids.cpp
 )
 target_link_libraries(sculpt_core PUBLIC sculpt::vicinity Eigen3::Eigen Threads::Threads)
 target_compile_definitions(sculpt_core PUBLIC SCULPT_VERSION="${PROJECT_VERSION}")

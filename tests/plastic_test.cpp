@@ -4,13 +4,16 @@
 // it flow; the floor holds a dropped piece and stops a tool driven into it;
 // rubber springs back and steel does not visibly deform.
 #include <sculpt/lattice.h>
+#include <Eigen/Geometry>
 #include <sculpt/manipulator.h>
 #include <sculpt/scene_loader.h>
+#include <sculpt/solids.h>
 #include <sculpt/stepper.h>
 #include <sculpt/world.h>
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "check.h"
@@ -77,6 +80,229 @@ void test_bend_stays() {
               bent, after, 100.0 * (bent - after) / bent, bonds_before - bonds(world), bonds_before);
   CHECK(bent >= 80.0);
   CHECK(after >= 0.9 * bent);
+}
+
+constexpr const char* kSlab = R"(
+[world]
+gravity = [0.0, 0.0, -9.81]
+[floor]
+height = 0.0
+[[material]]
+name = "clay"
+preset = "clay"
+[[material]]
+name = "steel"
+preset = "steel"
+[[block]]
+name = "slab"
+material = "clay"
+counts = [17, 9, 4]
+spacing = 0.01
+radius = 0.0055
+center = [0.0, 0.0, 0.0205]
+[[block]]
+name = "manipulator-1"
+material = "steel"
+counts = [3, 3, 3]
+spacing = 0.01
+radius = 0.0055
+center = [0.0, 0.0, 0.07]
+fixed = true
+group = "manipulator-1"
+)";
+
+void test_dent_stays() {
+  // The tool pressed 5 mm into the slab's top and withdrawn leaves a dent:
+  // the face under it stays at least 3 mm down, the slab 3 cm and more away
+  // stays within 0.5 mm, and no bond breaks. (Pressed into the side of the
+  // cantilevered bar instead, the clay bends at the wall before it dents: the
+  // root's bending stress grows with the lever, the contact's does not; the
+  // table backs the slab as a hand backs real clay.)
+  World world = load_scene_text(kSlab, "slab.toml");
+  std::vector<Manipulator> tools = find_manipulators(world);
+  CHECK(tools.size() == 1);
+  Stepper stepper(2);
+  Manipulator& tool = tools[0];
+  const Index slab = 17 * 9 * 4;
+  run_for(world, stepper, tools, 0.5);  // settle on the table
+  std::vector<Vec3> before(world.objects.position.begin(), world.objects.position.begin() + slab);
+  double top = -1.0;
+  for (Index i = 0; i < slab; ++i) top = std::max(top, before[i].z() + world.objects.radius[i]);
+  double bottom = 1.0;
+  for (Index i : tool.members()) bottom = std::min(bottom, world.objects.position[i].z() - world.objects.radius[i]);
+  const Index bonds_before = bonds(world);
+  const double press = 0.005, speed = 0.01;
+  tool.set_velocity(world, Vec3(0.0, 0.0, -speed));
+  run_for(world, stepper, tools, (bottom - top + press) / speed);
+  tool.set_velocity(world, Vec3::Zero());  // held a moment, as a thumb is
+  run_for(world, stepper, tools, 0.3);
+  tool.set_velocity(world, Vec3(0.0, 0.0, 0.02));
+  run_for(world, stepper, tools, 1.0);
+  tool.set_velocity(world, Vec3::Zero());
+  run_for(world, stepper, tools, 1.0);
+  double dent = 0.0, elsewhere = 0.0;
+  for (Index i = 0; i < slab; ++i) {
+    const Vec3& p = world.objects.position[i];
+    const double off = std::max(std::fabs(before[i].x()), std::fabs(before[i].y()));
+    if (off < 0.011 && before[i].z() > 0.025) dent = std::max(dent, before[i].z() - p.z());
+    if (off > 0.03) elsewhere = std::max(elsewhere, (p - before[i]).norm());
+  }
+  std::printf("  dent: the top under the tool %.2f mm down after it left (pressed %.1f mm), the slab 3 cm and more away moved at most %.2f mm; %u of %u bonds broken\n",
+              1e3 * dent, 1e3 * press, 1e3 * elsewhere, bonds_before - bonds(world), bonds_before);
+  CHECK(dent >= 0.003);
+  CHECK(elsewhere <= 0.0005);
+  CHECK(bonds(world) == bonds_before);
+}
+
+// Angular momentum about the z axis through the centre of mass, kg m^2/s.
+double spin_momentum(const World& world) {
+  Vec3 c = Vec3::Zero();
+  double m = 0.0;
+  for (Index i = 0; i < world.objects.size(); ++i) {
+    c += world.objects.mass[i] * world.objects.position[i];
+    m += world.objects.mass[i];
+  }
+  c /= m;
+  double l = 0.0;
+  for (Index i = 0; i < world.objects.size(); ++i) {
+    const Vec3 r = world.objects.position[i] - c;
+    l += world.objects.mass[i] * r.cross(world.objects.velocity[i]).z();
+  }
+  return l;
+}
+
+void test_spin_keeps_going() {
+  // A piece cut off and set spinning: lattice bonds carry no friction
+  // (docs/model.md, "Friction on bonds"), so only the drag brakes its spin,
+  // by exp(-d t / m); with the paper's friction on every bond (u = 0.3) the
+  // same spin is braked far more. On the explicit step that is exact; the
+  // implicit step brakes a spin by its own numerical damping as well (each
+  // step's linearization takes the bonds' tension along their direction at
+  // the start of the step), measured here and in docs/model.md.
+  for (const char* integrator : {"symplectic", "implicit"}) {
+    double kept[2] = {0.0, 0.0};
+    double drag_share = 0.0;
+    for (int with_friction = 0; with_friction < 2; ++with_friction) {
+      World world = load_scene_text(std::string("[world]\nintegrator = \"") + integrator +
+                                        "\"\n[[material]]\nname = \"clay\"\npreset = \"clay\"\n"
+                                        "[[block]]\nmaterial = \"clay\"\ncounts = [5, 5, 5]\nspacing = 0.01\n"
+                                        "radius = 0.0055\n",
+                                    "spin.toml");
+      if (with_friction) {
+        for (Index c = 0; c < world.connections.size(); ++c) world.connections.friction[c] = 0.3;
+      }
+      const double omega = 10.0;  // rad/s about z: the corners at 0.28 m/s
+      for (Index i = 0; i < world.objects.size(); ++i) {
+        const Vec3& p = world.objects.position[i];
+        world.objects.velocity[i] = Vec3(-omega * p.y(), omega * p.x(), 0.0);
+      }
+      const double before = spin_momentum(world);
+      Stepper stepper(1);
+      std::vector<Manipulator> none;
+      run_for(world, stepper, none, 1.0);
+      kept[with_friction] = spin_momentum(world) / before;
+      drag_share = std::exp(-world.objects.drag[0] / world.objects.mass[0] * world.time);
+    }
+    std::printf("  spin (%s): %.1f%% of the angular momentum kept after 1 s (drag alone: %.1f%%); with friction on "
+                "the bonds %.1f%%\n",
+                integrator, 100.0 * kept[0], 100.0 * drag_share, 100.0 * kept[1]);
+    if (std::string(integrator) == "symplectic") CHECK(std::fabs(kept[0] / drag_share - 1.0) < 0.01);
+    CHECK(kept[1] < 0.5 * kept[0]);
+  }
+}
+
+void test_solid_boxes() {
+  // Which rigid groups are solid boxes (solids.h): a fixed unrotated block
+  // is; a rotated block, two blocks sharing a group and loose spheres are not.
+  World world = load_scene_text(R"(
+[[material]]
+name = "steel"
+preset = "steel"
+[[block]]
+counts = [2, 3, 4]
+spacing = 0.01
+radius = 0.0055
+fixed = true
+group = "box"
+[[block]]
+counts = [2, 2, 2]
+spacing = 0.01
+radius = 0.0055
+center = [0.5, 0.0, 0.0]
+rotation = [0.0, 0.0, 30.0]
+fixed = true
+group = "rotated"
+[[block]]
+counts = [2, 2, 2]
+spacing = 0.01
+radius = 0.0055
+center = [1.0, 0.0, 0.0]
+fixed = true
+group = "two"
+[[block]]
+counts = [2, 2, 2]
+spacing = 0.01
+radius = 0.0055
+center = [1.1, 0.0, 0.0]
+fixed = true
+group = "two"
+[[block]]
+counts = [3, 1, 1]
+spacing = 0.03
+radius = 0.0055
+center = [2.0, 0.0, 0.0]
+fixed = true
+connect = false
+group = "loose"
+)",
+                                "solids.toml");
+  std::vector<Solid> solids;
+  find_solids(world, solids);
+  CHECK(solids.size() == 1);
+  if (solids.size() == 1) {
+    CHECK(world.group_names[solids[0].group] == "box");
+    CHECK_NEAR(solids[0].box.min.x(), -0.0105, 1e-12);
+    CHECK_NEAR(solids[0].box.max.z(), 0.0205, 1e-12);
+  }
+  // A sphere thrown at a wall box (1 m/s) stops at its face, on either
+  // integrator: its centre never enters the box, and it comes back at under
+  // a third of its speed (the face is damped to half critical: restitution
+  // exp(-pi / sqrt(3)) = 0.16 for a lone contact).
+  for (const char* integrator : {"implicit", "symplectic"}) {
+    World w = load_scene_text(std::string("[world]\nintegrator = \"") + integrator + R"("
+[[material]]
+name = "clay"
+preset = "clay"
+[[material]]
+name = "steel"
+preset = "steel"
+[[block]]
+material = "steel"
+counts = [1, 5, 5]
+spacing = 0.01
+radius = 0.0055
+fixed = true
+group = "wall"
+[[object]]
+material = "clay"
+position = [0.05, 0.005, 0.005]
+radius = 0.0055
+velocity = [-1.0, 0.0, 0.0]
+)",
+                              "throw.toml");
+    Stepper stepper(1);
+    double deepest = 0.0;  // how far the sphere reached past the face (x = 5.5 mm), m
+    while (w.time < 0.2) {
+      CHECK(stepper.step(w) == StepStatus::kOk);
+      deepest = std::max(deepest, 0.0055 - (w.objects.position.back().x() - 0.0055));
+    }
+    const Vec3 back = w.objects.velocity.back();
+    std::printf("  a clay sphere thrown at a steel wall at 1 m/s (%s): reached %.2f mm into it at most (radius 5.5 mm), "
+                "comes back at %.3f m/s\n",
+                integrator, 1e3 * deepest, back.x());
+    CHECK(deepest < 0.0055);  // the centre stayed out of the box
+    CHECK(back.x() >= 0.0 && back.x() < 0.33);
+  }
 }
 
 void test_pull_tears_fast_flows_slow() {
@@ -218,6 +444,9 @@ void test_presets() {
 }  // namespace
 
 int main() {
+  RUN_TEST(test_solid_boxes);
+  RUN_TEST(test_dent_stays);
+  RUN_TEST(test_spin_keeps_going);
   RUN_TEST(test_floor_holds);
   RUN_TEST(test_pull_tears_fast_flows_slow);
   RUN_TEST(test_presets);

@@ -163,6 +163,63 @@ void test_scripted_clamping_severs() {
   CHECK(sizes.size() >= 2 && sizes[1] >= 80);
 }
 
+// At the end of a session: what each block tool feels and how many material
+// objects have their centres inside its solid box (solids.h).
+struct ToolObserver : StepObserver {
+  std::vector<Vec3> force;
+  std::vector<int> inside;
+  std::vector<int> most_inside;  // over the whole session
+  void start(const World&, const Stepper&, double) override {}
+  void after_step(const World& w, const Stepper& stepper) override { look(w, stepper, false); }
+  void finish(const World& w, const Stepper& stepper) override { look(w, stepper, true); }
+  std::string vtk_frame(const World&) override { return ""; }
+  void look(const World& w, const Stepper& stepper, bool at_end) {
+    std::vector<Manipulator> tools = find_manipulators(const_cast<World&>(w));
+    most_inside.resize(tools.size(), 0);
+    if (at_end) {
+      force.clear();
+      inside.clear();
+    }
+    for (std::size_t t = 0; t < tools.size(); ++t) {
+      Box box{Vec3::Constant(1e30), Vec3::Constant(-1e30)};
+      for (Index i : tools[t].members()) {
+        box.min = box.min.cwiseMin(w.objects.position[i] - Vec3::Constant(w.objects.radius[i]));
+        box.max = box.max.cwiseMax(w.objects.position[i] + Vec3::Constant(w.objects.radius[i]));
+      }
+      int count = 0;
+      for (Index i = 0; i < w.objects.size(); ++i)
+        if (w.objects.group[i] == kNoGroup && !w.objects.fixed[i] && box.contains(w.objects.position[i])) ++count;
+      most_inside[t] = std::max(most_inside[t], count);
+      if (at_end) {
+        force.push_back(tools[t].contact_force(stepper));
+        inside.push_back(count);
+      }
+    }
+  }
+};
+
+void test_cut_leaves_the_jaws_clean() {
+  // The cut demo's jaws close on the bar, cut it and withdraw: no clay is
+  // left inside either, and neither feels anything once clear of the clay.
+  SessionOptions o;
+  o.window = false;
+  o.ratio = 0.0;
+  o.threads = 2;
+  o.quiet = true;
+  o.script = read_key_script(kDemos + "cut.keys");
+  ToolObserver obs;
+  o.observer = &obs;
+  World w;
+  CHECK(run_session(load_scene_file(kDemos + "cut.toml"), o, &w) == 0);
+  CHECK(obs.force.size() == 2);
+  for (std::size_t t = 0; t < obs.force.size(); ++t) {
+    std::printf("cut demo, jaw %zu: %d clay objects inside at the end (most at once %d), feels %.4f N\n", t + 1,
+                obs.inside[t], obs.most_inside[t], obs.force[t].norm());
+    CHECK(obs.inside[t] == 0);
+    CHECK(obs.force[t].norm() < 1.0);
+  }
+}
+
 void test_scripted_adhesion() {
   const World start = load_scene_file(kDemos + "adhesion.toml");
   CHECK(count_components(start) == 2);
@@ -328,6 +385,7 @@ int main() {
   RUN_TEST(test_core_keys);
   RUN_TEST(test_scripted_bending);
   RUN_TEST(test_scripted_clamping_severs);
+  RUN_TEST(test_cut_leaves_the_jaws_clean);
   RUN_TEST(test_scripted_adhesion);
   RUN_TEST(test_renormalize_keeps_the_bend);
   RUN_TEST(test_record_then_replay);

@@ -13,6 +13,7 @@
 // directly, and the session applies key events to it at step boundaries.
 #pragma once
 
+#include <sculpt/stepper.h>
 #include <sculpt/types.h>
 #include <sculpt/world.h>
 
@@ -62,8 +63,9 @@ class Manipulator {
   /// Objects fixed by fix_inside and not freed yet.
   const std::vector<Index>& held() const { return m_held; }
 
-  /// Sum of the contact forces on its objects, N (what the material pushes it with).
-  Vec3 contact_force(const std::vector<Vec3>& contact_forces) const;
+  /// What the material pushed it with over the last substep of `stepper`, N:
+  /// the contact forces on its objects plus the push on its solid box.
+  Vec3 contact_force(const Stepper& stepper) const;
 
  private:
   std::string m_name;

@@ -9,6 +9,7 @@
 #include <sculpt/block_cg.h>
 
 #include <sculpt/pair_search.h>
+#include <sculpt/solids.h>
 #include <sculpt/sphere_tree.h>
 #include <sculpt/world.h>
 #include <sculpt/worker_pool.h>
@@ -83,6 +84,10 @@ class Stepper {
   int thread_count() const { return m_pool.thread_count(); }
   /// Contact force on each object summed over the last step's contacts, N.
   const std::vector<Vec3>& contact_forces() const { return m_contact_force; }
+  /// The force the material pushed solid `group` (solids.h) with over the
+  /// last substep through the solid's box, N (zero for a group that is not a
+  /// solid). A tool feels this plus its spheres' contact_forces().
+  Vec3 solid_force(Index group) const;
 
  private:
   void prepare(World& world);
@@ -94,6 +99,7 @@ class Stepper {
   void force_phase(World& world, double h);
   void implicit_force_phase(World& world, double h);
   void implicit_contact_forces(const World& world, double h);
+  void solid_reactions(const World& world, double h, bool implicit);
   bool integrate_phase(World& world, double h, bool implicit);
   bool energy_runs_away(double energy);
   void lower_step_for_new_contacts(const World& world);
@@ -117,6 +123,10 @@ class Stepper {
   std::vector<std::uint64_t> m_joined_near;  // (objects) bit k of i: joined to object i + 1 + k
   std::vector<Vec3> m_force;               // (objects) total force; written by forces
   std::vector<Vec3> m_contact_force;       // (objects) contact part of m_force
+  std::vector<Solid> m_solids;             // (solids) this substep's solid boxes
+  std::vector<std::uint8_t> m_solid_scratch;  // (groups) find_solids' marks
+  std::vector<std::uint8_t> m_box_groups;  // (groups) 1: box-shaped (find_box_groups)
+  std::vector<Vec3> m_solid_force;         // (solids) what the material pushed each with
   std::vector<Index> m_chunk_diverged;     // (object chunks) first diverged object per chunk
   std::vector<double> m_chunk_value;       // (object chunks) kinetic energy, or max travel rate
   std::vector<double> m_chunk_travel;      // (object chunks) largest step of a free object, radii

@@ -208,6 +208,9 @@ struct World {
 struct ContactParameters {
   double rest_length, stiffness, damping, friction, tolerance;
 };
+/// 2xy / (x + y), 0 when both are 0: two springs (or dampers) in series, as
+/// one of twice the length; equal to either value when both are equal.
+inline double harmonic_mean(double x, double y) { return x + y > 0.0 ? 2.0 * x * y / (x + y) : 0.0; }
 /// Combines objects i and j of `objects` into the parameters of their contact.
 ContactParameters combine_contact(const ObjectStore& objects, Index i, Index j);
 

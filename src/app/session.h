@@ -26,6 +26,7 @@
 #include <sculpt/draw_surface.h>
 #include <sculpt/key_script.h>
 #include <sculpt/manipulator.h>
+#include <sculpt/solids.h>
 #include <sculpt/renderer.h>
 #include <sculpt/stepper.h>
 #include <sculpt/surface_binding.h>
@@ -138,6 +139,11 @@ class SessionCore {
   void set_pick_springs();
   Vec3 allowed_velocity(const Vec3& wanted, double dt) const;
   Box tool_box(int m) const;
+  // allowed_velocity's scratch: the solids and other boxes in the way now.
+  mutable std::vector<Solid> m_solids;
+  mutable std::vector<std::uint8_t> m_solid_scratch;
+  mutable std::vector<Box> m_obstacles;
+  std::vector<std::uint8_t> m_box_groups;  // (groups) box-shaped, found when the core is made
 
   World m_world;
   Stepper m_stepper;

@@ -3,6 +3,8 @@
 // step with the tools' readouts.
 #include "session.h"
 
+#include <sculpt/solids.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -59,6 +61,7 @@ bool overlap(const Box& p, const Box& q) { return gap(p, q, 0) < 0 && gap(p, q, 
 SessionCore::SessionCore(World world, int thread_count, PairSchedule schedule)
     : m_world(std::move(world)), m_stepper(thread_count, schedule) {
   m_manipulators = find_manipulators(m_world);
+  find_box_groups(m_world, m_box_groups);
   m_scene_gravity = m_world.settings.gravity;
   m_gravity_on = m_scene_gravity.squaredNorm() > 0.0;
   m_smoothed.assign(m_manipulators.size(), Vec3::Zero());
@@ -270,17 +273,26 @@ Vec3 SessionCore::tool_center(int m) const {
   return 0.5 * (b.min + b.max);
 }
 
-// Tools are kinematic, so nothing in the physics keeps two of them apart: a
-// move that would make the selected tool's box overlap another's loses the
-// components that would close the last gap between them (it slides along).
+// Tools are kinematic, so nothing in the physics keeps them out of each
+// other or the wall: a move that would make the selected tool's box overlap
+// another tool's box or a solid's (solids.h: the wall) loses the components
+// that would close the last gap between them (it slides along).
 Vec3 SessionCore::allowed_velocity(const Vec3& wanted, double dt) const {
   Vec3 v = wanted;
   if (v.squaredNorm() == 0.0) return v;
   const Box box = tool_box(m_selected);
   const double margin = 0.5 * (box.max - box.min).minCoeff() * 0.05;
+  m_obstacles.clear();
   for (int o = 0; o < static_cast<int>(m_manipulators.size()); ++o) {
-    if (o == m_selected) continue;
-    Box other = tool_box(o);
+    if (o != m_selected) m_obstacles.push_back(tool_box(o));
+  }
+  find_solids(m_world, m_box_groups, m_solids, m_solid_scratch);
+  for (const Solid& solid : m_solids) {
+    bool tool = false;
+    for (const Manipulator& m : m_manipulators) tool = tool || m.group() == solid.group;
+    if (!tool) m_obstacles.push_back(solid.box);
+  }
+  for (Box other : m_obstacles) {
     other.min -= Vec3::Constant(margin);
     other.max += Vec3::Constant(margin);
     if (overlap(box, other) || !overlap(shifted(box, v * dt), other)) continue;
@@ -320,7 +332,7 @@ StepStatus SessionCore::step() {
 }
 
 Vec3 SessionCore::force(int m) const {
-  return m_manipulators[static_cast<std::size_t>(m)].contact_force(m_stepper.contact_forces());
+  return m_manipulators[static_cast<std::size_t>(m)].contact_force(m_stepper);
 }
 
 Vec3 SessionCore::smoothed_force(int m) const { return m_smoothed[static_cast<std::size_t>(m)]; }

@@ -77,8 +77,9 @@ Index Manipulator::toggle_fix(World& world) {
   return m_held.empty() ? fix_inside(world) : free_held(world);
 }
 
-Vec3 Manipulator::contact_force(const std::vector<Vec3>& contact_forces) const {
-  Vec3 sum = Vec3::Zero();
+Vec3 Manipulator::contact_force(const Stepper& stepper) const {
+  const std::vector<Vec3>& contact_forces = stepper.contact_forces();
+  Vec3 sum = stepper.solid_force(m_group);
   for (Index i : m_members) {
     if (i < contact_forces.size()) sum += contact_forces[i];
   }

@@ -10,6 +10,7 @@
 #include <sculpt/stepper.h>
 
 #include <sculpt/names.h>
+#include <sculpt/solids.h>
 
 #include <algorithm>
 #include <chrono>
@@ -63,7 +64,7 @@ Stepper::Stepper(int thread_count, PairSchedule schedule)
 Stepper::~Stepper() = default;
 
 void Stepper::reset() {
-  m_adjacency_valid = false;
+  m_adjacency_valid = false;  // (and the box-shaped groups: found again with the buffers)
   m_objects_seen = kNoIndex;
   m_connections_seen = kNoIndex;
   m_dt = 0.0;
@@ -101,6 +102,7 @@ void Stepper::prepare(World& world) {
     m_chunk_farthest.assign(chunks, kNoIndex);
     m_objects_seen = n;
     m_adjacency_valid = false;
+    find_box_groups(world, m_box_groups);  // rigid groups keep their shapes while the objects stay
   }
   // Plastic flow is looked up per material.
   if (m_material_flow.size() != world.materials.size()) {
@@ -278,50 +280,143 @@ Index chunk_count(Index n, Index chunk) { return (n + chunk - 1) / chunk; }
 // strain would be exactly y, a fraction min(1, rate h) of the way per step.
 // Returns true when the rest length changed.
 inline bool flow(double& rest, double length, double yield, double rate, double h) {
-  const double strain = (length - rest) / rest;
-  if (!(std::fabs(strain) > yield)) return false;
-  const double target = length / (strain > 0.0 ? 1.0 + yield : 1.0 - yield);
+  const double stretch = length - rest;
+  if (!(std::fabs(stretch) > yield * rest)) return false;  // |strain| > yield, without a division
+  const double target = length / (stretch > 0.0 ? 1.0 + yield : 1.0 - yield);
   rest += std::min(1.0, rate * h) * (target - rest);
   return true;
 }
 
-// The floor's force on one object, and (implicit) its stiffness and damping
-// blocks. The plane pushes up with k d - b v_z (never pulls) where d is how
-// far the sphere is below it, and rubs with Coulomb friction on that push.
-struct FloorContact {
-  Vec3 force = Vec3::Zero();
-  double normal_stiffness = 0.0;  // N/m along z while in contact
-  double normal_damping = 0.0;    // N s/m along z while pushing
-  double slide = 0.0;             // the friction's viscous coefficient, N s/m
-  Vec3 slip = Vec3::Zero();       // the sliding velocity (x, y, 0)
+// A sphere against a surface (the floor, a solid's face) along the surface's
+// outward normal n: it pushes with N = k d - b v_n (never pulls) where d is
+// how far the sphere reaches into it and v_n the sphere's speed along n
+// relative to the surface, and rubs with Coulomb friction on that push.
+// Its force along n, and (implicit) its stiffness and damping along n.
+struct SurfaceContact {
+  double force = 0.0;             // N along n
+  double normal_stiffness = 0.0;  // N/m along n while in contact
+  double normal_damping = 0.0;    // N s/m along n while pushing
+  double slide = 0.0;             // the friction's viscous coefficient, N s/m, against the slip
 };
 
 // `h` > 0 (the implicit step) makes the contact speculative: it is taken as
-// active when the sphere is in the plane now or would be after a step at its
-// present speed, and its force is then the linear law k d - b v_z even where
-// that is still negative, so that the linearized step lands the object on the
-// plane. (Switched on only once in contact, an object would fall through a
-// whole step into the plane, be thrown out by the next, and so on.)
+// active when the sphere is in the surface now or would be after a step at
+// its present speed, and its force is then the linear law k d - b v_n even
+// where that is still negative, so that the linearized step lands the object
+// on the surface. (Switched on only once in contact, an object would fall
+// through a whole step into the plane, be thrown out by the next, and so on.)
+inline SurfaceContact surface_contact(double depth, double v_n, double slip_speed2, double k, double b, double u,
+                                      double slip_velocity2, double h) {
+  SurfaceContact c;
+  const double reach = std::max(depth, depth - h * v_n);
+  if (!(reach > 0.0)) return c;
+  const double push = k * depth - b * v_n;
+  c.normal_stiffness = k;
+  if (h > 0.0) {
+    c.normal_damping = b;
+    c.force = push;
+  }
+  if (!(push > 0.0)) return c;
+  c.normal_damping = b;
+  c.force = push;
+  if (u > 0.0) c.slide = u * push / std::sqrt(slip_speed2 + slip_velocity2);
+  return c;
+}
+
+// The floor's contact with one object: its normal is +z.
+struct FloorContact {
+  SurfaceContact law;
+  Vec3 slip = Vec3::Zero();  // the sliding velocity (x, y, 0) while it rubs
+};
+
 inline FloorContact floor_contact(const Floor& floor, const Vec3& p, const Vec3& v, double radius,
                                   double slip_velocity2, double h = 0.0) {
   FloorContact c;
-  const double depth = floor.height - (p.z() - radius);
-  const double reach = std::max(depth, depth - h * v.z());
-  if (!(reach > 0.0)) return c;
-  const double push = floor.stiffness * depth - floor.damping * v.z();
-  c.normal_stiffness = floor.stiffness;
-  if (h > 0.0) {
-    c.normal_damping = floor.damping;
-    c.force.z() = push;
-  }
-  if (!(push > 0.0)) return c;
-  c.normal_damping = floor.damping;
-  c.force.z() = push;
-  if (floor.friction > 0.0) {
-    c.slip = Vec3(v.x(), v.y(), 0.0);
-    c.slide = floor.friction * push / std::sqrt(c.slip.squaredNorm() + slip_velocity2);
-  }
+  const Vec3 slip(v.x(), v.y(), 0.0);
+  c.law = surface_contact(floor.height - (p.z() - radius), v.z(), slip.squaredNorm(), floor.stiffness, floor.damping,
+                          floor.friction, slip_velocity2, h);
+  if (c.law.slide > 0.0) c.slip = slip;
   return c;
+}
+
+// The least damping of a solid's face, as a fraction of an object's critical
+// damping against it.
+constexpr double kSolidDampingRatio = 0.5;
+
+// One solid's contact with one object (solids.h): its normal n, the
+// object's velocity relative to the solid, and the law along n.
+struct SolidTouch {
+  Index group = kNoGroup;  // the solid's
+  SurfaceContact law;
+  Vec3 normal = Vec3::Zero();
+  Vec3 relative = Vec3::Zero();  // the object's velocity minus the solid's
+  Vec3 slip = Vec3::Zero();      // relative velocity across n while it rubs
+  bool touching = false;
+};
+
+inline SolidTouch solid_touch(const Solid& s, const ObjectStore& obj, Index i, const Vec3& v, double slip_velocity2,
+                              double h) {
+  SolidTouch t;
+  t.group = s.group;
+  t.relative = v - s.velocity;
+  const Vec3& p = obj.position[i];
+  const double depth = box_penetration(s.box, p, obj.radius[i], t.normal);
+  const double v_n = t.relative.dot(t.normal);
+  const Vec3 slip = t.relative - v_n * t.normal;
+  SolidContactParameters k = combine_solid_contact(obj, i, s);
+  // Clay does not bounce off a tool's face: its damping is at least half the
+  // critical damping of the object on the face's stiffness.
+  k.damping = std::max(k.damping, kSolidDampingRatio * 2.0 * std::sqrt(k.stiffness * obj.mass[i]));
+  t.law = surface_contact(depth, v_n, slip.squaredNorm(), k.stiffness, k.damping, k.friction, slip_velocity2, h);
+  t.touching = t.law.normal_stiffness > 0.0;
+  if (t.law.slide > 0.0) t.slip = slip;
+  return t;
+}
+
+// The solids that touch movable object i (at most kMaxTouches, in solid
+// order). An object pinched between two solids (their normals more than
+// 120 degrees apart: two jaws closing on it) is left to the contacts of their
+// spheres: pressed between two flat faces, it could only be crushed, and it
+// would spring out of the gap with what the crushing stored.
+constexpr int kMaxTouches = 4;
+
+// Whether the sphere of object i, moving at v for h, can reach solid s: the
+// bounds it sweeps overlap the box. Most objects are far from every solid;
+// this keeps their cost to a few comparisons.
+inline bool may_touch(const Solid& s, const ObjectStore& obj, Index i, const Vec3& v, double h) {
+  if (s.group == obj.group[i]) return false;
+  const Vec3& p = obj.position[i];
+  const double r = obj.radius[i];
+  for (int a = 0; a < 3; ++a) {
+    const double move = h * (v[a] - s.velocity[a]);
+    if (p[a] + r + std::max(move, 0.0) < s.box.min[a] || p[a] - r + std::min(move, 0.0) > s.box.max[a]) return false;
+  }
+  return true;
+}
+
+inline bool may_touch_any(const std::vector<Solid>& solids, const ObjectStore& obj, Index i, const Vec3& v,
+                          double h) {
+  for (const Solid& s : solids)
+    if (may_touch(s, obj, i, v, h)) return true;
+  return false;
+}
+
+inline int solid_touches(const std::vector<Solid>& solids, const ObjectStore& obj, Index i, const Vec3& v,
+                         double slip_velocity2, double h, SolidTouch (&out)[kMaxTouches]) {
+  int n = 0;
+  for (const Solid& s : solids) {
+    if (!may_touch(s, obj, i, v, h)) continue;
+    const SolidTouch t = solid_touch(s, obj, i, v, slip_velocity2, h);
+    if (t.touching && n < kMaxTouches) out[n++] = t;
+  }
+  bool pinched[kMaxTouches] = {};
+  for (int a = 0; a < n; ++a)
+    for (int b = a + 1; b < n; ++b)
+      if (out[a].normal.dot(out[b].normal) < -0.5) pinched[a] = pinched[b] = true;
+  int kept = 0;
+  for (int a = 0; a < n; ++a)
+    if (!pinched[a]) out[kept++] = out[a];
+  return kept;
 }
 
 }  // namespace
@@ -387,7 +482,7 @@ void Stepper::force_phase(World& world, double h) {
       }
       m_conn_force[c] = f;
       const Index m = obj.material[a];
-      if (m == obj.material[b] && m_material_flow[m] > 0.0 &&
+      if (m_material_flow[m] > 0.0 && m == obj.material[b] &&
           flow(con.rest_length[c], length, m_material_yield[m], m_material_flow[m], h)) {
         ++flowed;
       }
@@ -417,11 +512,20 @@ void Stepper::force_phase(World& world, double h) {
       }
       if (floor.enabled) {
         FloorContact fl = floor_contact(floor, obj.position[i], obj.velocity[i], obj.radius[i], slip2);
-        if (fl.slide > 0.0 && obj.inv_mass[i] > 0.0) {
+        if (fl.law.slide > 0.0 && obj.inv_mass[i] > 0.0) {
           // The same cap as for connections: one step stops the slide at most.
-          fl.slide = std::min(fl.slide, obj.mass[i] / h);
+          fl.law.slide = std::min(fl.law.slide, obj.mass[i] / h);
         }
-        f += fl.force - fl.slide * fl.slip;
+        f += Vec3(0.0, 0.0, fl.law.force) - fl.law.slide * fl.slip;
+      }
+      if (obj.inv_mass[i] != 0.0 && may_touch_any(m_solids, obj, static_cast<Index>(i), obj.velocity[i], 0.0)) {
+        SolidTouch touches[kMaxTouches];
+        const int n = solid_touches(m_solids, obj, static_cast<Index>(i), obj.velocity[i], slip2, 0.0, touches);
+        for (int k = 0; k < n; ++k) {
+          SolidTouch& t = touches[k];
+          t.law.slide = std::min(t.law.slide, obj.mass[i] / h);
+          f += t.law.force * t.normal - t.law.slide * t.slip;
+        }
       }
       m_force[i] = f;
       m_contact_force[i] = contact;
@@ -505,7 +609,7 @@ void Stepper::implicit_force_phase(World& world, double h) {
       }
       m_conn_force[c] = f - h * k_w;
       const Index m = obj.material[a];
-      if (m == obj.material[b] && m_material_flow[m] > 0.0 &&
+      if (m_material_flow[m] > 0.0 && m == obj.material[b] &&
           flow(con.rest_length[c], length, m_material_yield[m], m_material_flow[m], h)) {
         ++flowed;
       }
@@ -535,12 +639,28 @@ void Stepper::implicit_force_phase(World& world, double h) {
       }
       if (floor.enabled) {
         const FloorContact fl = floor_contact(floor, obj.position[i], v, obj.radius[i], slip2, h);
-        f += fl.force - h * fl.normal_stiffness * v.z() * ez;
-        d.add_outer(h2 * fl.normal_stiffness + h * fl.normal_damping, ez);
-        if (fl.slide > 0.0) {  // frozen viscous friction, as for connections
-          f -= fl.slide * fl.slip;
-          d.add_identity(h * fl.slide);
-          d.add_outer(-h * fl.slide, ez);
+        f += Vec3(0.0, 0.0, fl.law.force) - h * fl.law.normal_stiffness * v.z() * ez;
+        d.add_outer(h2 * fl.law.normal_stiffness + h * fl.law.normal_damping, ez);
+        if (fl.law.slide > 0.0) {  // frozen viscous friction, as for connections
+          f -= fl.law.slide * fl.slip;
+          d.add_identity(h * fl.law.slide);
+          d.add_outer(-h * fl.law.slide, ez);
+        }
+      }
+      if (obj.inv_mass[i] != 0.0 && may_touch_any(m_solids, obj, static_cast<Index>(i), v, h)) {
+        SolidTouch touches[kMaxTouches];
+        const int n = solid_touches(m_solids, obj, static_cast<Index>(i), v, slip2, h, touches);
+        for (int k = 0; k < n; ++k) {
+          const SolidTouch& t = touches[k];
+          // As the floor, with the solid's own motion: the depth changes by
+          // -h (v - u).n over the substep.
+          f += t.law.force * t.normal - h * t.law.normal_stiffness * t.relative.dot(t.normal) * t.normal;
+          d.add_outer(h2 * t.law.normal_stiffness + h * t.law.normal_damping, t.normal);
+          if (t.law.slide > 0.0) {
+            f -= t.law.slide * t.slip;
+            d.add_identity(h * t.law.slide);
+            d.add_outer(-h * t.law.slide, t.normal);
+          }
         }
       }
       m_rhs[i] = h * f;
@@ -580,6 +700,45 @@ void Stepper::implicit_contact_forces(const World& world, double h) {
       m_force[i] = obj.mass[i] * world.velocity_change[i] * inv_h;  // the mean force of the substep
     }
   });
+}
+
+void Stepper::solid_reactions(const World& world, double h, bool implicit) {
+  // What the material pushes each solid with over the substep: the negated
+  // sum of the solid's contact forces on the objects, in object order (one
+  // thread, so the sum does not depend on the thread count). For the
+  // implicit step, at the substep's end: g - C dv / h, as for connections.
+  m_solid_force.assign(m_solids.size(), Vec3::Zero());
+  if (m_solids.empty()) return;
+  const ObjectStore& obj = world.objects;
+  const double slip2 = world.settings.slip_velocity * world.settings.slip_velocity;
+  for (Index i = 0; i < obj.size(); ++i) {
+    if (obj.inv_mass[i] == 0.0 || !may_touch_any(m_solids, obj, i, obj.velocity[i], implicit ? h : 0.0)) continue;
+    SolidTouch touches[kMaxTouches];
+    const int n = solid_touches(m_solids, obj, i, obj.velocity[i], slip2, implicit ? h : 0.0, touches);
+    for (int j = 0; j < n; ++j) {
+      SolidTouch& t = touches[j];
+      std::size_t k = 0;
+      while (m_solids[k].group != t.group) ++k;
+      Vec3 f;
+      if (implicit) {
+        const Vec3& dv = world.velocity_change[i];
+        const double k_n = t.law.normal_stiffness, dv_n = dv.dot(t.normal);
+        f = t.law.force * t.normal - h * k_n * t.relative.dot(t.normal) * t.normal - t.law.slide * t.slip -
+            (h * k_n + t.law.normal_damping) * dv_n * t.normal - t.law.slide * (dv - dv_n * t.normal);
+      } else {
+        t.law.slide = std::min(t.law.slide, obj.mass[i] / h);
+        f = t.law.force * t.normal - t.law.slide * t.slip;
+      }
+      m_solid_force[k] -= f;
+    }
+  }
+}
+
+Vec3 Stepper::solid_force(Index group) const {
+  for (std::size_t k = 0; k < m_solids.size(); ++k) {
+    if (m_solids[k].group == group) return k < m_solid_force.size() ? m_solid_force[k] : Vec3::Zero();
+  }
+  return Vec3::Zero();
 }
 
 bool Stepper::integrate_phase(World& world, double h, bool implicit) {
@@ -716,6 +875,11 @@ double Stepper::object_step_bound(const World& world, Index i) const {
     k += world.settings.floor.stiffness;
     b += world.settings.floor.damping;
   }
+  for (const Solid& s : m_solids) {  // each solid it may touch, as one more contact
+    const SolidContactParameters p = combine_solid_contact(obj, i, s);
+    k += p.stiffness;
+    b += p.damping;
+  }
   const double w2 = 2.0 * k * obj.inv_mass[i];
   const double c = 2.0 * b * obj.inv_mass[i];
   return 4.0 / (c + std::sqrt(c * c + 4.0 * w2));
@@ -771,6 +935,7 @@ bool Stepper::substep(World& world, double& h, bool implicit) {
   m_profile.vicinity += seconds_since(t);
 
   t = Clock::now();
+  find_solids(world, m_box_groups, m_solids, m_solid_scratch);
   if (implicit) {
     implicit_force_phase(world, h);
     m_profile.forces += seconds_since(t);
@@ -794,9 +959,11 @@ bool Stepper::substep(World& world, double& h, bool implicit) {
     if (!m_last_solve.converged) ++m_counters.unconverged;
     if (m_last_solve.coarse_built) ++m_counters.coarse_builds;
     implicit_contact_forces(world, h);
+    solid_reactions(world, h, true);
     m_profile.solve += seconds_since(t);
   } else {
     force_phase(world, h);
+    solid_reactions(world, h, false);
     m_profile.forces += seconds_since(t);
   }
 

@@ -2,6 +2,7 @@
 #include <sculpt/world.h>
 
 #include <sculpt/hash.h>
+#include <sculpt/solids.h>
 
 #include <algorithm>
 #include <functional>
@@ -189,11 +190,10 @@ ContactParameters combine_contact(const ObjectStore& objects, Index i, Index j) 
   // equal), damping alike; the weaker surface decides when the contact lets
   // go; friction by the geometric mean, which is 0 when either side is
   // frictionless.
-  const auto harmonic = [](double x, double y) { return x + y > 0.0 ? 2.0 * x * y / (x + y) : 0.0; };
   ContactParameters p{};
   p.rest_length = objects.radius[i] + objects.radius[j];
-  p.stiffness = harmonic(objects.stiffness[i], objects.stiffness[j]);
-  p.damping = harmonic(objects.bond_damping[i], objects.bond_damping[j]);
+  p.stiffness = harmonic_mean(objects.stiffness[i], objects.stiffness[j]);
+  p.damping = harmonic_mean(objects.bond_damping[i], objects.bond_damping[j]);
   p.friction = std::sqrt(objects.friction[i] * objects.friction[j]);
   p.tolerance = std::min(objects.tolerance[i], objects.tolerance[j]);
   return p;
@@ -217,6 +217,9 @@ double explicit_stability_limit(const World& world) {
     b_sum[con.a[c]] += con.damping[c];
     b_sum[con.b[c]] += con.damping[c];
   }
+  // Each solid (solids.h) an object may touch is one more contact.
+  std::vector<Solid> solids;
+  find_solids(world, solids);
   // Symplectic Euler on x'' = -w^2 x - c x' is stable when w^2 h^2 + 2 c h < 4,
   // that is h < 4 / (c + sqrt(c^2 + 4 w^2)); take the smallest over objects.
   double limit = 1.0;  // s; a world with nothing that moves
@@ -227,6 +230,11 @@ double explicit_stability_limit(const World& world) {
     if (world.settings.floor.enabled) {  // the floor is one more spring to an immovable point
       k += world.settings.floor.stiffness;
       b += world.settings.floor.damping;
+    }
+    for (const Solid& s : solids) {
+      const SolidContactParameters p = combine_solid_contact(obj, i, s);
+      k += p.stiffness;
+      b += p.damping;
     }
     // Block Gershgorin: every connection adds at most 2k/m to the largest
     // eigenvalue of M^-1 K in the rows of its two objects (and 2b/m to M^-1 B).
