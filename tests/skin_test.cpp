@@ -163,7 +163,8 @@ void test_skin_splits_after_the_cut() {
   std::sort(size.rbegin(), size.rend());
   std::printf("after the cut: %u pieces of material, largest %u and %u objects\n", pieces, size[0],
               pieces > 1 ? size[1] : 0);
-  CHECK(pieces >= 2 && size[1] >= 80);
+  // Two pieces, the severed halves: what the jaws knocked loose stuck to them.
+  CHECK(pieces == 2 && size[1] >= 80);
   const Skin skin = build_skin(w);
   const Topology top = topology(skin.mesh);
   std::printf("  skin: %zu triangles in %zu closed parts (%zu bad edges)\n", skin.mesh.triangles.size(), top.parts,

@@ -2,9 +2,9 @@
 // objects' spheres as they are now, one closed piece per piece of material.
 //
 // Why this way: the material is a union of overlapping spheres, which looks
-// studded. Each piece (a connected component of the bond graph: lattice and
-// explicit connections, so a crack splits it and a mere touch does not join
-// two pieces) is turned into a narrow-band level set of its spheres and
+// studded. Each piece (a connected component over the bonds and the sticky
+// contacts: a crack splits it, material that stuck together is one, a touch
+// that cannot pull does not join two pieces) is turned into a narrow-band level set of its spheres and
 // meshed, and the mesh is smoothed so the spheres blend into one surface
 // (optionally after a closing that bridges gaps between spheres). OpenVDB
 // does the level set and the mesh (ParticlesToLevelSet, VolumeToMesh);
@@ -41,8 +41,9 @@ struct Skin {
 /// read). An empty skin when there is no such object.
 Skin build_skin(const World& world, const SkinOptions& options = {});
 
-/// The connected components of the bond graph (lattice and explicit
-/// connections) over objects outside rigid groups: component[i] is the
+/// The connected components over the bonds (lattice and explicit
+/// connections) and the contacts that stick (tolerance > 0) of the objects
+/// outside rigid groups: component[i] is the
 /// component of object i (numbered in order of their smallest object), or
 /// kNoIndex for objects in a rigid group. Returns the number of components.
 Index skin_components(const World& world, std::vector<Index>& component);

@@ -177,13 +177,15 @@ void append_piece(const World& world, const Index* members, std::size_t count, d
 }  // namespace
 
 Index skin_components(const World& world, std::vector<Index>& component) {
-  // Bond-graph pieces (lattice and explicit connections; contacts do not
-  // join) of the objects outside rigid groups.
+  // Pieces of the objects outside rigid groups, joined by their bonds
+  // (lattice and explicit connections) and by the contacts that stick (a
+  // tolerance above 0: the material holds together there, as two pieces
+  // pressed together do); a contact that cannot pull only touches.
   const ObjectStore& obj = world.objects;
   const ConnectionStore& con = world.connections;
   return label_pieces(
       world, [&](Index i) { return obj.group[i] == kNoGroup; },
-      [&](Index c) { return con.kind[c] != ConnectionKind::kContact; }, component);
+      [&](Index c) { return con.kind[c] != ConnectionKind::kContact || con.tolerance[c] > 0.0; }, component);
 }
 
 Skin build_skin(const World& world, const SkinOptions& options) {
