@@ -8,9 +8,11 @@
 // Arrays are written in the XML format's inline binary encoding (base64 of
 // the little-endian bytes), so a file is well-formed XML that any XML parser
 // reads, while writing it costs a copy rather than printing millions of
-// numbers. A frame is captured on the stepping thread (a copy of the object
-// and connection stores, reusing its buffers) and written by a writer
-// thread, so the steps go on while it is encoded and written.
+// numbers. A frame is captured on the stepping thread (a copy of the arrays
+// of the object and connection stores that it reports, reusing its buffers)
+// and written by a writer thread, so the steps go on while it is encoded and
+// written: one pass over the connections for their fields and the objects',
+// the arrays base64-encoded straight from where they are.
 #pragma once
 
 #include <sculpt/world.h>
@@ -23,18 +25,29 @@
 
 namespace sculpt {
 
-/// What a frame file holds: a world's stores at one step (the rest of the
-/// world is not needed).
+/// What a frame file holds: the arrays of a world at one step that a frame
+/// reports, in a World so that the world's functions (label_components)
+/// apply. Only these are filled: objects' position, velocity, radius, fixed
+/// and material; connections' a, b, rest_length, stiffness, tolerance and
+/// kind; time and step_count. The rest is left empty.
 struct VtkSnapshot {
-  World world;  ///< objects, connections, time and step_count (materials and settings left empty)
+  World world;
 };
 
 /// Copies what a frame needs from `world` into `out`, reusing its buffers.
 void capture_vtk_snapshot(const World& world, VtkSnapshot& out);
 
-/// Writes one frame file of `snapshot` to `path` (a .vtu). `scratch` is
-/// reused between calls. Throws InputError naming the file when it cannot be written.
-void write_vtu(const std::string& path, const VtkSnapshot& snapshot, std::string& scratch);
+/// The writer's buffers, reused from frame to frame.
+struct VtuScratch {
+  std::vector<char> piece;                       ///< the text on its way to the file
+  std::vector<std::int32_t> component;           ///< (objects) the piece, -1 fixed
+  std::vector<double> strain, load;              ///< (objects) of the most strained / loaded connection
+  std::vector<float> tension, cell_strain;       ///< (connections)
+};
+
+/// Writes one frame file of `snapshot` to `path` (a .vtu). Throws InputError
+/// naming the file when it cannot be written.
+void write_vtu(const std::string& path, const VtkSnapshot& snapshot, VtuScratch& scratch);
 
 /// The time series of a run.
 class VtkSeries {
@@ -69,8 +82,7 @@ class VtkSeries {
   long long m_frames = 0;
   unsigned long long m_last_step = ~0ull;
   std::vector<double> m_times;   // (frames written) simulated time of each, s; the writer's
-  std::string m_scratch;         // the writer's encoding buffer
-  VtkSnapshot m_capture;         // the stepping thread's copy, swapped into m_pending
+  VtuScratch m_scratch;          // the writer's buffers
   VtkSnapshot m_pending;         // the frame being written; the writer's until m_writer.wait()
   WriterThread m_writer;         // last: it stops (finishing its job) before the buffers go
 };

@@ -6,11 +6,13 @@
 #include <sculpt/errors.h>
 #include <sculpt/output_file.h>
 
+#include <algorithm>
 #include <bit>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <iterator>
 #include <system_error>
 
 namespace sculpt {
@@ -19,28 +21,123 @@ namespace {
 constexpr const char* kByteOrder = std::endian::native == std::endian::little ? "LittleEndian" : "BigEndian";
 constexpr std::uint8_t kVtkLine = 3;  // VTK_LINE
 
-// Appends the base64 encoding (RFC 4648, with padding) of `n` bytes.
-void append_base64(std::string& out, const unsigned char* in, std::size_t n) {
-  static constexpr char kDigits[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  const std::size_t start = out.size();
-  out.resize(start + (n + 2) / 3 * 4);
-  char* o = out.data() + start;
-  std::size_t i = 0;
-  for (; i + 3 <= n; i += 3, o += 4) {
-    const std::uint32_t v = (std::uint32_t(in[i]) << 16) | (std::uint32_t(in[i + 1]) << 8) | in[i + 2];
-    o[0] = kDigits[v >> 18];
-    o[1] = kDigits[(v >> 12) & 63];
-    o[2] = kDigits[(v >> 6) & 63];
-    o[3] = kDigits[v & 63];
+// The two base64 characters of each 12-bit value.
+struct Base64Pairs {
+  char c[4096][2];
+  constexpr Base64Pairs() : c() {
+    constexpr char d[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    for (int v = 0; v < 4096; ++v) {
+      c[v][0] = d[v >> 6];
+      c[v][1] = d[v & 63];
+    }
   }
-  if (i < n) {
-    const std::uint32_t v = (std::uint32_t(in[i]) << 16) | (i + 1 < n ? std::uint32_t(in[i + 1]) << 8 : 0u);
-    o[0] = kDigits[v >> 18];
-    o[1] = kDigits[(v >> 12) & 63];
-    o[2] = i + 1 < n ? kDigits[(v >> 6) & 63] : '=';
-    o[3] = '=';
+};
+constexpr Base64Pairs kBase64Pairs{};
+
+// The text of a frame on its way into its file, in pieces of about kPiece
+// bytes: what was just encoded is still in the cache when the kernel copies
+// it, and there is no buffer of the whole file.
+class FrameText {
+ public:
+  static constexpr std::size_t kPiece = 256 * 1024;
+  static constexpr std::size_t kMaxReserve = 64 * 1024;  // the most room() gives at once
+
+  FrameText(OutputFile& file, std::vector<char>& buffer) : m_file(file), m_buffer(buffer) {
+    m_buffer.resize(kPiece + kMaxReserve);  // once: the scratch keeps it
   }
-}
+  /// Room for `n` <= kMaxReserve characters at the end; advance() by what was written.
+  char* room(std::size_t n) {
+    if (m_used + n > m_buffer.size()) flush();
+    return m_buffer.data() + m_used;
+  }
+  void advance(std::size_t n) {
+    m_used += n;
+    if (m_used >= kPiece) flush();
+  }
+  void append(const char* s, std::size_t n) {
+    if (n > kMaxReserve) {
+      flush();
+      m_file.write(std::string_view(s, n));
+      return;
+    }
+    std::memcpy(room(n), s, n);
+    advance(n);
+  }
+  void append(const char* s) { append(s, std::strlen(s)); }
+  void flush() {
+    m_file.write(std::string_view(m_buffer.data(), m_used));
+    m_used = 0;
+  }
+
+ private:
+  OutputFile& m_file;
+  std::vector<char>& m_buffer;
+  std::size_t m_used = 0;
+};
+
+// Base64 (RFC 4648, with padding) of the bytes as they arrive, so that a
+// DataArray's byte count and its values are encoded as one stream without
+// first copying them together. Two output characters per 12 input bits come
+// from one table look-up.
+class Base64Stream {
+ public:
+  explicit Base64Stream(FrameText& out) : m_out(out) {}
+  void add(const void* data, std::size_t n) {
+    const auto* in = static_cast<const unsigned char*>(data);
+    while (m_held > 0 && m_held < 3 && n > 0) {  // complete the group left from the last call
+      m_hold[m_held++] = *in++;
+      --n;
+    }
+    if (m_held == 3) {
+      encode(m_hold, 3);
+      m_held = 0;
+    }
+    const std::size_t whole = n / 3 * 3;
+    encode(in, whole);
+    for (std::size_t k = whole; k < n; ++k) m_hold[m_held++] = in[k];
+  }
+  /// Encodes what is held, with padding; the stream is then empty.
+  void finish() {
+    if (m_held == 0) return;
+    static constexpr char kDigits[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    const std::uint32_t v = (std::uint32_t(m_hold[0]) << 16) | (m_held > 1 ? std::uint32_t(m_hold[1]) << 8 : 0u);
+    const char tail[4] = {kDigits[v >> 18], kDigits[(v >> 12) & 63], m_held > 1 ? kDigits[(v >> 6) & 63] : '=', '='};
+    m_out.append(tail, 4);
+    m_held = 0;
+  }
+
+ private:
+  void encode(const unsigned char* in, std::size_t n) {  // n a multiple of 3
+    constexpr std::size_t kSlice = FrameText::kMaxReserve / 4 * 3;  // a multiple of 6
+    while (n > 0) {
+      const std::size_t take = std::min(n, kSlice);
+      char* o = m_out.room(take / 3 * 4);
+      std::size_t i = 0;
+      // Six bytes (four 12-bit values) at a time, read as one 8-byte word.
+      for (; i + 8 <= take; i += 6, o += 8) {
+        std::uint64_t w;
+        std::memcpy(&w, in + i, 8);
+        if constexpr (std::endian::native == std::endian::little) w = __builtin_bswap64(w);
+        std::memcpy(o, kBase64Pairs.c[(w >> 52) & 4095], 2);
+        std::memcpy(o + 2, kBase64Pairs.c[(w >> 40) & 4095], 2);
+        std::memcpy(o + 4, kBase64Pairs.c[(w >> 28) & 4095], 2);
+        std::memcpy(o + 6, kBase64Pairs.c[(w >> 16) & 4095], 2);
+      }
+      for (; i < take; i += 3, o += 4) {
+        const std::uint32_t v = (std::uint32_t(in[i]) << 16) | (std::uint32_t(in[i + 1]) << 8) | in[i + 2];
+        std::memcpy(o, kBase64Pairs.c[v >> 12], 2);
+        std::memcpy(o + 2, kBase64Pairs.c[v & 4095], 2);
+      }
+      m_out.advance(take / 3 * 4);
+      in += take;
+      n -= take;
+    }
+  }
+
+  FrameText& m_out;
+  unsigned char m_hold[3] = {};
+  int m_held = 0;
+};
 
 template <typename T>
 constexpr const char* vtk_type() {
@@ -50,32 +147,54 @@ constexpr const char* vtk_type() {
   if constexpr (std::is_same_v<T, std::uint8_t>) return "UInt8";
 }
 
-// Writes the DataArrays of one frame into one string; the buffers are reused.
+// Writes the DataArrays of one frame: VTK's uncompressed inline binary
+// layout, the UInt64 byte count and then the values, base64-encoded together.
 class VtuBuilder {
  public:
-  explicit VtuBuilder(std::string& out) : m_out(out) {}
+  explicit VtuBuilder(FrameText& out) : m_out(out) {}
 
-  // A DataArray of `count` tuples of `components` values: the UInt64 byte
-  // count, then the values, base64-encoded together (VTK's uncompressed
-  // inline binary layout).
+  // A DataArray of `count` tuples of `components` values, from memory.
   template <typename T>
   void array(const char* name, const T* values, std::size_t count, int components = 1) {
-    const std::uint64_t bytes = count * components * sizeof(T);
-    m_bytes.resize(sizeof bytes + bytes);
-    std::memcpy(m_bytes.data(), &bytes, sizeof bytes);
-    if (bytes) std::memcpy(m_bytes.data() + sizeof bytes, values, bytes);
+    Base64Stream b64 = begin<T>(name, count, components);
+    if (count) b64.add(values, count * components * sizeof(T));
+    end(b64);
+  }
+  // A DataArray of `count` values (count / components tuples), value(k) for
+  // k = 0 .. count - 1, encoded as they are made (in blocks on the stack, no
+  // array of them).
+  template <typename T, typename F>
+  void generated(const char* name, std::size_t count, int components, F value) {
+    Base64Stream b64 = begin<T>(name, count / components, components);
+    T block[3 * 1024];
+    for (std::size_t k = 0; k < count;) {
+      const std::size_t n = std::min<std::size_t>(std::size(block), count - k);
+      for (std::size_t q = 0; q < n; ++q) block[q] = value(k + q);
+      b64.add(block, n * sizeof(T));
+      k += n;
+    }
+    end(b64);
+  }
+  void text(const char* s) { m_out.append(s); }
+
+ private:
+  template <typename T>
+  Base64Stream begin(const char* name, std::size_t count, int components) {
     char head[160];
     std::snprintf(head, sizeof head, "        <DataArray type=\"%s\" Name=\"%s\" NumberOfComponents=\"%d\" format=\"binary\">\n          ",
                   vtk_type<T>(), name, components);
-    m_out += head;
-    append_base64(m_out, m_bytes.data(), m_bytes.size());
-    m_out += "\n        </DataArray>\n";
+    m_out.append(head);
+    Base64Stream b64(m_out);
+    const std::uint64_t bytes = count * components * sizeof(T);
+    b64.add(&bytes, sizeof bytes);
+    return b64;
   }
-  void text(const char* s) { m_out += s; }
+  void end(Base64Stream& b64) {
+    b64.finish();
+    m_out.append("\n        </DataArray>\n");
+  }
 
- private:
-  std::string& m_out;
-  std::vector<unsigned char> m_bytes;
+  FrameText& m_out;
 };
 
 // Creates `dir` (with its parents) unless it is a directory already.
@@ -93,40 +212,51 @@ void make_directory(const std::string& dir) {
 }  // namespace
 
 void capture_vtk_snapshot(const World& world, VtkSnapshot& out) {
-  out.world.objects = world.objects;          // vector assignment: reuses the capacity
-  out.world.connections = world.connections;
+  // Vector assignments: they reuse the capacity of the last frame's copy.
+  const ObjectStore& o = world.objects;
+  ObjectStore& so = out.world.objects;
+  so.position = o.position;
+  so.velocity = o.velocity;
+  so.radius = o.radius;
+  so.fixed = o.fixed;
+  so.material = o.material;
+  const ConnectionStore& c = world.connections;
+  ConnectionStore& sc = out.world.connections;
+  sc.a = c.a;
+  sc.b = c.b;
+  sc.rest_length = c.rest_length;
+  sc.stiffness = c.stiffness;
+  sc.tolerance = c.tolerance;
+  sc.kind = c.kind;
   out.world.time = world.time;
   out.world.step_count = world.step_count;
 }
 
-void write_vtu(const std::string& path, const VtkSnapshot& snapshot, std::string& out) {
+void write_vtu(const std::string& path, const VtkSnapshot& snapshot, VtuScratch& scratch) {
   const World& w = snapshot.world;
   const ObjectStore& o = w.objects;
   const ConnectionStore& c = w.connections;
   const std::size_t n = o.size(), m = c.size();
 
-  // Fields of the points.
-  std::vector<std::int32_t> material(n), component;
-  std::vector<double> strain, load;
-  for (std::size_t i = 0; i < n; ++i) material[i] = static_cast<std::int32_t>(o.material[i]);
-  label_components(w, component);
-  object_strain_and_load(w, strain, load);
-  std::vector<float> strain32(strain.begin(), strain.end()), load32(load.begin(), load.end());
-  // Cells: one line per connection.
-  std::vector<std::int32_t> connectivity(2 * m), offsets(m);
-  std::vector<std::uint8_t> types(m, kVtkLine), kind(m);
-  std::vector<float> tension(m), cell_strain(m);
+  // One pass over the connections: each one's tension and strain, and the
+  // fields of its two objects.
+  label_components(w, scratch.component);
+  scratch.strain.assign(n, 0.0);
+  scratch.load.assign(n, 0.0);
+  scratch.tension.resize(m);
+  scratch.cell_strain.resize(m);
   for (std::size_t k = 0; k < m; ++k) {
-    connectivity[2 * k] = static_cast<std::int32_t>(c.a[k]);
-    connectivity[2 * k + 1] = static_cast<std::int32_t>(c.b[k]);
-    offsets[k] = static_cast<std::int32_t>(2 * k + 2);
-    kind[k] = static_cast<std::uint8_t>(c.kind[k]);
-    tension[k] = static_cast<float>(connection_tension(w, static_cast<Index>(k)));
-    cell_strain[k] = static_cast<float>(connection_strain(w, static_cast<Index>(k)));
+    const Index i = c.a[k], j = c.b[k];
+    const ConnectionMeasure f =
+        measure_connection((o.position[j] - o.position[i]).norm(), c.rest_length[k], c.stiffness[k], c.tolerance[k]);
+    scratch.tension[k] = static_cast<float>(f.tension);
+    scratch.cell_strain[k] = static_cast<float>(f.strain);
+    fold_object_fields(f, scratch.strain[i], scratch.load[i]);
+    fold_object_fields(f, scratch.strain[j], scratch.load[j]);
   }
 
-  out.clear();
-  out.reserve(64 * n + 24 * m + 4096);
+  OutputFile file(path, "VTK file");
+  FrameText out(file, scratch.piece);
   char head[512];
   std::snprintf(head, sizeof head,
                 "<?xml version=\"1.0\"?>\n"
@@ -140,28 +270,32 @@ void write_vtu(const std::string& path, const VtkSnapshot& snapshot, std::string
                 "    <Piece NumberOfPoints=\"%zu\" NumberOfCells=\"%zu\">\n",
                 static_cast<unsigned long long>(w.step_count), w.time, kByteOrder, w.time,
                 static_cast<unsigned long long>(w.step_count), n, m);
-  out += head;
+  out.append(head);
   VtuBuilder b(out);
   b.text("      <PointData Scalars=\"material\" Vectors=\"velocity\">\n");
   b.array("velocity", o.velocity.empty() ? nullptr : o.velocity[0].data(), n, 3);
   b.array("radius", o.radius.data(), n);
-  b.array("material", material.data(), n);
+  b.generated<std::int32_t>("material", n, 1, [&](std::size_t i) { return static_cast<std::int32_t>(o.material[i]); });
   b.array("fixed", o.fixed.data(), n);
-  b.array("component", component.data(), n);
-  b.array("strain", strain32.data(), n);
-  b.array("load", load32.data(), n);
+  b.array("component", scratch.component.data(), n);
+  b.generated<float>("strain", n, 1, [&](std::size_t i) { return static_cast<float>(scratch.strain[i]); });
+  b.generated<float>("load", n, 1, [&](std::size_t i) { return static_cast<float>(scratch.load[i]); });
   b.text("      </PointData>\n      <CellData Scalars=\"tension\">\n");
-  b.array("tension", tension.data(), m);
-  b.array("strain", cell_strain.data(), m);
-  b.array("kind", kind.data(), m);
+  b.array("tension", scratch.tension.data(), m);
+  b.array("strain", scratch.cell_strain.data(), m);
+  static_assert(sizeof(ConnectionKind) == 1);
+  b.array("kind", reinterpret_cast<const std::uint8_t*>(c.kind.data()), m);
   b.text("      </CellData>\n      <Points>\n");
   b.array("position", o.position.empty() ? nullptr : o.position[0].data(), n, 3);
   b.text("      </Points>\n      <Cells>\n");
-  b.array("connectivity", connectivity.data(), 2 * m);
-  b.array("offsets", offsets.data(), m);
-  b.array("types", types.data(), m);
+  b.generated<std::int32_t>("connectivity", 2 * m, 1, [&](std::size_t q) {
+    return static_cast<std::int32_t>(q & 1 ? c.b[q >> 1] : c.a[q >> 1]);
+  });
+  b.generated<std::int32_t>("offsets", m, 1, [](std::size_t k) { return static_cast<std::int32_t>(2 * k + 2); });
+  b.generated<std::uint8_t>("types", m, 1, [](std::size_t) { return kVtkLine; });
   b.text("      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
-  write_output_file(path, out, "VTK file");
+  out.flush();
+  file.commit();
 }
 
 VtkSeries::VtkSeries(const std::string& directory) : m_directory(directory) { make_directory(directory); }
@@ -189,9 +323,11 @@ void VtkSeries::write_collection() {
 }
 
 void VtkSeries::write(const World& world) {
-  capture_vtk_snapshot(world, m_capture);
+  // One copy, not two taking turns: the writer has nearly always finished the
+  // last frame before the next is due, and a second copy would cost its
+  // memory and, in the first frames, its page faults (as long as the copy itself).
   if (const std::string error = m_writer.wait(); !error.empty()) throw IoError(error);
-  std::swap(m_capture, m_pending);
+  capture_vtk_snapshot(world, m_pending);
   const long long number = m_frames++;
   m_last_step = world.step_count;
   m_writer.post([this, number] {
