@@ -254,6 +254,9 @@ def test_import_bad_input(sculpt):
     refused('a wrong atom count', r'final\.sculpt:6: NUMBER OF ATOMS is 424, but the source has 425 objects')
     variant(lambda l: l[:14] + [l[14].replace(l[14].split()[4], '0.0x1', 1)] + l[15:])
     refused('a garbage number', r"final\.sculpt:15: y is '0\.0x1'; expected a finite number")
+    variant(lambda l: l[:14] + [l[14].replace(l[14].split()[4], '1e12', 1)] + l[15:])
+    refused('a coordinate beyond sculpt\'s bound',
+            r"final\.sculpt:15: y is '1e12'; expected a coordinate of magnitude at most 1e9 m")
     variant(lambda l: l[:20] + [' '.join(l[20].split()[:5] + ['nan'] + l[20].split()[6:])] + l[21:])
     refused('a NaN', r"final\.sculpt:21: z is 'nan'; expected a finite number")
     variant(lambda l: l[:11] + ['426' + l[11][1:]] + l[12:])
@@ -263,7 +266,7 @@ def test_import_bad_input(sculpt):
     variant(edit_bonds=lambda l: l[:9] + ['1 425 1 '] + l[10:])
     refused('a bond the source does not have', r'bonds\.sculpt:10: a bond between atoms 1 and 425, which no connection')
     variant(edit_bonds=lambda l: ['ITEM: TIMESTEP', '99'] + l[2:])
-    refused('bonds of another step', r'bonds\.sculpt: the bonds of step 99, but .*final\.sculpt is of step 100')
+    refused('bonds of another step', r'bonds\.sculpt:2: the bonds of step 99, but .*final\.sculpt:4 is of step 100')
     variant()
     os.remove(os.path.join('bad', 'final.sculpt'))
     refused('a missing final.sculpt', r"cannot open LAMMPS final state 'bad/final\.sculpt': No such file")

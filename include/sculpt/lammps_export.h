@@ -11,6 +11,7 @@
 
 #include <sculpt/world.h>
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,7 @@ struct LammpsExportOptions {
   std::string source;       ///< the scene or state it came from (named in the files)
   double duration = 0.0;    ///< simulated seconds the deck runs by default; 0: the scene's duration
   long long dump_every = 0; ///< steps between dump snapshots; 0: about 30 a simulated second
+  std::function<void(double)> progress;  ///< told the fraction of the data file written, now and then (may be empty)
 };
 
 /// What was written.

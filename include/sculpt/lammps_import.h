@@ -10,6 +10,8 @@
 #include <sculpt/world.h>
 
 #include <cstddef>
+#include <functional>
+#include <optional>
 #include <string>
 
 namespace sculpt {
@@ -39,6 +41,19 @@ struct LammpsImport {
 /// count or id that is not the world's, a bond that is not one of its
 /// connections, a number that is not finite, files of two different steps;
 /// `world` is unchanged when it throws.
-LammpsImport import_lammps(World& world, const std::string& directory);
+/// `progress` (may be empty) is told the fraction of the files read, now and then.
+LammpsImport import_lammps(World& world, const std::string& directory,
+                           const std::function<void(double)>& progress = {});
+
+/// Reads one file of the folder: its text (at most `max_bytes`, else it
+/// throws InputError), or nullopt when it does not exist and `optional` is
+/// set; a missing file that is not optional throws IoError.
+using LammpsFileReader =
+    std::function<std::optional<std::string>(const std::string& path, const char* what, std::size_t max_bytes, bool optional)>;
+
+/// import_lammps with the files read by `read` (the fuzz target's come from
+/// memory; import_lammps's from the disk).
+LammpsImport import_lammps(World& world, const std::string& directory, const LammpsFileReader& read,
+                           const std::function<void(double)>& progress = {});
 
 }  // namespace sculpt

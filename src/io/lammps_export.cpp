@@ -201,9 +201,15 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
     for (int a = 0; a < 3; ++a) {
       f.print( "%.17g %.17g %clo %chi\n", lo[a] - margin, hi[a] + margin, "xyz"[a], "xyz"[a]);
     }
+    // Progress by lines: each atom twice (Atoms, Velocities), each bond once.
+    const double lines = 2.0 * n + c.size();
+    const auto report = [&](double done) {
+      if (options.progress) options.progress(done / lines);
+    };
     // hybrid sphere bond: id type x y z diameter density molecule
     f.print( "\nAtoms # hybrid\n\n");
     for (Index i = 0; i < n; ++i) {
+      if ((i & 0xFFFF) == 0) report(i);
       const double diameter = 2.0 * o.radius[i];
       const double density = o.mass[i] / (kPi / 6.0 * diameter * diameter * diameter);
       f.print( "%u %d %.17g %.17g %.17g %.17g %.17g %d\n", i + 1, atom_type[i], o.position[i].x(),
@@ -211,11 +217,15 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
     }
     f.print( "\nVelocities\n\n");
     for (Index i = 0; i < n; ++i) {
+      if ((i & 0xFFFF) == 0) report(double(n) + i);
       f.print( "%u %.17g %.17g %.17g 0 0 0\n", i + 1, o.velocity[i].x(), o.velocity[i].y(), o.velocity[i].z());
     }
     if (c.size() > 0) {
       f.print( "\nBonds\n\n");
-      for (Index k = 0; k < c.size(); ++k) f.print( "%u %d %u %u\n", k + 1, bond_type[k], c.a[k] + 1, c.b[k] + 1);
+      for (Index k = 0; k < c.size(); ++k) {
+        if ((k & 0xFFFF) == 0) report(2.0 * n + k);
+        f.print( "%u %d %u %u\n", k + 1, bond_type[k], c.a[k] + 1, c.b[k] + 1);
+      }
     }
     f.commit();
   }

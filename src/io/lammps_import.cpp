@@ -12,10 +12,12 @@
 
 #include "text_file.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string_view>
 #include <unordered_map>
 #include <vector>
@@ -53,6 +55,8 @@ class Lines {
     }
     return false;
   }
+  /// The part of the text returned so far, 0 to 1.
+  double fraction() const { return m_text.empty() ? 1.0 : static_cast<double>(std::min(m_pos, m_text.size())) / m_text.size(); }
   /// True when every line has been returned.
   bool at_end() const { return m_pos >= m_text.size(); }
   /// Number of the line last returned by next (1-based).
@@ -116,7 +120,9 @@ long long integer_field(const std::string& path, std::size_t line, std::string_v
 struct Snapshot {
   bool has_time = false;
   double time = 0.0;          // s
+  std::size_t time_line = 0;
   long long step = -1;        // LAMMPS's TIMESTEP
+  std::size_t step_line = 0;
   long long count = -1;       // rows that follow
   std::size_t count_line = 0;
   std::vector<std::string> columns;
@@ -147,10 +153,12 @@ Snapshot read_header(Lines& in, const std::string& path, std::string_view rows, 
       s.has_time = true;
       const std::string_view v = value_line(in, path, item);
       s.time = finite_field(path, in.line(), "TIME", v);
+      s.time_line = in.line();
       if (s.time < 0.0) fail(path, in.line(), "TIME is negative");
     } else if (item == "TIMESTEP") {
       const std::string_view v = value_line(in, path, item);
       s.step = integer_field(path, in.line(), "TIMESTEP", v);
+      s.step_line = in.line();
       if (s.step < 0) fail(path, in.line(), "TIMESTEP is negative");
     } else if (item == count_item) {
       const std::string_view v = value_line(in, path, item);
@@ -204,8 +212,16 @@ struct FinalState {
 };
 
 // final.sculpt: every snapshot complete, the last one kept.
-FinalState read_final(const std::string& path, Index n) {
-  const std::string text = read_input_file(path, "LAMMPS final state", kMaxLammpsResultBytes);
+// Tells `progress` (may be empty) where reading is: `from` + `share` x the part of `in` read.
+struct ReadProgress {
+  const std::function<void(double)>& progress;
+  double from, share;
+  void operator()(const Lines& in) const {
+    if (progress) progress(from + share * in.fraction());
+  }
+};
+
+FinalState read_final(const std::string& path, const std::string& text, Index n, const ReadProgress& progress) {
   Lines in(text);
   FinalState out;
   bool any = false;
@@ -222,6 +238,7 @@ FinalState read_final(const std::string& path, Index n) {
     std::vector<Vec3> position(n), velocity(n);
     std::vector<std::size_t> seen(n, 0);  // the line of each atom
     for (long long r = 0; r < s.count; ++r) {
+      if ((r & 0xFFFF) == 0) progress(in);
       const std::vector<std::string_view> f = read_row(in, path, s, r, "atoms");
       const long long a = integer_field(path, in.line(), "id", f[id]);
       if (a < 1 || a > static_cast<long long>(n)) {
@@ -234,6 +251,12 @@ FinalState read_final(const std::string& path, Index n) {
       seen[i] = in.line();
       double v[6];
       for (int k = 0; k < 6; ++k) v[k] = finite_field(path, in.line(), kNames[k], f[cols[k]]);
+      for (int k = 0; k < 3; ++k) {
+        if (std::fabs(v[k]) > kMaxWorldCoordinate) {
+          fail(path, in.line(), std::string(kNames[k]) + " is " + shown(f[cols[k]]) +
+                                    "; expected a coordinate of magnitude at most 1e9 m (sculpt's bound)");
+        }
+      }
       position[i] = Vec3(v[0], v[1], v[2]);
       velocity[i] = Vec3(v[3], v[4], v[5]);
     }
@@ -249,13 +272,13 @@ FinalState read_final(const std::string& path, Index n) {
 std::uint64_t pair_key(Index a, Index b) { return (static_cast<std::uint64_t>(a) << 32) | b; }
 
 // bonds.sculpt: the last snapshot's bonds, as keep flags over the connections.
-Snapshot read_bonds(const std::string& path, const World& world, std::vector<std::uint8_t>& keep) {
+Snapshot read_bonds(const std::string& path, const std::string& text, const World& world,
+                    std::vector<std::uint8_t>& keep, const ReadProgress& progress) {
   const ConnectionStore& c = world.connections;
   const Index n = world.objects.size();
   std::unordered_map<std::uint64_t, Index> connection_of;
   connection_of.reserve(c.size());
   for (Index k = 0; k < c.size(); ++k) connection_of.emplace(pair_key(c.a[k], c.b[k]), k);
-  const std::string text = read_input_file(path, "LAMMPS bond list", kMaxLammpsResultBytes);
   Lines in(text);
   Snapshot last;
   bool any = false;
@@ -268,6 +291,7 @@ Snapshot read_bonds(const std::string& path, const World& world, std::vector<std
     }
     keep.assign(c.size(), 0);
     for (long long r = 0; r < s.count; ++r) {
+      if ((r & 0xFFFF) == 0) progress(in);
       const std::vector<std::string_view> f = read_row(in, path, s, r, "bonds");
       const long long a = integer_field(path, in.line(), "batom1", f[0]);
       const long long b = integer_field(path, in.line(), "batom2", f[1]);
@@ -294,8 +318,7 @@ Snapshot read_bonds(const std::string& path, const World& world, std::vector<std
 }
 
 // The deck's `variable dt index S` (the step unless the run was given -var dt).
-double deck_time_step(const std::string& path) {
-  const std::string text = read_input_file(path, "LAMMPS input deck", kMaxTextFileBytes);
+double deck_time_step(const std::string& path, const std::string& text) {
   Lines in(text);
   std::string_view line;
   while (in.next(line)) {
@@ -311,23 +334,40 @@ double deck_time_step(const std::string& path) {
 
 }  // namespace
 
-LammpsImport import_lammps(World& world, const std::string& directory) {
+LammpsImport import_lammps(World& world, const std::string& directory, const std::function<void(double)>& progress) {
+  return import_lammps(world, directory,
+                       [](const std::string& path, const char* what, std::size_t max_bytes,
+                          bool optional) -> std::optional<std::string> {
+                         std::error_code ec;
+                         if (optional && !std::filesystem::exists(path, ec)) return std::nullopt;
+                         return read_input_file(path, what, max_bytes);
+                       },
+                       progress);
+}
+
+LammpsImport import_lammps(World& world, const std::string& directory, const LammpsFileReader& read,
+                           const std::function<void(double)>& progress) {
   namespace fs = std::filesystem;
   const Index n = world.objects.size();
   if (n == 0) throw InputError("nothing to import into: the source has no objects");
   LammpsImport out;
   out.final_path = (fs::path(directory) / "final.sculpt").string();
-  FinalState final_state = read_final(out.final_path, n);
+  // final.sculpt is about 40% of the reading (1 line an atom, ~10 bonds an atom of ~1/4 the length).
+  FinalState final_state = read_final(out.final_path, *read(out.final_path, "LAMMPS final state", kMaxLammpsResultBytes, false),
+                                      n, ReadProgress{progress, 0.0, 0.4});
 
   std::vector<std::uint8_t> keep(world.connections.size(), 1);
   const std::string bonds_path = (fs::path(directory) / "bonds.sculpt").string();
-  std::error_code ec;
-  if (world.connections.size() > 0 || fs::exists(bonds_path, ec)) {
+  // bonds.sculpt may be absent only when there are no connections.
+  if (const std::optional<std::string> bonds_text =
+          read(bonds_path, "LAMMPS bond list", kMaxLammpsResultBytes, world.connections.size() == 0)) {
     out.bonds_path = bonds_path;
-    const Snapshot bonds = read_bonds(bonds_path, world, keep);
+    const Snapshot bonds = read_bonds(bonds_path, *bonds_text, world, keep, ReadProgress{progress, 0.4, 0.6});
     if (bonds.step != final_state.last.step) {
-      throw InputError(bonds_path + ": the bonds of step " + std::to_string(bonds.step) + ", but " + out.final_path +
-                       " is of step " + std::to_string(final_state.last.step) +
+      throw InputError(bonds_path + ":" + std::to_string(bonds.step_line) + ": the bonds of step " +
+                       std::to_string(bonds.step) + ", but " + out.final_path + ":" +
+                       std::to_string(final_state.last.step_line) + " is of step " +
+                       std::to_string(final_state.last.step) +
                        ": the two files are not of one run (did the run stop early?)");
     }
   }
@@ -335,8 +375,22 @@ LammpsImport import_lammps(World& world, const std::string& directory) {
   const Snapshot& s = final_state.last;
   out.atoms = n;
   out.lammps_steps = s.step;
-  out.lammps_time = s.has_time ? s.time : static_cast<double>(s.step) * deck_time_step((fs::path(directory) / "in.sculpt").string());
+  if (s.has_time) {
+    out.lammps_time = s.time;
+  } else {
+    const std::string deck = (fs::path(directory) / "in.sculpt").string();
+    out.lammps_time = static_cast<double>(s.step) * deck_time_step(deck, *read(deck, "LAMMPS input deck", kMaxTextFileBytes, false));
+  }
   for (Index k = 0; k < world.connections.size(); ++k) (keep[k] ? out.bonds_kept : out.bonds_broken) += 1;
+  // The clock must stay one a state file can hold (finite, and a step count that does not wrap).
+  if (!std::isfinite(world.time + out.lammps_time)) {
+    fail(out.final_path, s.has_time ? s.time_line : s.step_line,
+         s.has_time ? "TIME is too large: the clock would not be a finite number"
+                    : "TIMESTEP times the deck's dt is too large: the clock would not be a finite number");
+  }
+  if (static_cast<std::uint64_t>(s.step) > UINT64_MAX - world.step_count) {
+    fail(out.final_path, s.step_line, "TIMESTEP is too large: the step count would overflow");
+  }
 
   World imported = world;
   imported.objects.position = std::move(final_state.position);

@@ -1,5 +1,5 @@
 # Fuzz targets, one per loader (libFuzzer's LLVMFuzzerTestOneInput):
-# scene, sphere_file, key_script, state, mesh.
+# scene, sphere_file, key_script, state, mesh, lammps (import-lammps's result files).
 #
 # Every test build: fuzz_NAME_replay passes each input of corpus/NAME (the
 # seeds) and regressions/NAME (inputs that once crashed) through the target
@@ -7,7 +7,7 @@
 # -DSCULPT_FUZZ=ON with clang (and -DSCULPT_SANITIZE=address,undefined):
 # fuzz_NAME, the libFuzzer executable; tests/fuzz/run.sh runs each for a
 # bounded time (.ci/run).
-set(SCULPT_FUZZ_TARGETS scene sphere_file key_script state mesh)
+set(SCULPT_FUZZ_TARGETS scene sphere_file key_script state mesh lammps)
 foreach(name ${SCULPT_FUZZ_TARGETS})
   if(SCULPT_FUZZ)
     add_executable(fuzz_${name} fuzz_${name}.cpp)

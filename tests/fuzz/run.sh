@@ -11,7 +11,7 @@ build=${1:?usage: run.sh BUILD_DIR [SECONDS]}
 seconds=${2:-25}
 here=$(cd "$(dirname "$0")" && pwd)
 mkdir -p "$build/fuzz-artifacts"
-for name in scene sphere_file key_script state mesh; do
+for name in scene sphere_file key_script state mesh lammps; do
   mkdir -p "$build/fuzz-work/$name"
   echo "fuzz_$name: $seconds s"
   # -timeout: one input may take at most 10 s; -rss_limit_mb: 2 GiB of memory.
