@@ -183,6 +183,7 @@ sculpt_module(app
   src/app/mesh_cli.cpp
   src/app/session_cli.cpp
   src/app/analysis_cli.cpp
+  src/app/progress.cpp
 )
 target_include_directories(sculpt_app PUBLIC src/app)
 target_link_libraries(sculpt_app PUBLIC sculpt::session sculpt::render sculpt::io sculpt::png CLI11::CLI11)

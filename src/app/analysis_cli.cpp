@@ -5,6 +5,7 @@
 
 #include "bench.h"
 #include "mesh_cli.h"
+#include "progress.h"
 
 #include <sculpt/lammps_export.h>
 #include <sculpt/lammps_import.h>
@@ -220,7 +221,12 @@ int ExportLammpsCommand::run() {
   options.source = name;
   options.duration = m_duration;
   options.dump_every = m_dump_every;
+  ProgressLine line;  // on a terminal only (progress.h)
+  options.progress = [&line](double f) {
+    if (line.due()) line.show("writing the data file: %3.0f%%", 100.0 * f);
+  };
   const LammpsExport e = export_lammps(world, m_directory, options);
+  line.clear();
   std::printf("source: %s\n", name.c_str());
   std::printf("atoms: %u in %d pieces (molecules), %d atom types\n", e.atoms, e.molecules, e.atom_types);
   std::printf("bonds: %u of %d bond types\n", e.bonds, e.bond_types);
@@ -259,7 +265,11 @@ int ImportLammpsCommand::run() {
   std::string name;
   World world = load_lammps_source(m_source, outputs, surfaces, name);
   const Index connections_before = world.connections.size();
-  const LammpsImport r = import_lammps(world, m_directory);
+  ProgressLine line;  // on a terminal only (progress.h)
+  const LammpsImport r = import_lammps(world, m_directory, [&line](double f) {
+    if (line.due()) line.show("reading the LAMMPS results: %3.0f%%", 100.0 * f);
+  });
+  line.clear();
   save_state(m_save, world, surfaces, world.settings.dt);
   if (!m_state_out.empty()) write_state_csv(world, m_state_out);
   std::printf("source: %s\n", name.c_str());

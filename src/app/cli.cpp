@@ -8,6 +8,7 @@
 #include "bench.h"
 #include "data_file_check.h"
 #include "mesh_cli.h"
+#include "progress.h"
 #include "session_cli.h"
 
 #include <sculpt/names.h>
@@ -168,14 +169,10 @@ int command_render(const RenderCommandOptions& opt) {
   return 0;
 }
 
-bool stderr_is_terminal() { return isatty(STDERR_FILENO) != 0; }
-
 /// Runs of more steps are refused (the --steps limit too).
 constexpr double kMaxRunSteps = 1e12;
 /// Runs of more steps say so before they start.
 constexpr long long kLongRunSteps = 10'000'000;
-/// Seconds between progress lines when stderr is not a terminal (the first after 1 s).
-constexpr double kProgressLineSeconds = 10.0;
 
 // The step the world will use must be a positive finite number: an overflowed
 // mass or stiffness (a huge spacing or radius) gives 0, inf or NaN.
@@ -279,9 +276,8 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
     }
   }
 
-  const bool progress = stderr_is_terminal();
+  ProgressLine progress(ProgressLine::Piped::kLines);  // a log gets a line every 10 s (progress.h)
   const Clock::time_point start = Clock::now();
-  Clock::time_point last_report = start;
   // Frames: every `every` steps (default about 30 a simulated second), frame 0 at the start.
   std::unique_ptr<FrameRecorder> recorder;
   long long every = 0;
@@ -330,25 +326,19 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
     }
     if (recorder && (s + 1) % every == 0) record_frame(s + 1);
     outputs.after_step(world, stepper);
-    if ((s & 255) == 0) {
-      // On a terminal a line redrawn twice a second; otherwise (a log, a pipe)
-      // a line after 1 s and then every kProgressLineSeconds.
-      const Clock::time_point now = Clock::now();
-      const double since = std::chrono::duration<double>(now - last_report).count();
-      if (progress && since > 0.5) {
-        std::fprintf(stderr, "\rstep %lld / %lld (%.0f%%)", s + 1, steps, 100.0 * (s + 1) / steps);
-        if (recorder) std::fprintf(stderr, "  frames: %lld", recorder->frames());
-        last_report = now;
-      } else if (!progress && since > (last_report == start ? 1.0 : kProgressLineSeconds)) {
-        const double elapsed = std::chrono::duration<double>(now - start).count();
-        std::fprintf(stderr, "step %lld / %lld (%.1f%%), t = %.6g s, %.0f s elapsed\n", s + 1, steps,
-                     100.0 * (s + 1) / steps, world.time, elapsed);
-        last_report = now;
+    if ((s & 255) == 0 && progress.due()) {
+      if (progress.terminal()) {
+        char frames[48] = "";
+        if (recorder) std::snprintf(frames, sizeof frames, "  frames: %lld", recorder->frames());
+        progress.show("step %lld / %lld (%.0f%%)%s", s + 1, steps, 100.0 * (s + 1) / steps, frames);
+      } else {
+        progress.show("step %lld / %lld (%.1f%%), t = %.6g s, %.0f s elapsed", s + 1, steps,
+                      100.0 * (s + 1) / steps, world.time, progress.elapsed());
       }
     }
   }
   const double wall = std::chrono::duration<double>(Clock::now() - start).count();
-  if (progress && last_report != start) std::fprintf(stderr, "\r%40s\r", "");
+  progress.clear();
 
   const StepCounters& c = stepper.counters();
   const StepProfile& p = stepper.profile();

@@ -35,11 +35,7 @@ class LiveSession {
     m_start = Clock::now();
     m_recent_ratio.window = 0.3;
     if (m_options.script) m_script = *m_options.script;
-    m_end = m_options.duration;
-    if (m_script.end) m_end = m_script.end;
-    if (!m_end && !m_options.window) {
-      m_end = m_options.script ? m_script.last_time() : m_core.world().settings.duration;
-    }
+    m_end = session_end_time(m_options, m_core.world());
   }
 
   int run();

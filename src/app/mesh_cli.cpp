@@ -2,6 +2,7 @@
 #include "mesh_cli.h"
 
 #include "cli_checks.h"
+#include "progress.h"
 
 #include <sculpt/draw_surface.h>
 #include <sculpt/mesh_export.h>
@@ -12,9 +13,7 @@
 #include <sculpt/world_check.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
-#include <unistd.h>
 
 namespace sculpt {
 
@@ -67,21 +66,6 @@ MaterialDrawOptions material_draw_options(const MeshCliOptions& o) {
 
 namespace {
 
-struct Progress {
-  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
-  bool shown = false;
-  bool tty = isatty(STDERR_FILENO) != 0;
-  void operator()(double fraction) {
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (secs < 1.0) return;
-    if (tty) {
-      std::fprintf(stderr, "\rconverting mesh: %3.0f%%", 100.0 * fraction);
-    } else if (!shown || fraction >= 1.0) {
-      std::fprintf(stderr, "converting mesh: %.0f%% after %.1f s\n", 100.0 * fraction, secs);
-    }
-    shown = true;
-  }
-};
 
 }  // namespace
 
@@ -142,12 +126,19 @@ World load_unchecked(const std::string& scene, const MeshCliOptions& o, std::vec
   if (o.objects) mo.fill.target_objects = *o.objects;
   mo.fix_side = o.fix_side;
   mo.fill.pool = &pool;
-  Progress progress;
-  mo.fill.progress = [&progress](double f) { progress(f); };
+  ProgressLine progress(ProgressLine::Piped::kLines);  // progress.h
+  mo.fill.progress = [&progress](double f) {
+    if (!progress.due()) return;
+    if (progress.terminal()) {
+      progress.show("converting mesh: %3.0f%%", 100.0 * f);
+    } else {
+      progress.show("converting mesh: %.0f%% after %.1f s", 100.0 * f, progress.elapsed());
+    }
+  };
   Surface surface;
   World world = world_from_mesh(mesh, mo, surface);
-  if (progress.shown && progress.tty) std::fprintf(stderr, "\r%30s\r", "");
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - progress.start).count();
+  progress.clear();
+  const double secs = progress.elapsed();
   const Box b = mesh_bounds(surface.rest);
   std::printf("mesh: %s: %zu vertices, %zu triangles, %.4g x %.4g x %.4g m -> %u objects at spacing %.4g m (%.2f s)\n",
               mesh.c_str(), surface.rest.positions.size(), surface.rest.triangles.size(), b.max.x() - b.min.x(),

@@ -16,6 +16,13 @@
 
 namespace sculpt {
 
+std::optional<double> session_end_time(const SessionOptions& options, const World& world) {
+  if (options.script && options.script->end) return options.script->end;
+  if (options.duration) return options.duration;
+  if (options.window) return std::nullopt;
+  return options.script ? options.script->last_time() : world.settings.duration;
+}
+
 void LiveSession::deliver(KeyEvent e) {
   e.time = m_core.world().time;
   e.step = m_core.world().step_count;

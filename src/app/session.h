@@ -341,6 +341,11 @@ struct SessionOptions {
   StepObserver* observer = nullptr;    ///< --log, --vtk and T (null: none, T does nothing); must outlive the session
 };
 
+/// The simulated time at which a session of `options` on `world` ends: the
+/// script's end line, else --duration, else (headless) the script's last
+/// event or the scene's duration; none for a window without them.
+std::optional<double> session_end_time(const SessionOptions& options, const World& world);
+
 /// Runs a session; returns the exit status (0, or 1 on divergence or bad output).
 /// `final_world` (may be null) receives the world at the end.
 int run_session(World world, const SessionOptions& options, World* final_world = nullptr);

@@ -2,6 +2,7 @@
 #include "session_cli.h"
 
 #include "cli_checks.h"
+#include "progress.h"
 
 #include "session.h"
 
@@ -10,6 +11,8 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <optional>
+#include <string>
 
 namespace sculpt {
 
@@ -52,6 +55,40 @@ std::string session_only_option_given(const CLI::App& cmd) {
   return "";
 }
 
+namespace {
+
+// A headless session's progress on a terminal (as `run`'s, progress.h): the
+// observer of --log and --vtk with a progress line around it.
+class SessionProgress : public StepObserver {
+ public:
+  SessionProgress(StepObserver& outputs, std::optional<double> end) : m_outputs(outputs), m_end(end) {}
+  void start(const World& world, const Stepper& stepper, double time_step) override {
+    m_outputs.start(world, stepper, time_step);
+  }
+  void after_step(const World& world, const Stepper& stepper) override {
+    m_outputs.after_step(world, stepper);
+    if ((++m_steps & 63) != 0 || !m_line.due()) return;
+    if (m_end && *m_end > 0.0) {
+      m_line.show("t = %.6g / %.6g s (%.0f%%), %lld steps", world.time, *m_end, 100.0 * world.time / *m_end, m_steps);
+    } else {
+      m_line.show("t = %.6g s, %lld steps", world.time, m_steps);
+    }
+  }
+  void finish(const World& world, const Stepper& stepper) override {
+    m_line.clear();
+    m_outputs.finish(world, stepper);
+  }
+  std::string vtk_frame(const World& world) override { return m_outputs.vtk_frame(world); }
+
+ private:
+  StepObserver& m_outputs;
+  std::optional<double> m_end;
+  ProgressLine m_line;  // quiet unless stderr is a terminal
+  long long m_steps = 0;
+};
+
+}  // namespace
+
 int command_session(World world, const SessionCli& o, SessionRun run) {
   SessionOptions s;
   s.surfaces = std::move(run.surfaces);
@@ -78,6 +115,11 @@ int command_session(World world, const SessionCli& o, SessionRun run) {
   s.color_mode = run.color_by;
   RunOutputs analysis(run.analysis);  // --log, --vtk and T (analysis_cli.cpp); throws InputError
   s.observer = &analysis;
+  std::optional<SessionProgress> progress;  // headless: the window shows its own
+  if (!s.window) {
+    progress.emplace(analysis, session_end_time(s, world));
+    s.observer = &*progress;
+  }
   const MeshCliOptions outputs = run.outputs;
   const bool quiet = o.quiet;
   s.at_end = [outputs, quiet](const World& w, const std::vector<Surface>& surfaces, double time_step) {
