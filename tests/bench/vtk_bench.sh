@@ -1,17 +1,20 @@
 #!/usr/bin/env bash
 # The cost of the ParaView series: the 64-bar scene (27,200 objects, 251,392
-# connections) stepped N steps without and with `--vtk DIR --vtk-every 30`,
+# connections) stepped N steps without and with `--vtk DIR --vtk-every 30`
+# (or EVERY),
 # interleaved (plain, vtk, plain, vtk, ...) so that other load on a shared
 # machine hits both alike. Prints each run's wall time (the run's own
 # "wall time", scene loading excluded) and CPU time (user + system of the
 # whole process), then the medians.
-#   tests/bench/vtk_bench.sh [BUILD_DIR] [ROUNDS] [STEPS] [THREADS]
+#   tests/bench/vtk_bench.sh [BUILD_DIR] [ROUNDS] [STEPS] [THREADS] [EVERY]   (EVERY: --vtk-every, default 30)
+# The runs happen in a temporary folder, never in the source tree.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-build=${1:-build}; rounds=${2:-7}; steps=${3:-300}; threads=${4:-2}
-scene=assets/scenes/bench-64-bars.toml
+build=$(cd "${1:-build}" && pwd); rounds=${2:-7}; steps=${3:-300}; threads=${4:-2}; every=${5:-30}
+scene=$PWD/assets/scenes/bench-64-bars.toml
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
+cd "$out"
 pw=(); vw=(); pc=(); vc=()
 one() {  # one run: prints "WALL CPU"
   /usr/bin/time -f "cpu %U %S" -o "$out/time" "$build/sculpt" run "$scene" --steps "$steps" --threads "$threads" "$@" \
@@ -23,7 +26,7 @@ one() {  # one run: prints "WALL CPU"
 for r in $(seq "$rounds"); do
   read -r a b < <(one)
   rm -rf "$out/vtk"
-  read -r c d < <(one --vtk "$out/vtk" --vtk-every 30)
+  read -r c d < <(one --vtk "$out/vtk" --vtk-every "$every")
   frames=$(ls "$out/vtk" | grep -c '\.vtu$')
   echo "round $r: plain wall $a s cpu $b s; vtk wall $c s cpu $d s ($frames frames, $(du -sm "$out/vtk" | cut -f1) MB)"
   pw+=("$a"); pc+=("$b"); vw+=("$c"); vc+=("$d")
@@ -31,5 +34,5 @@ done
 median() { printf '%s\n' "$@" | sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN{printf "%.3f", a/b}'; }
 a=$(median "${pw[@]}"); b=$(median "${vw[@]}"); c=$(median "${pc[@]}"); d=$(median "${vc[@]}")
-echo "median wall: plain $a s, --vtk-every 30: $b s (ratio $(ratio "$b" "$a"))"
-echo "median cpu:  plain $c s, --vtk-every 30: $d s (ratio $(ratio "$d" "$c"))"
+echo "median wall: plain $a s, --vtk-every $every: $b s (ratio $(ratio "$b" "$a"))"
+echo "median cpu:  plain $c s, --vtk-every $every: $d s (ratio $(ratio "$d" "$c"))"
