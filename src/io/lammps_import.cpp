@@ -350,10 +350,15 @@ LammpsImport import_lammps(World& world, const std::string& directory, const Lam
   namespace fs = std::filesystem;
   const Index n = world.objects.size();
   if (n == 0) throw InputError("nothing to import into: the source has no objects");
+  const auto required = [&read](const std::string& path, const char* what, std::size_t max_bytes) {
+    std::optional<std::string> text = read(path, what, max_bytes, false);
+    if (!text) throw IoError("cannot open " + std::string(what) + " '" + path + "': No such file or directory");
+    return std::move(*text);
+  };
   LammpsImport out;
   out.final_path = (fs::path(directory) / "final.sculpt").string();
-  // final.sculpt is about 40% of the reading (1 line an atom, ~10 bonds an atom of ~1/4 the length).
-  FinalState final_state = read_final(out.final_path, *read(out.final_path, "LAMMPS final state", kMaxLammpsResultBytes, false),
+  // final.sculpt is about 40% of the reading (a line an atom; some ten bond lines an atom, a quarter as long).
+  FinalState final_state = read_final(out.final_path, required(out.final_path, "LAMMPS final state", kMaxLammpsResultBytes),
                                       n, ReadProgress{progress, 0.0, 0.4});
 
   std::vector<std::uint8_t> keep(world.connections.size(), 1);
@@ -379,7 +384,7 @@ LammpsImport import_lammps(World& world, const std::string& directory, const Lam
     out.lammps_time = s.time;
   } else {
     const std::string deck = (fs::path(directory) / "in.sculpt").string();
-    out.lammps_time = static_cast<double>(s.step) * deck_time_step(deck, *read(deck, "LAMMPS input deck", kMaxTextFileBytes, false));
+    out.lammps_time = static_cast<double>(s.step) * deck_time_step(deck, required(deck, "LAMMPS input deck", kMaxTextFileBytes));
   }
   for (Index k = 0; k < world.connections.size(); ++k) (keep[k] ? out.bonds_kept : out.bonds_broken) += 1;
   // The clock must stay one a state file can hold (finite, and a step count that does not wrap).
