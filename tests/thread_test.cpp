@@ -6,6 +6,7 @@
 // long runs would take too long; determinism_test is the thorough check.
 #include <sculpt/scene_loader.h>
 #include <sculpt/stepper.h>
+#include <sculpt/worker_pool.h>
 #include <sculpt/world.h>
 
 #include <cstdint>
@@ -47,9 +48,31 @@ void same_state_on_any_thread_count() {
   }
 }
 
+void steppers_share_one_pool() {
+  // Two steppers handed one pool, stepping two worlds in turn (the pool runs
+  // one of them at a time), give the states of steppers with pools of their own.
+  const std::uint64_t own = run(Integrator::kImplicitEuler, 2, PairSchedule::kPartitioned, 20);
+  const std::uint64_t own_explicit = run(Integrator::kSymplecticEuler, 2, PairSchedule::kPartitioned, 200);
+  WorkerPool pool(2);
+  World a = load_default_scene(), b = load_default_scene();
+  a.settings.integrator = Integrator::kImplicitEuler;
+  b.settings.integrator = Integrator::kSymplecticEuler;
+  Stepper first(pool), second(pool);
+  CHECK(first.thread_count() == 2 && &first.pool() == &pool && &second.pool() == &pool);
+  for (int s = 0; s < 200; ++s) {
+    if (s < 20) CHECK(first.step(a) == StepStatus::kOk);
+    CHECK(second.step(b) == StepStatus::kOk);
+  }
+  std::printf("  shared pool: implicit %s, symplectic %s\n", state_hash(a) == own ? "identical" : "DIFFERENT",
+              state_hash(b) == own_explicit ? "identical" : "DIFFERENT");
+  CHECK(state_hash(a) == own);
+  CHECK(state_hash(b) == own_explicit);
+}
+
 }  // namespace
 
 int main() {
   RUN_TEST(same_state_on_any_thread_count);
+  RUN_TEST(steppers_share_one_pool);
   return check_exit_code();
 }

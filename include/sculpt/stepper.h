@@ -55,6 +55,10 @@ class Stepper {
   /// thread_count >= 1 workers share the phases; `schedule` shares the pair
   /// search (the result does not depend on either).
   explicit Stepper(int thread_count = 1, PairSchedule schedule = PairSchedule::kPartitioned);
+  /// The same on a pool the caller owns and may share (a mesh fill, another
+  /// stepper taking turns): it must outlive the stepper, and only one of its
+  /// users may run work on it at a time.
+  explicit Stepper(WorkerPool& pool, PairSchedule schedule = PairSchedule::kPartitioned);
   ~Stepper();
 
   /// Advances `world` by one step of time_step() seconds.
@@ -82,6 +86,8 @@ class Stepper {
   const StepCounters& counters() const { return m_counters; }
   /// Threads in use.
   int thread_count() const { return m_pool.thread_count(); }
+  /// The pool the phases run on (its own, or the one it was given).
+  WorkerPool& pool() { return m_pool; }
   /// Contact force on each object summed over the last step's contacts, N.
   const std::vector<Vec3>& contact_forces() const { return m_contact_force; }
   /// The force the material pushed solid `group` (solids.h) with over the
@@ -90,6 +96,7 @@ class Stepper {
   Vec3 solid_force(Index group) const;
 
  private:
+  void size_per_worker();
   void prepare(World& world);
   // Per-connection buffers and chunk sums sized for the connections' capacity.
   void reserve_connection_buffers(World& world);
@@ -109,7 +116,8 @@ class Stepper {
   bool connected(Index i, Index j) const;
   bool joined(Index i, Index j) const;
 
-  WorkerPool m_pool;
+  std::unique_ptr<WorkerPool> m_own_pool;  // null when the pool was handed in
+  WorkerPool& m_pool;
   PairSearch m_search;                     // the pairs of the vicinity phase, per worker
   PairSchedule m_schedule;
   std::vector<std::vector<SpherePair>> m_part_new;  // (workers) new contacts of each pair list

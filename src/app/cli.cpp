@@ -214,7 +214,12 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
   };
   std::vector<Surface> surfaces;  // of imported meshes (mesh_cli.cpp)
   std::string scene_name;
-  World world = load_run_world(opt.scene, opt.mesh, surfaces, scene_name);
+  // One pool of --threads workers for the run: the mesh fills, then a plain
+  // run's stepper (a session's stepper has its own, on its simulation thread).
+  WorkerPool pool(std::max(1, opt.threads));
+  MeshCliOptions mesh_options = opt.mesh;
+  mesh_options.pool = &pool;
+  World world = load_run_world(opt.scene, mesh_options, surfaces, scene_name);
   if (opt.vicinity) world.settings.vicinity = *parse_name<VicinityMethod>(*opt.vicinity);
   if (opt.integrator) world.settings.integrator = *parse_name<Integrator>(*opt.integrator);
   if (opt.dt) world.settings.dt = *opt.dt == "auto" ? 0.0 : std::stod(*opt.dt);
@@ -244,7 +249,7 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
     return command_session(std::move(world), *session, std::move(run));
   }
 
-  Stepper stepper(opt.threads, *parse_name<PairSchedule>(opt.schedule));
+  Stepper stepper(pool, *parse_name<PairSchedule>(opt.schedule));
   const double dt = stepper.time_step(world);
   check_time_step(dt);
   const long long steps =

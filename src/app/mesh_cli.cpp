@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <optional>
 
 namespace sculpt {
 
@@ -112,8 +113,11 @@ World load_unchecked(const std::string& scene, const MeshCliOptions& o, std::vec
   }
   std::string mesh = o.mesh;
   if (mesh.empty() && !scene.empty() && is_mesh_file(scene)) mesh = scene;
-  // The mesh fills (--mesh, a scene's [[import]]s) run on --threads workers.
-  WorkerPool pool(std::max(1, o.threads));
+  // The mesh fills (--mesh, a scene's [[import]]s) run on the run's pool, or
+  // on a pool of --threads workers of their own.
+  std::optional<WorkerPool> own_pool;
+  if (!o.pool) own_pool.emplace(std::max(1, o.threads));
+  WorkerPool& pool = o.pool ? *o.pool : *own_pool;
   if (mesh.empty()) {
     name = scene.empty() ? "<default scene>" : scene;
     return scene.empty() ? load_default_scene() : load_scene_file(scene, surfaces, &pool);  // with its [[import]]s

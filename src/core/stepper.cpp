@@ -56,7 +56,18 @@ constexpr std::size_t kParallelAdjacencyMinimum = 8192;
 }  // namespace
 
 Stepper::Stepper(int thread_count, PairSchedule schedule)
-    : m_pool(std::max(thread_count, 1)), m_search(m_pool), m_schedule(schedule) {
+    : m_own_pool(std::make_unique<WorkerPool>(std::max(thread_count, 1))),
+      m_pool(*m_own_pool),
+      m_search(m_pool),
+      m_schedule(schedule) {
+  size_per_worker();
+}
+
+Stepper::Stepper(WorkerPool& pool, PairSchedule schedule) : m_pool(pool), m_search(m_pool), m_schedule(schedule) {
+  size_per_worker();
+}
+
+void Stepper::size_per_worker() {
   m_part_new.resize(static_cast<std::size_t>(m_pool.thread_count()));
   m_part_count.resize(static_cast<std::size_t>(m_pool.thread_count()));
 }
