@@ -558,10 +558,13 @@ void test_cli_render() {
     CHECK(contains(r.out, "--size"));
     if (r.status != 2) std::fprintf(stderr, "  --size %s gave %d: %s\n", bad, r.status, r.out.c_str());
   }
-  // --antialias N: 1 to 4 samples a pixel side; anything else is refused.
+  // --antialias N: 1 to 4 samples a pixel side, or edge (the filter); anything else is refused.
   r = run_sculpt("render --out cli_render_aa1.png --size 160x90 --antialias 1");
   CHECK(r.status == 0);
-  for (const char* bad : {"0", "5", "-1", "two", "1.5"}) {
+  r = run_sculpt("render --out cli_render_aae.png --size 160x90 --antialias edge");
+  CHECK(r.status == 0);
+  CHECK(read_png("cli_render_aae.png").width == 160);
+  for (const char* bad : {"0", "5", "-1", "two", "1.5", "Edge", "edge2", "12", ""}) {
     r = run_sculpt(std::string("render --out bad.png --size 64x64 --antialias ") + bad);
     CHECK(r.status == 2);
     CHECK_CONTAINS(r.out, "--antialias");
@@ -569,6 +572,12 @@ void test_cli_render() {
   r = run_sculpt("run --steps 5 --antialias 2");  // nothing drawn
   CHECK(r.status == 2);
   CHECK_CONTAINS(r.out, "--antialias changes frames and sessions only");
+  r = run_sculpt("run --steps 5 --antialias edge");
+  CHECK(r.status == 2);
+  CHECK_CONTAINS(r.out, "--antialias changes frames and sessions only");
+  r = run_sculpt("run --steps 3 --frames cli_frames_edge --every 3 --size 64x36 --antialias edge");
+  CHECK(r.status == 0);
+  CHECK(std::filesystem::exists("cli_frames_edge/frame_000000.png"));
   r = run_sculpt("render --size 100x100");  // no --out
   CHECK(r.status == 2);
   CHECK(contains(r.out, "--out"));
@@ -617,12 +626,53 @@ void test_cli_frames() {
 }
 
 
+// Edge pixels that are blended: across a step of more than 60 levels between
+// its left and right neighbours (in the channel that steps most), the pixel
+// lies strictly between them (15% of the step from either side).
+int blended_edge_pixels(const Image& img) {
+  int n = 0;
+  for (int y = 0; y < img.height; ++y) {
+    for (int x = 1; x + 1 < img.width; ++x) {
+      const Rgba8 &l = img.at(x - 1, y), &p = img.at(x, y), &r = img.at(x + 1, y);
+      int c = 0;
+      for (int k = 1; k < 3; ++k) {
+        if (std::abs(l[k] - r[k]) > std::abs(l[c] - r[c])) c = k;
+      }
+      const int lo = std::min(l[c], r[c]), hi = std::max(l[c], r[c]), step = hi - lo;
+      if (step > 60 && p[c] > lo + 0.15 * step && p[c] < hi - 0.15 * step) ++n;
+    }
+  }
+  return n;
+}
+
+// The share of the pixels whose colour differs by more than `levels` between a and b.
+double changed_share(const Image& a, const Image& b, int levels) {
+  int differ = 0;
+  for (std::size_t i = 0; i + 3 < a.rgba.size(); i += 4) {
+    int d = 0;
+    for (int k = 0; k < 3; ++k) d = std::max(d, std::abs(int(a.rgba[i + k]) - int(b.rgba[i + k])));
+    differ += d > levels;
+  }
+  return static_cast<double>(differ) / (a.width * a.height);
+}
+
+// Most objects' centre pixels are within 12 levels in a and b (the interiors are not smeared).
+void check_interiors_same(const Frame& f, const Image& a, const Image& b) {
+  int same = 0, seen = 0;
+  for (Index i : bar_objects(f.world, false)) {
+    const auto q = f.camera.project(f.world.objects.position[i], a.width, a.height);
+    if (!q || !a.contains(static_cast<int>(q->x), static_cast<int>(q->y))) continue;
+    const Rgba8 &p = a.at(static_cast<int>(q->x), static_cast<int>(q->y)),
+                &r = b.at(static_cast<int>(q->x), static_cast<int>(q->y));
+    ++seen;
+    same += std::abs(p[0] - r[0]) <= 12 && std::abs(p[1] - r[1]) <= 12 && std::abs(p[2] - r[2]) <= 12;
+  }
+  CHECK(seen > 100 && same > 0.9 * seen);
+}
+
 // Anti-aliasing: the default scene drawn with 2x2 supersampling has blended
 // edges where the same view drawn with one sample a pixel steps from one
 // colour to the other; away from the edges the two pictures are the same.
-// An edge pixel counts as blended when, across a step of more than 60 levels
-// between its left and right neighbours, it lies strictly between them (15%
-// of the step from either side).
 void test_antialiased_edges() {
   Frame f = default_frame();
   SceneOptions aliased;
@@ -635,45 +685,89 @@ void test_antialiased_edges() {
   render(f, false, smooth);
   const Image soft = f.image;
   CHECK(soft.width == hard.width && soft.height == hard.height);
-  const auto blended = [](const Image& img) {
-    int n = 0;
-    for (int y = 0; y < img.height; ++y) {
-      for (int x = 1; x + 1 < img.width; ++x) {
-        const Rgba8 &l = img.at(x - 1, y), &p = img.at(x, y), &r = img.at(x + 1, y);
-        int c = 0;
-        for (int k = 1; k < 3; ++k) {
-          if (std::abs(l[k] - r[k]) > std::abs(l[c] - r[c])) c = k;
-        }
-        const int lo = std::min(l[c], r[c]), hi = std::max(l[c], r[c]), step = hi - lo;
-        if (step > 60 && p[c] > lo + 0.15 * step && p[c] < hi - 0.15 * step) ++n;
-      }
-    }
-    return n;
-  };
-  int differ = 0;
-  for (std::size_t i = 0; i + 3 < hard.rgba.size(); i += 4) {
-    int d = 0;
-    for (int k = 0; k < 3; ++k) d = std::max(d, std::abs(int(hard.rgba[i + k]) - int(soft.rgba[i + k])));
-    differ += d > 12;
-  }
-  const int hard_blends = blended(hard), soft_blends = blended(soft);
-  const double changed = static_cast<double>(differ) / (hard.width * hard.height);
+  const int hard_blends = blended_edge_pixels(hard), soft_blends = blended_edge_pixels(soft);
+  const double changed = changed_share(hard, soft, 12);
   std::printf("blended edge pixels: %d with 2x2 supersampling, %d with one sample; %.1f%% of the pixels changed by "
               "more than 12 levels\n", soft_blends, hard_blends, 100.0 * changed);
   CHECK(soft_blends > 300);
   CHECK(soft_blends > 3 * hard_blends);
   CHECK(changed < 0.08);
-  // The interiors are the same: most objects' centre pixels within 12 levels.
-  int same = 0, seen = 0;
-  for (Index i : bar_objects(f.world, false)) {
-    const auto q = f.camera.project(f.world.objects.position[i], hard.width, hard.height);
-    if (!q || !hard.contains(static_cast<int>(q->x), static_cast<int>(q->y))) continue;
-    const Rgba8 &a = hard.at(static_cast<int>(q->x), static_cast<int>(q->y)),
-                &b = soft.at(static_cast<int>(q->x), static_cast<int>(q->y));
-    ++seen;
-    same += std::abs(a[0] - b[0]) <= 12 && std::abs(a[1] - b[1]) <= 12 && std::abs(a[2] - b[2]) <= 12;
+  check_interiors_same(f, hard, soft);
+}
+
+// The edge filter (--antialias edge): the default scene at one sample a pixel
+// with the filter has blended edges along its silhouettes where the same view
+// unfiltered has steps; flat and smoothly lit regions are left alone (few
+// pixels change, the objects' centres stay), and the overlay, drawn after the
+// filter, is exact: its text pixels are the same as unfiltered.
+void test_edge_filter() {
+  Frame f = default_frame();
+  SceneOptions aliased;
+  aliased.supersample = 1;
+  aliased.overlay = false;
+  SceneOptions filtered = aliased;
+  filtered.edge_filter = true;
+  render(f, false, aliased);
+  const Image hard = f.image;
+  render(f, false, filtered);
+  const Image soft = f.image;
+  const int hard_blends = blended_edge_pixels(hard), soft_blends = blended_edge_pixels(soft);
+  const double changed = changed_share(hard, soft, 12), touched = changed_share(hard, soft, 0);
+  std::printf("edge filter: %d blended edge pixels (one sample: %d); %.1f%% of the pixels changed by more than 12 "
+              "levels, %.1f%% at all\n", soft_blends, hard_blends, 100.0 * changed, 100.0 * touched);
+  CHECK(soft_blends > 300);
+  CHECK(soft_blends > 3 * hard_blends);
+  CHECK(changed < 0.05);
+  CHECK(touched < 0.15);
+  check_interiors_same(f, hard, soft);
+  // Flat regions are untouched: a pixel whose 3x3 block spans at most 4 levels keeps its colour (within a
+  // level: one ground pixel of the default view comes out a level apart, not from the filter's blend).
+  int flat = 0, flat_kept = 0;
+  for (int y = 1; y + 1 < hard.height; ++y) {
+    for (int x = 1; x + 1 < hard.width; ++x) {
+      int span = 0;
+      for (int k = 0; k < 3; ++k) {
+        int lo = 255, hi = 0;
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) {
+            lo = std::min<int>(lo, hard.at(x + dx, y + dy)[k]);
+            hi = std::max<int>(hi, hard.at(x + dx, y + dy)[k]);
+          }
+        }
+        span = std::max(span, hi - lo);
+      }
+      if (span > 4) continue;
+      ++flat;
+      const Rgba8 &a = hard.at(x, y), &b = soft.at(x, y);
+      const bool kept = std::abs(a[0] - b[0]) <= 1 && std::abs(a[1] - b[1]) <= 1 && std::abs(a[2] - b[2]) <= 1;
+      flat_kept += kept;
+      if (!kept) std::printf("flat pixel %d,%d changed: %d %d %d -> %d %d %d\n", x, y, a[0], a[1], a[2], b[0], b[1], b[2]);
+    }
   }
-  CHECK(seen > 100 && same > 0.9 * seen);
+  std::printf("flat pixels: %d, %d unchanged (within a level) by the edge filter\n", flat, flat_kept);
+  CHECK(flat > hard.width * hard.height / 2 && flat_kept == flat);
+  // Supersampling wins over the filter when both are asked.
+  SceneOptions both = filtered;
+  both.supersample = 2;
+  render(f, false, both);
+  CHECK(!f.scene.edge_filter);
+  // The overlay's text: every pixel of its ink is the same with the filter.
+  aliased.overlay = filtered.overlay = true;
+  render(f, false, aliased);
+  const Image text_hard = f.image;
+  CHECK(!f.scene.text.empty());
+  render(f, false, filtered);
+  int ink = 0, kept = 0;
+  for (int y = 0; y < text_hard.height; ++y) {
+    for (int x = 0; x < text_hard.width; ++x) {
+      const Rgba8 &a = text_hard.at(x, y), &b = f.image.at(x, y);
+      if (a[0] != 235 || a[1] != 235 || a[2] != 230) continue;
+      ++ink;
+      kept += b[0] == a[0] && b[1] == a[1] && b[2] == a[2];
+    }
+  }
+  std::printf("overlay ink pixels: %d, %d the same with the edge filter\n", ink, kept);
+  CHECK(ink > 200 && kept == ink);
 }
 
 // A selected tool hidden behind the bar still shows: its outline is drawn in
@@ -778,6 +872,7 @@ int main() {
   RUN_TEST(test_mesh_is_drawn);
   RUN_TEST(test_resize_and_overlay);
   RUN_TEST(test_antialiased_edges);
+  RUN_TEST(test_edge_filter);
   RUN_TEST(test_cli_render);
   RUN_TEST(test_cli_frames);
   RUN_TEST(test_hidden_selected_tool_shows);

@@ -101,6 +101,8 @@ inline constexpr int kMaxSupersample = 4;
 inline constexpr int kDefaultSupersample = 2;
 /// SceneOptions::supersample of the live window unless asked otherwise: 2 costs about 4x the draw (docs/rendering.md).
 inline constexpr int kWindowSupersample = 1;
+/// SceneOptions::edge_filter of the live window unless asked otherwise: the filter costs a few ms (docs/rendering.md).
+inline constexpr bool kWindowEdgeFilter = true;
 
 /// Options of build_draw_scene.
 struct SceneOptions {
@@ -115,6 +117,7 @@ struct SceneOptions {
   bool ground = true;           ///< the ground grid
   bool shadows = true;          ///< blob shadows on the ground
   int supersample = kDefaultSupersample;  ///< anti-aliasing: samples per pixel side, 1 (off) to kMaxSupersample; 2 draws 4 samples a pixel
+  bool edge_filter = false;     ///< anti-aliasing by the edge filter, a pass over the image (with supersample 1 only)
 };
 
 /// Numbers of a run for the overlay; NaN for those that do not apply.
@@ -140,6 +143,7 @@ struct DrawScene {
   Box bounds;                          ///< of every object, radii included, m
   Index culled = 0;                    ///< objects skipped as hidden
   int supersample = 1;                 ///< samples per pixel side the scene is drawn at (SceneOptions::supersample)
+  bool edge_filter = false;            ///< the edge filter over the image, when supersample is 1 (SceneOptions::edge_filter)
 };
 
 /// Appends the colour scale of `options.color_mode` (strain or load; nothing

@@ -36,16 +36,22 @@ struct MaterialDrawOptions {
   bool bound_surface = true;  ///< with imported meshes: their own bound surfaces (false: the skin)
   SkinOptions skin;           ///< how the skin is built
   int supersample = 0;        ///< anti-aliasing, samples per pixel side (SceneOptions::supersample); 0: the default
+  bool edge_filter = false;   ///< anti-aliasing by the edge filter (SceneOptions::edge_filter), supersample 1
 };
 
-/// Samples per pixel side of pictures (render, frames): options.supersample, or kDefaultSupersample.
-inline int picture_supersample(const MaterialDrawOptions& options) {
-  return options.supersample > 0 ? options.supersample : kDefaultSupersample;
+/// The anti-aliasing of pictures (render, frames) into `scene`: what `options`
+/// ask, or by default kDefaultSupersample samples a pixel side.
+inline void set_picture_antialias(SceneOptions& scene, const MaterialDrawOptions& options) {
+  scene.supersample = options.edge_filter ? 1 : options.supersample > 0 ? options.supersample : kDefaultSupersample;
+  scene.edge_filter = options.edge_filter;
 }
 
-/// Samples per pixel side of the window (and its shots): options.supersample, or kWindowSupersample.
-inline int window_supersample(const MaterialDrawOptions& options) {
-  return options.supersample > 0 ? options.supersample : kWindowSupersample;
+/// The anti-aliasing of the window (and its shots) into `scene`: what
+/// `options` ask, or by default kWindowSupersample and kWindowEdgeFilter.
+inline void set_window_antialias(SceneOptions& scene, const MaterialDrawOptions& options) {
+  const bool asked = options.edge_filter || options.supersample > 0;
+  scene.supersample = options.edge_filter ? 1 : asked ? options.supersample : kWindowSupersample;
+  scene.edge_filter = asked ? options.edge_filter : kWindowEdgeFilter;
 }
 
 /// True when `options` draw the material as spheres too (SceneOptions::material_spheres).

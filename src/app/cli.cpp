@@ -124,7 +124,7 @@ int command_render(const RenderCommandOptions& opt) {
   scene_options.color_mode = kColorModeNames.at(opt.color_by);
   scene_options.connections = opt.connections;
   scene_options.material_spheres = draws_material_spheres(material_draw_options(opt.mesh)) || opt.connections;
-  scene_options.supersample = picture_supersample(material_draw_options(opt.mesh));
+  set_picture_antialias(scene_options, material_draw_options(opt.mesh));
   Renderer renderer(width, height);
   SceneBuilder builder;
   DrawScene scene;
@@ -302,7 +302,7 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
     fo.directory = opt.frames;
     fo.scene.color_mode = kColorModeNames.at(opt.color_by);
     fo.scene.material_spheres = draws_material_spheres(material_draw_options(opt.mesh));
-    fo.scene.supersample = picture_supersample(material_draw_options(opt.mesh));
+    set_picture_antialias(fo.scene, material_draw_options(opt.mesh));
     parse_image_size(opt.size, fo.width, fo.height);
     recorder = std::make_unique<FrameRecorder>(fo);
     every = opt.every ? *opt.every : std::max<long long>(1, std::llround(1.0 / (30.0 * dt)));

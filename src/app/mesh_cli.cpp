@@ -51,17 +51,25 @@ void add_draw_options(CLI::App& command, MeshCliOptions& o) {
       ->check(CLI::IsMember({"bound", "skin"}));
   command
       .add_option("--antialias", o.antialias,
-                  "Anti-aliasing: N x N samples a pixel, averaged (1: off; default " +
-                      std::to_string(kDefaultSupersample) + " for render and frames, " +
-                      std::to_string(kWindowSupersample) + " in the window; docs/rendering.md)")
-      ->check(CLI::Range(1, kMaxSupersample));
+                  "Anti-aliasing: edge (an edge filter over one sample a pixel; the window's default) or N, "
+                  "N x N samples a pixel averaged (1: off; 2, the default for render and frames, costs about 4x "
+                  "the draw; up to " + std::to_string(kMaxSupersample) + "); docs/rendering.md")
+      ->check(CLI::Validator(
+          [](std::string& value) -> std::string {
+            if (value == "edge") return {};
+            if (value.size() == 1 && value[0] >= '1' && value[0] <= '0' + kMaxSupersample) return {};
+            return "expected edge or a number of samples a side 1.." + std::to_string(kMaxSupersample) + ", got '" +
+                   value + "'";
+          },
+          "edge|1.." + std::to_string(kMaxSupersample), "antialias"));
 }
 
 MaterialDrawOptions material_draw_options(const MeshCliOptions& o) {
   MaterialDrawOptions d;
   material_look_from_name(o.draw, d.look);
   d.bound_surface = o.surface != "skin";
-  d.supersample = o.antialias;
+  d.edge_filter = o.antialias == "edge";
+  if (!o.antialias.empty() && !d.edge_filter) d.supersample = std::stoi(o.antialias);  // checked: 1..kMaxSupersample
   return d;
 }
 

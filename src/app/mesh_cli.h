@@ -30,7 +30,7 @@ struct MeshCliOptions {
   std::string load;                   ///< state file to continue from
   std::string draw = "skin";          ///< --draw: skin, spheres or both (frames, window, render)
   std::string surface = "bound";      ///< --surface: an imported mesh's own bound surface, or the skin
-  int antialias = 0;                  ///< --antialias: samples per pixel side, 1 (off) to kMaxSupersample; 0: the default
+  std::string antialias;              ///< --antialias: "edge" (the filter) or samples per pixel side, 1 (off) to kMaxSupersample; empty: the default
   int threads = WorkerPool::hardware_threads();  ///< workers of the mesh fills (the run's --threads)
   WorkerPool* pool = nullptr;         ///< the run's pool, shared by the fills and its stepper (null: a pool of `threads` for the load)
 };

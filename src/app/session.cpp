@@ -249,7 +249,7 @@ int LiveSession::run() {
     fo.width = m_options.frame_width;
     fo.height = m_options.frame_height;
     fo.scene.color_mode = m_options.color_mode;
-    fo.scene.supersample = picture_supersample(m_options.draw);
+    set_picture_antialias(fo.scene, m_options.draw);
     m_recorder = std::make_unique<FrameRecorder>(fo);  // throws InputError, RenderError
     m_frame_every = m_options.frames_every > 0
                         ? m_options.frames_every

@@ -249,7 +249,7 @@ const Image& View::render(const SessionFrame& f, double update_hz) {
   SceneOptions options;
   options.color_mode = m_color_mode;
   options.material_spheres = draws_material_spheres(m_draw);
-  options.supersample = window_supersample(m_draw);
+  set_window_antialias(options, m_draw);
   OverlayInfo info;
   info.real_time = f.real_time;
   info.sim_real_ratio = f.ratio;

@@ -253,6 +253,7 @@ void SceneBuilder::build(const World& world, const SceneOptions& options, const 
   out.ground.enabled = options.ground;
   out.ground.shadows = options.shadows;
   out.supersample = std::clamp(options.supersample, 1, kMaxSupersample);
+  out.edge_filter = options.edge_filter && out.supersample == 1;
 
   const bool cull = options.cull_hidden && !options.connections;
   if (cull) cull_hidden(world);

@@ -136,8 +136,9 @@ struct Renderer::Impl {
   std::vector<DrawSphere> quads;     // each sphere four times, one per corner
   std::vector<std::uint32_t> quad_indices;
   GLuint sphere_prog = 0, tri_prog = 0, ground_prog = 0, sphere_shadow_prog = 0,
-         tri_shadow_prog = 0, line_prog = 0, overlay_prog = 0, resolve_prog = 0;
-  // Supersampling: the scene drawn at factor x the image into ss_fbo, then resolved.
+         tri_shadow_prog = 0, line_prog = 0, overlay_prog = 0, resolve_prog = 0, edge_detect_prog = 0, edge_prog = 0;
+  // Supersampling: the scene drawn at factor x the image into ss_fbo, then
+  // resolved; the edge filter: drawn at 1x into it, then filtered.
   GLuint ss_fbo = 0, ss_color = 0, ss_depth = 0;
   int ss_width = 0, ss_height = 0;
   std::vector<TriVertex> tris;
@@ -162,6 +163,8 @@ struct Renderer::Impl {
     line_prog = link_program("lines", {kLineVs}, {kLighting, kLineFs});
     overlay_prog = link_program("overlay", {kOverlayVs}, {kOverlayFs});
     resolve_prog = link_program("resolve", {kResolveVs}, {kResolveFs});
+    edge_detect_prog = link_program("edge detect", {kResolveVs}, {kEdgeCommon, kEdgeDetectFs});
+    edge_prog = link_program("edge filter", {kResolveVs}, {kEdgeCommon, kEdgeFilterFs});
   }
 
   // The samples' framebuffer, `factor` times the image on each side (made or
@@ -199,18 +202,45 @@ struct Renderer::Impl {
     return true;
   }
 
-  // The mean of each pixel's samples into the image (the default framebuffer).
-  void resolve(int factor) {
+  // A full-screen pass of `prog` over the samples' texture into the image
+  // (the default framebuffer).
+  void full_screen_pass(GLuint prog) {
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
     glViewport(0, 0, image.width, image.height);
     glDisable(GL_DEPTH_TEST);
     glDisable(GL_BLEND);
-    glUseProgram(resolve_prog);
+    glUseProgram(prog);
     glActiveTexture(GL_TEXTURE0);
     glBindTexture(GL_TEXTURE_2D, ss_color);
+  }
+
+  // The mean of each pixel's samples into the image.
+  void resolve(int factor) {
+    full_screen_pass(resolve_prog);
     glUniform1i(glGetUniformLocation(resolve_prog, "u_samples"), 0);
     glUniform1i(glGetUniformLocation(resolve_prog, "u_factor"), factor);
     glDrawArrays(GL_TRIANGLES, 0, 3);
+  }
+
+  // The edge filter from the 1x scene into the image (shaders.h): a copy that
+  // marks edge pixels in the depth buffer (kEdgeDetectFs), then the filter
+  // over the marked pixels only (kEdgeFilterFs, rejected by the depth test
+  // elsewhere before it runs).
+  void edge_filter() {
+    full_screen_pass(edge_detect_prog);
+    glUniform1i(glGetUniformLocation(edge_detect_prog, "u_image"), 0);
+    glEnable(GL_DEPTH_TEST);
+    glDepthMask(GL_TRUE);
+    glDepthFunc(GL_ALWAYS);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glUseProgram(edge_prog);
+    glUniform1i(glGetUniformLocation(edge_prog, "u_image"), 0);
+    glDepthMask(GL_FALSE);
+    glDepthFunc(GL_GREATER);  // the triangle is at depth 0.5: marked pixels (0) only
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glDepthMask(GL_TRUE);
+    glDepthFunc(GL_LESS);
+    glDisable(GL_DEPTH_TEST);
   }
 
   // Text as glyph quads at (ox, oy), `scale` pixels per font pixel.
@@ -368,8 +398,11 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   const int w = r.image.width, h = r.image.height;
   glBindVertexArray(r.vao);
   // Anti-aliasing by supersampling: the scene at factor x the size, each
-  // pixel the mean of its samples; the overlay is drawn after, at 1x.
+  // pixel the mean of its samples; or by the edge filter, the scene at 1x
+  // into the samples' framebuffer, then filtered into the image. Either way
+  // the overlay is drawn after, at 1x, untouched.
   int factor = std::clamp(scene.supersample, 1, kMaxSupersample);
+  bool filter = scene.edge_filter && factor == 1;
 
   const Eigen::Matrix4f view = camera.view_matrix().cast<float>();
   const Eigen::Matrix4f proj = camera.projection_matrix(static_cast<double>(w) / h).cast<float>();
@@ -502,6 +535,7 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   }
 
   while (factor > 1 && !r.bind_samples(factor)) --factor;  // too large for GL: fewer samples
+  if (filter && !r.bind_samples(1)) filter = false;
   glViewport(0, 0, w * factor, h * factor);
   glClearColor(scene.background.x(), scene.background.y(), scene.background.z(), 1.0f);
   glClearDepth(1.0);
@@ -555,6 +589,7 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   }
 
   if (factor > 1) r.resolve(factor);
+  if (filter) r.edge_filter();
 
   r.draw_overlay(scene);
   unbind();

@@ -289,4 +289,112 @@ void main() {
 }
 )";
 
+// The edge filter (--antialias edge): the scene drawn at one sample a pixel
+// into a texture the image's size, then two full-screen passes (kResolveVs)
+// into the image. llvmpipe runs every branch of a shader for every pixel, so
+// the costly part cannot be skipped by an `if`; the depth test can skip it:
+//   1. kEdgeDetectFs copies each pixel and marks it with its depth: 0 where
+//      the pixel and its four neighbours span more luminance than the
+//      threshold (an edge), 1 elsewhere (flat or smoothly lit).
+//   2. kEdgeFilterFs is drawn at depth 0.5 with GL_GREATER, so only marked
+//      pixels run it. It takes the step's orientation from the second
+//      differences across the rows against those across the columns (3x3
+//      block), and blends the pixel toward the neighbour across the step that
+//      differs from it most. How much: from the pixel, walk along the step both
+//      ways (strides 1, 2, 3, 5, 8, 12) while the pair straddling it keeps the
+//      step's mid luminance; on a staircase, the pixels near an end of a stair
+//      take more of the neighbour the nearer that end is (up to half),
+//      provided that end turns toward the neighbour's side, so stairs become a
+//      ramp. A lone detail (a pixel unlike its whole block) takes a share from
+//      the block's contrast instead, so thin features are softened, not lost.
+// The blend is done in linear light (the samples are gamma-2 encoded), like
+// the resolve's. Texels are fetched, not filtered (fetches cost a third here).
+inline constexpr const char* kEdgeCommon = R"(
+uniform sampler2D u_image;
+const float kMinContrast = 0.05;   // luminance span below which a pixel is left alone
+const float kRelContrast = 0.125;  // ... or below this share of the brightest
+ivec2 g_last;                      // the last texel
+vec3 at(ivec2 p) { return texelFetch(u_image, clamp(p, ivec2(0), g_last), 0).rgb; }
+float lum(vec3 c) { return dot(c, vec3(0.299, 0.587, 0.114)); }
+float lum_at(ivec2 p) { return lum(at(p)); }
+bool flat_span(float span, float hi) { return span < max(kMinContrast, kRelContrast * hi); }
+)";
+
+inline constexpr const char* kEdgeDetectFs = R"(
+out vec4 o_color;
+void main() {
+  g_last = textureSize(u_image, 0) - 1;
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  vec3 c = at(p);
+  float lc = lum(c);
+  float ln = lum_at(p + ivec2(0, 1)), ls = lum_at(p - ivec2(0, 1));
+  float le = lum_at(p + ivec2(1, 0)), lw = lum_at(p - ivec2(1, 0));
+  float hi = max(max(max(ln, ls), max(le, lw)), lc);
+  float lo = min(min(min(ln, ls), min(le, lw)), lc);
+  o_color = vec4(c, 1.0);
+  gl_FragDepth = flat_span(hi - lo, hi) ? 1.0 : 0.0;
+}
+)";
+
+inline constexpr const char* kEdgeFilterFs = R"(
+out vec4 o_color;
+float g_mid, g_tolerance;
+ivec2 g_across;
+// The pair straddling the step at q differs from the step's mid luminance.
+float off_step(ivec2 q) { return 0.5 * (lum_at(q) + lum_at(q + g_across)) - g_mid; }
+void main() {
+  g_last = textureSize(u_image, 0) - 1;
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  vec3 c = at(p);
+  float lc = lum(c);
+  float ln = lum_at(p + ivec2(0, 1)), ls = lum_at(p - ivec2(0, 1));
+  float le = lum_at(p + ivec2(1, 0)), lw = lum_at(p - ivec2(1, 0));
+  float hi = max(max(max(ln, ls), max(le, lw)), lc);
+  float lo = min(min(min(ln, ls), min(le, lw)), lc);
+  float span = hi - lo;
+  if (flat_span(span, hi)) {  // not marked by kEdgeDetectFs; kept in case
+    o_color = vec4(c, 1.0);
+    return;
+  }
+  float lne = lum_at(p + ivec2(1, 1)), lnw = lum_at(p + ivec2(-1, 1));
+  float lse = lum_at(p + ivec2(1, -1)), lsw = lum_at(p + ivec2(-1, -1));
+  float across_rows = 2.0 * abs(ln + ls - 2.0 * lc) + abs(lne + lse - 2.0 * le) + abs(lnw + lsw - 2.0 * lw);
+  float across_cols = 2.0 * abs(le + lw - 2.0 * lc) + abs(lne + lnw - 2.0 * ln) + abs(lse + lsw - 2.0 * ls);
+  bool along_x = across_rows >= across_cols;
+  float l_plus = along_x ? ln : le, l_minus = along_x ? ls : lw;
+  bool plus = abs(l_plus - lc) >= abs(l_minus - lc);
+  float l_side = plus ? l_plus : l_minus;
+  g_across = (along_x ? ivec2(0, 1) : ivec2(1, 0)) * (plus ? 1 : -1);
+  ivec2 along = along_x ? ivec2(1, 0) : ivec2(0, 1);
+  g_mid = 0.5 * (lc + l_side);
+  g_tolerance = 0.25 * abs(l_side - lc);
+  // Each way is walked until it ends (llvmpipe does all the lookups anyway).
+  const int kStrides[6] = int[6](1, 2, 3, 5, 8, 12);
+  float dist_back = 18.0, dist_fwd = 18.0, end_back = 0.0, end_fwd = 0.0;
+  bool open_back = true, open_fwd = true;
+  for (int i = 0; i < 6; ++i) {
+    if (open_back) {
+      float d = off_step(p - kStrides[i] * along);
+      if (abs(d) >= g_tolerance) { open_back = false; dist_back = float(kStrides[i]); end_back = d; }
+    }
+    if (open_fwd) {
+      float d = off_step(p + kStrides[i] * along);
+      if (abs(d) >= g_tolerance) { open_fwd = false; dist_fwd = float(kStrides[i]); end_fwd = d; }
+    }
+  }
+  float end = dist_back < dist_fwd ? end_back : end_fwd;
+  float nearest = min(dist_back, dist_fwd);
+  // The nearer end must turn toward the side's luminance, away from the pixel's.
+  bool turns = end != 0.0 && ((end < 0.0) != (lc - g_mid < 0.0));
+  float stair = turns ? 0.5 - (nearest - 0.5) / (dist_back + dist_fwd - 1.0) : 0.0;
+  // A lone detail: the pixel against the mean of its block.
+  float block = (2.0 * (ln + ls + le + lw) + lne + lnw + lse + lsw) / 12.0;
+  float lone = clamp(abs(block - lc) / span, 0.0, 1.0);
+  lone = lone * lone * (3.0 - 2.0 * lone);
+  float amount = max(stair, 0.5 * lone * lone);
+  vec3 side = at(p + g_across);
+  o_color = vec4(sqrt(mix(c * c, side * side, amount)), 1.0);
+}
+)";
+
 }  // namespace sculpt::glsl
