@@ -317,22 +317,31 @@ ivec2 g_last;                      // the last texel
 vec3 at(ivec2 p) { return texelFetch(u_image, clamp(p, ivec2(0), g_last), 0).rgb; }
 float lum(vec3 c) { return dot(c, vec3(0.299, 0.587, 0.114)); }
 float lum_at(ivec2 p) { return lum(at(p)); }
-bool flat_span(float span, float hi) { return span < max(kMinContrast, kRelContrast * hi); }
+// A pixel with its four neighbours: colour, luminances, their span; is_flat: below the threshold.
+struct Cross { vec3 c; float lc, ln, ls, le, lw, span; bool is_flat; };
+Cross cross_at(ivec2 p) {
+  g_last = textureSize(u_image, 0) - 1;
+  Cross x;
+  x.c = at(p);
+  x.lc = lum(x.c);
+  x.ln = lum_at(p + ivec2(0, 1));
+  x.ls = lum_at(p - ivec2(0, 1));
+  x.le = lum_at(p + ivec2(1, 0));
+  x.lw = lum_at(p - ivec2(1, 0));
+  float hi = max(max(max(x.ln, x.ls), max(x.le, x.lw)), x.lc);
+  float lo = min(min(min(x.ln, x.ls), min(x.le, x.lw)), x.lc);
+  x.span = hi - lo;
+  x.is_flat = x.span < max(kMinContrast, kRelContrast * hi);
+  return x;
+}
 )";
 
 inline constexpr const char* kEdgeDetectFs = R"(
 out vec4 o_color;
 void main() {
-  g_last = textureSize(u_image, 0) - 1;
-  ivec2 p = ivec2(gl_FragCoord.xy);
-  vec3 c = at(p);
-  float lc = lum(c);
-  float ln = lum_at(p + ivec2(0, 1)), ls = lum_at(p - ivec2(0, 1));
-  float le = lum_at(p + ivec2(1, 0)), lw = lum_at(p - ivec2(1, 0));
-  float hi = max(max(max(ln, ls), max(le, lw)), lc);
-  float lo = min(min(min(ln, ls), min(le, lw)), lc);
-  o_color = vec4(c, 1.0);
-  gl_FragDepth = flat_span(hi - lo, hi) ? 1.0 : 0.0;
+  Cross x = cross_at(ivec2(gl_FragCoord.xy));
+  o_color = vec4(x.c, 1.0);
+  gl_FragDepth = x.is_flat ? 1.0 : 0.0;
 }
 )";
 
@@ -343,16 +352,11 @@ ivec2 g_across;
 // The pair straddling the step at q differs from the step's mid luminance.
 float off_step(ivec2 q) { return 0.5 * (lum_at(q) + lum_at(q + g_across)) - g_mid; }
 void main() {
-  g_last = textureSize(u_image, 0) - 1;
   ivec2 p = ivec2(gl_FragCoord.xy);
-  vec3 c = at(p);
-  float lc = lum(c);
-  float ln = lum_at(p + ivec2(0, 1)), ls = lum_at(p - ivec2(0, 1));
-  float le = lum_at(p + ivec2(1, 0)), lw = lum_at(p - ivec2(1, 0));
-  float hi = max(max(max(ln, ls), max(le, lw)), lc);
-  float lo = min(min(min(ln, ls), min(le, lw)), lc);
-  float span = hi - lo;
-  if (flat_span(span, hi)) {  // not marked by kEdgeDetectFs; kept in case
+  Cross x = cross_at(p);
+  vec3 c = x.c;
+  float lc = x.lc, ln = x.ln, ls = x.ls, le = x.le, lw = x.lw, span = x.span;
+  if (x.is_flat) {  // not marked by kEdgeDetectFs; kept in case
     o_color = vec4(c, 1.0);
     return;
   }
