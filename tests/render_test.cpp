@@ -578,6 +578,15 @@ void test_cli_render() {
   r = run_sculpt("run --steps 3 --frames cli_frames_edge --every 3 --size 64x36 --antialias edge");
   CHECK(r.status == 0);
   CHECK(std::filesystem::exists("cli_frames_edge/frame_000000.png"));
+  // A session's shots (drawn as the window draws) take every mode too.
+  std::ofstream("cli_aa_shot.keys") << "0 p down\n0 p up\n0.1 end\n";
+  for (const char* mode : {"edge", "1", "2"}) {
+    const std::string prefix = std::string("cli_aa_shot_") + mode;
+    std::filesystem::remove(prefix + "-000.png");
+    r = run_sculpt("run --script cli_aa_shot.keys --shots " + prefix + " --window-size 160x90 --quiet --antialias " + mode);
+    CHECK(r.status == 0);
+    CHECK(std::filesystem::exists(prefix + "-000.png"));
+  }
   r = run_sculpt("render --size 100x100");  // no --out
   CHECK(r.status == 2);
   CHECK(contains(r.out, "--out"));
