@@ -46,15 +46,17 @@ void mesh_runs_and_exports() {
   const Result r = run("run cli_bar.obj --spacing 0.01 --mesh-fix x- --steps 300 --threads 1 --export cli_bar_out.stl "
                        "--export-points cli_points.ply --save cli_bar.state");
   CHECK(r.status == 0);
-  CHECK(message_has_all(r.out, {"mesh: cli_bar.obj", "-> 90 objects at spacing 0.01 m", "objects: 90 (81 free, 9 fixed)",
-                                "surface written to cli_bar_out.stl", "points written to cli_points.ply (90 objects)",
+  // The mesh's 90 objects and three tools of 27 beside it (add_block_tools).
+  CHECK(message_has_all(r.out, {"mesh: cli_bar.obj", "-> 90 objects at spacing 0.01 m", "tools: 3 blocks (81 objects)",
+                                "objects: 171 (81 free, 90 fixed)",
+                                "surface written to cli_bar_out.stl", "points written to cli_points.ply (171 objects)",
                                 "state saved to cli_bar.state"}));
   const TriangleMesh out = import_mesh("cli_bar_out.stl");
   const TriangleMesh in = import_mesh("cli_bar.obj");
   CHECK(out.positions.size() == in.positions.size());
   CHECK(out.triangles.size() == in.triangles.size());
   const std::string ply = read_all("cli_points.ply");
-  CHECK(message_has_all(ply, {"ply\n", "element vertex 90\n", "end_header\n"}));
+  CHECK(message_has_all(ply, {"ply\n", "element vertex 171\n", "end_header\n"}));
   // The same with --mesh and a target count.
   const Result c = run("run --mesh cli_bar.obj --objects 500 --steps 2 --threads 1");
   CHECK(c.status == 0);

@@ -3,6 +3,7 @@
 // hole), bad files, the bound surface, export round trips and a bend.
 #include <sculpt/mesh_export.h>
 #include <sculpt/mesh_fill.h>
+#include <sculpt/manipulator.h>
 #include <sculpt/mesh_import.h>
 #include <sculpt/errors.h>
 #include <sculpt/stepper.h>
@@ -190,6 +191,45 @@ World bar_world(Surface& surface) {
   o.fix_side = "x-";
   World w = world_from_mesh("bar.obj", o, surface);
   return w;
+}
+
+void tools_stand_beside_an_opened_mesh() {
+  // An opened mesh gets the default scene's three block tools: above it and
+  // beside it, clear of it, on or above the floor, found as manipulators 1-3.
+  Surface surface;
+  World w = bar_world(surface);
+  const Index material = w.objects.size();
+  Box bar{Vec3::Constant(1e30), Vec3::Constant(-1e30)};
+  for (Index i = 0; i < material; ++i) {
+    bar.min = bar.min.cwiseMin(w.objects.position[i] - Vec3::Constant(w.objects.radius[i]));
+    bar.max = bar.max.cwiseMax(w.objects.position[i] + Vec3::Constant(w.objects.radius[i]));
+  }
+  CHECK(add_block_tools(w) == 81);
+  std::vector<Manipulator> tools = find_manipulators(w);
+  CHECK(tools.size() == 3);
+  for (std::size_t t = 0; t < tools.size(); ++t) {
+    CHECK(tools[t].name() == "manipulator-" + std::to_string(t + 1));
+    CHECK(tools[t].members().size() == 27);
+    Box box{Vec3::Constant(1e30), Vec3::Constant(-1e30)};
+    for (Index i : tools[t].members()) {
+      CHECK(i >= material);  // after the material: its surface binding is untouched
+      box.min = box.min.cwiseMin(w.objects.position[i] - Vec3::Constant(w.objects.radius[i]));
+      box.max = box.max.cwiseMax(w.objects.position[i] + Vec3::Constant(w.objects.radius[i]));
+    }
+    const bool apart = (box.min.array() > bar.max.array()).any() || (box.max.array() < bar.min.array()).any();
+    CHECK(apart);
+    CHECK(!w.settings.floor.enabled || box.min.z() >= w.settings.floor.height);
+    std::printf("  tool %zu: %.3f..%.3f x %.3f..%.3f x %.3f..%.3f m (the bar: %.3f..%.3f x %.3f..%.3f x %.3f..%.3f)\n",
+                t + 1, box.min.x(), box.max.x(), box.min.y(), box.max.y(), box.min.z(), box.max.z(), bar.min.x(),
+                bar.max.x(), bar.min.y(), bar.max.y(), bar.min.z(), bar.max.z());
+  }
+  // Tool 1 above the material, 2 beside it in +y, 3 beside it in +x.
+  const auto low = [&](int t, int axis) {
+    double v = 1e30;
+    for (Index i : tools[static_cast<std::size_t>(t)].members()) v = std::min(v, w.objects.position[i][axis]);
+    return v;
+  };
+  CHECK(low(0, 2) > bar.max.z() && low(1, 1) > bar.max.y() && low(2, 0) > bar.max.x());
 }
 
 void surface_follows_and_round_trips() {
@@ -506,6 +546,7 @@ int main() {
   RUN_TEST(winding_number_matches_exact);
   RUN_TEST(bad_files_are_refused);
   RUN_TEST(surface_follows_and_round_trips);
+  RUN_TEST(tools_stand_beside_an_opened_mesh);
   RUN_TEST(fracture_splits_the_surface);
   RUN_TEST(ten_thousand_triangles_convert_fast);
   RUN_TEST(inward_and_mixed_winding_fill_like_outward);

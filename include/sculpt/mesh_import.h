@@ -53,4 +53,13 @@ Surface add_mesh_material(World& world, const std::string& path, const MeshMater
 /// filled from the mesh file at `path`; the surface goes to `surface`.
 World world_from_mesh(const std::string& path, const MeshMaterialOptions& options, Surface& surface);
 
+/// Adds the three block tools a sculptor starts with beside the material of
+/// `world`, as the default scene has them beside its bar: steel blocks of
+/// 3 x 3 x 3 objects, rigid groups "manipulator-1" (above the material),
+/// "manipulator-2" (beside it, +y) and "manipulator-3" (beside it, +x), each
+/// a fifth of the material's largest extent across (at least three of its
+/// spacings), half that from it, and never below the floor. Returns the
+/// number of objects added (81).
+Index add_block_tools(World& world);
+
 }  // namespace sculpt

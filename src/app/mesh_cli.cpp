@@ -149,12 +149,15 @@ World load_unchecked(const std::string& scene, const MeshCliOptions& o, std::vec
   };
   Surface surface;
   World world = world_from_mesh(mesh, mo, surface);
+  const Index material_objects = world.objects.size();
+  const Index tools = add_block_tools(world);  // three blocks to sculpt it with, as in the default scene
   progress.clear();
   const double secs = progress.elapsed();
   const Box b = mesh_bounds(surface.rest);
-  std::printf("mesh: %s: %zu vertices, %zu triangles, %.4g x %.4g x %.4g m -> %u objects at spacing %.4g m (%.2f s)\n",
+  std::printf("mesh: %s: %zu vertices, %zu triangles, %.4g x %.4g x %.4g m -> %u objects at spacing %.4g m (%.2f s); "
+              "tools: 3 blocks (%u objects)\n",
               mesh.c_str(), surface.rest.positions.size(), surface.rest.triangles.size(), b.max.x() - b.min.x(),
-              b.max.y() - b.min.y(), b.max.z() - b.min.z(), world.objects.size(), surface.spacing, secs);
+              b.max.y() - b.min.y(), b.max.z() - b.min.z(), material_objects, surface.spacing, secs, tools);
   surfaces.push_back(std::move(surface));
   name = mesh;
   return world;

@@ -9,6 +9,10 @@
 // InputError naming the file; the parent's session is untouched.
 #include "text_file.h"
 #include <sculpt/mesh_import.h>
+
+#include <sculpt/manipulator.h>
+
+#include <sculpt/lattice.h>
 #include <sculpt/errors.h>
 
 #include <assimp/Importer.hpp>
@@ -363,6 +367,52 @@ Surface add_mesh_material(World& world, const std::string& path, const MeshMater
   Surface surface = bind_surface(world, mesh, fill);
   surface.color = world.materials[options.fill.material].color;
   return surface;
+}
+
+Index add_block_tools(World& world) {
+  const ObjectStore& obj = world.objects;
+  if (obj.size() == 0) return 0;
+  Box b{Vec3::Constant(std::numeric_limits<double>::infinity()), Vec3::Constant(-std::numeric_limits<double>::infinity())};
+  double radius = 0.0;
+  for (Index i = 0; i < obj.size(); ++i) {
+    b.min = b.min.cwiseMin(obj.position[i] - Vec3::Constant(obj.radius[i]));
+    b.max = b.max.cwiseMax(obj.position[i] + Vec3::Constant(obj.radius[i]));
+    radius = std::max(radius, obj.radius[i]);
+  }
+  const double edge = std::max((b.max - b.min).maxCoeff() / 5.0, 3.0 * radius / 0.55);
+  // Material out of any sensible range (the checks before the run refuse
+  // it, naming its objects): no tools beside it.
+  if (!(std::isfinite(4.0 * edge) && b.min.allFinite() && b.max.allFinite() &&
+        (b.max + Vec3::Constant(4.0 * edge)).allFinite())) {
+    return 0;
+  }
+  Material steel = material_preset("steel");
+  steel.name = "steel";
+  Index material = world.find_material(steel.name);
+  if (material == kNoIndex) {
+    world.materials.push_back(steel);
+    material = static_cast<Index>(world.materials.size() - 1);
+  }
+  BlockDesc d;
+  d.counts = {3, 3, 3};
+  d.spacing = edge / 3.0;
+  d.radius = 0.55 * d.spacing;
+  d.material = material;
+  d.fixed = true;
+  const double half = d.spacing + d.radius;  // from a block's centre to its side
+  const double away = 0.5 * edge + half;     // from the material's bounds to a tool's centre
+  const Vec3 c = 0.5 * (b.min + b.max);
+  double side_z = c.z();
+  if (world.settings.floor.enabled) side_z = std::max(side_z, world.settings.floor.height + half + 0.05 * edge);
+  const Vec3 centers[3] = {Vec3(c.x(), c.y(), b.max.z() + away), Vec3(c.x(), b.max.y() + away, side_z),
+                           Vec3(b.max.x() + away, c.y(), side_z)};
+  Index added = 0;
+  for (int t = 0; t < 3; ++t) {
+    d.center = centers[t];
+    d.group = world.group_index(std::string(kManipulatorPrefix) + "-" + std::to_string(t + 1));
+    added += add_block(world, d).count;
+  }
+  return added;
 }
 
 World world_from_mesh(const std::string& path, const MeshMaterialOptions& options, Surface& surface) {
