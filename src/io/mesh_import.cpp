@@ -305,7 +305,7 @@ TriangleMesh import_mesh(const std::string& path, const MeshImportLimits& limits
   TriangleMesh mesh;
   std::uint64_t nv = 0, nt = 0;
   const std::size_t head = 1 + 2 * sizeof(std::uint64_t);
-  if (data[0] != 'O' || data.size() < head) throw InputError("cannot import " + where + ": a garbled answer");
+  if (data.size() < head || data[0] != 'O') throw InputError("cannot import " + where + ": a garbled answer");
   std::memcpy(&nv, data.data() + 1, sizeof nv);
   std::memcpy(&nt, data.data() + 1 + sizeof nv, sizeof nt);
   if (data.size() != head + nv * sizeof(Vec3) + nt * sizeof(std::array<Index, 3>)) {
@@ -313,8 +313,11 @@ TriangleMesh import_mesh(const std::string& path, const MeshImportLimits& limits
   }
   mesh.positions.resize(nv);
   mesh.triangles.resize(nt);
-  std::memcpy(static_cast<void*>(mesh.positions.data()), data.data() + head, nv * sizeof(Vec3));
-  std::memcpy(mesh.triangles.data(), data.data() + head + nv * sizeof(Vec3), nt * sizeof(std::array<Index, 3>));
+  // (An empty vector's data() may be null, which memcpy must not be given.)
+  if (nv > 0) std::memcpy(static_cast<void*>(mesh.positions.data()), data.data() + head, nv * sizeof(Vec3));
+  if (nt > 0) {
+    std::memcpy(mesh.triangles.data(), data.data() + head + nv * sizeof(Vec3), nt * sizeof(std::array<Index, 3>));
+  }
   for (const Vec3& p : mesh.positions) {
     if (!p.allFinite()) throw InputError(where + ": a vertex is not a finite number");
   }
