@@ -1,5 +1,10 @@
 // Sessions on the command line: `sculpt run --script/--record/--window/--ratio`
 // and bad key scripts (file:line, exit 1). SCULPT_BINARY is the executable.
+#include <dirent.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -22,6 +27,46 @@ bool has(const Result& r, const std::string& part) {
 std::string hash_of(const Result& r) {
   const std::size_t at = r.out.find("state hash: ");
   return at == std::string::npos ? std::string() : r.out.substr(at + 12, 16);
+}
+
+// Runs `sculpt ARGS` (its output to /dev/null) and counts its threads
+// (/proc/PID/task) every millisecond until it exits; returns the most seen
+// at once, `status` the exit status.
+int most_threads_of(const std::string& args, int& status) {
+  const std::string command = "exec " + std::string(SCULPT_BINARY) + " " + args + " >/dev/null 2>&1";
+  const pid_t pid = fork();
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const std::string tasks = "/proc/" + std::to_string(pid) + "/task";
+  int most = 0, raw = 0;
+  while (waitpid(pid, &raw, WNOHANG) == 0) {
+    if (DIR* dir = opendir(tasks.c_str())) {
+      int n = 0;
+      while (const dirent* e = readdir(dir)) n += e->d_name[0] != '.';
+      closedir(dir);
+      most = std::max(most, n);
+    }
+    usleep(1000);
+  }
+  status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
+  return most;
+}
+
+void test_threads_in_all() {
+  // --threads N is N threads in all: the session's stepper runs on the run's
+  // pool (the one the mesh fills use), not on a second pool beside it. So
+  // --threads 3 has two threads more than --threads 1 (its two workers), not
+  // four. Headless, as fast as possible: the session steps on the main thread.
+  std::ofstream("cli_threads.keys") << "0 1 down\n0 1 up\n0 right down\n2 right up\n2 end\n";
+  int one_status = -1, three_status = -1;
+  const int one = most_threads_of("run --script cli_threads.keys --threads 1 --quiet", one_status);
+  const int three = most_threads_of("run --script cli_threads.keys --threads 3 --quiet", three_status);
+  std::printf("threads of a scripted session: %d with --threads 1, %d with --threads 3\n", one, three);
+  CHECK(one_status == 0 && three_status == 0);
+  CHECK(one >= 1);
+  CHECK(three - one == 2);
 }
 
 void test_help_names_the_session_options() {
@@ -205,5 +250,6 @@ int main() {
   RUN_TEST(test_export_and_save_keys);
   RUN_TEST(test_undo_redo_reset);
   RUN_TEST(test_outputs_of_a_scripted_session);
+  RUN_TEST(test_threads_in_all);
   return check_exit_code();
 }

@@ -8,8 +8,13 @@
 #include <sculpt/key_script.h>
 #include <sculpt/manipulator.h>
 #include <sculpt/scene_loader.h>
+#include <sculpt/worker_pool.h>
 
 #include "session.h"
+#include "session_clock.h"
+#include "session_core.h"
+
+#include <dirent.h>
 
 #include <algorithm>
 #include <cmath>
@@ -357,6 +362,75 @@ void test_script_errors() {
   }
 }
 
+// Threads of this process now: the entries of /proc/self/task.
+int threads_now() {
+  DIR* dir = opendir("/proc/self/task");
+  if (!dir) return -1;
+  int n = 0;
+  while (const dirent* e = readdir(dir)) n += e->d_name[0] != '.';
+  closedir(dir);
+  return n;
+}
+
+// What a session's stepper runs on, seen at every step from the thread that steps.
+struct PoolObserver : StepObserver {
+  const WorkerPool* pool = nullptr;  // the stepper's pool at the start
+  bool same_pool = true;             // the same pool at every step
+  int pool_threads = 0;              // its threads, the caller included
+  int most_threads = 0;              // threads of the process at a step, the most
+  long long steps = 0;
+  void start(const World&, const Stepper& stepper, double) override {
+    pool = &stepper.pool();
+    pool_threads = stepper.thread_count();
+  }
+  void after_step(const World&, const Stepper& stepper) override {
+    same_pool = same_pool && &stepper.pool() == pool;
+    most_threads = std::max(most_threads, threads_now());
+    ++steps;
+  }
+  void finish(const World&, const Stepper&) override {}
+  std::string vtk_frame(const World&) override { return ""; }
+};
+
+void test_session_steps_on_the_run_pool() {
+  // A session handed the run's pool (the one its mesh fills ran on) steps on
+  // it and starts no worker of its own: 3 threads in all. Handed none, it
+  // makes a pool of SessionOptions::threads beside any other. Both end in
+  // the same state, as any thread count does.
+  const int before = threads_now();
+  WorkerPool pool(3);
+  const int with_pool = threads_now();
+  std::printf("threads: %d before, %d with a pool of 3\n", before, with_pool);
+  CHECK(before >= 1 && with_pool == before + 2);
+  SessionOptions o;
+  o.window = false;
+  o.ratio = 0.0;
+  o.quiet = true;
+  o.duration = 0.2;
+  o.pool = &pool;
+  o.threads = 1;  // not used: the pool's count is the session's
+  PoolObserver shared;
+  o.observer = &shared;
+  World on_pool, on_own;
+  CHECK(run_session(load_default_scene(), o, &on_pool) == 0);
+  std::printf("on the run's pool: %lld steps, %d threads in the pool, at most %d in the process\n", shared.steps,
+              shared.pool_threads, shared.most_threads);
+  CHECK(shared.steps > 0 && shared.pool == &pool && shared.same_pool);
+  CHECK(shared.pool_threads == 3);
+  CHECK(shared.most_threads == with_pool);
+  o.pool = nullptr;
+  o.threads = 3;
+  PoolObserver own;
+  o.observer = &own;
+  CHECK(run_session(load_default_scene(), o, &on_own) == 0);
+  std::printf("on a pool of its own: %d threads in the pool, at most %d in the process\n", own.pool_threads,
+              own.most_threads);
+  CHECK(own.pool != &pool && own.same_pool && own.pool_threads == 3);
+  CHECK(own.most_threads == with_pool + 2);
+  CHECK(threads_now() == with_pool);  // its pool went with it
+  CHECK(state_hash(on_pool) == state_hash(on_own));
+}
+
 void test_frame_clock() {
   FrameClock c(0.5);
   c.start(10.0, 2.0);
@@ -378,6 +452,7 @@ void test_frame_clock() {
 }  // namespace
 
 int main() {
+  RUN_TEST(test_session_steps_on_the_run_pool);  // first: it counts the process's threads
   RUN_TEST(test_manipulators_found_and_kinematic);
   RUN_TEST(test_fix_and_free_inside);
   RUN_TEST(test_script_errors);

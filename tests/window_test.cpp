@@ -19,6 +19,7 @@
 #include <sculpt/scene_loader.h>
 
 #include "session.h"
+#include "session_core.h"
 #include "window.h"
 
 #include <signal.h>

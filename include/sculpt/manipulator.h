@@ -75,8 +75,15 @@ class Manipulator {
   Vec3 m_velocity = Vec3::Zero();
 };
 
-/// The manipulators of `world`: one per rigid group whose name starts with
-/// kManipulatorPrefix, ordered by name (so "manipulator-1" is key 1).
+/// The rigid groups of `world` whose name starts with kManipulatorPrefix,
+/// in key order: by name, so "manipulator-1" is key 1.
+std::vector<Index> manipulator_groups(const World& world);
+
+/// Per rigid group of `world`, the key order of its manipulator
+/// (manipulator_groups), or kNoIndex for a group that is none.
+std::vector<Index> manipulator_of_group(const World& world);
+
+/// The manipulators of `world`, one per manipulator_groups entry, in key order.
 std::vector<Manipulator> find_manipulators(World& world);
 
 }  // namespace sculpt

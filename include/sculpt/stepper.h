@@ -88,6 +88,7 @@ class Stepper {
   int thread_count() const { return m_pool.thread_count(); }
   /// The pool the phases run on (its own, or the one it was given).
   WorkerPool& pool() { return m_pool; }
+  const WorkerPool& pool() const { return m_pool; }  ///< the same, to look at
   /// Contact force on each object summed over the last step's contacts, N.
   const std::vector<Vec3>& contact_forces() const { return m_contact_force; }
   /// The force the material pushed solid `group` (solids.h) with over the

@@ -12,6 +12,7 @@
 #include <sculpt/sphere_file.h>
 #include <sculpt/state_file.h>
 #include <sculpt/errors.h>
+#include <sculpt/frame_every.h>
 #include <sculpt/output_file.h>
 
 #include <CLI/CLI.hpp>
@@ -46,8 +47,7 @@ RunOutputs::RunOutputs(const AnalysisCliOptions& o) : m_vtk_every_option(o.vtk_e
 RunOutputs::~RunOutputs() = default;
 
 void RunOutputs::start(const World& world, const Stepper& stepper, double time_step) {
-  m_vtk_every = m_vtk_every_option ? *m_vtk_every_option
-                                   : std::max<long long>(1, std::llround(1.0 / (30.0 * time_step)));
+  m_vtk_every = m_vtk_every_option ? *m_vtk_every_option : default_frame_every(time_step);
   if (m_log) m_log->record(world, stepper);
   if (m_vtk) m_vtk->write(world);
 }

@@ -2,10 +2,10 @@
 // the ParaView series that `run` writes as it goes (--log, --vtk), `sculpt
 // plot` of a run log, `sculpt export-lammps` and `sculpt import-lammps`. Kept apart from cli.cpp so
 // that `run` and sessions gain them with a few lines each: a session is told
-// of its steps through StepObserver (session.h), which RunOutputs is.
+// of its steps through StepObserver (step_observer.h), which RunOutputs is.
 #pragma once
 
-#include "session.h"
+#include "step_observer.h"
 
 #include <sculpt/run_log.h>
 #include <sculpt/vtk_series.h>

@@ -18,6 +18,7 @@
 #include <sculpt/sphere_tree.h>
 #include <sculpt/statistics.h>
 #include <sculpt/stepper.h>
+#include <sculpt/frame_every.h>
 #include <sculpt/frame_recorder.h>
 #include <sculpt/png_file.h>
 #include <sculpt/renderer.h>
@@ -214,11 +215,11 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
   };
   std::vector<Surface> surfaces;  // of imported meshes (mesh_cli.cpp)
   std::string scene_name;
-  // One pool of --threads workers for the run: the mesh fills, then a plain
-  // run's stepper (a session's stepper has its own, on its simulation thread).
-  WorkerPool pool(std::max(1, opt.threads));
+  // One pool of --threads workers for the run: the mesh fills, then the
+  // stepper of a plain run or of a session, so --threads N is N threads in all.
+  std::optional<WorkerPool> pool(std::in_place, std::max(1, opt.threads));
   MeshCliOptions mesh_options = opt.mesh;
-  mesh_options.pool = &pool;
+  mesh_options.pool = &*pool;
   World world = load_run_world(opt.scene, mesh_options, surfaces, scene_name);
   if (opt.vicinity) world.settings.vicinity = *parse_name<VicinityMethod>(*opt.vicinity);
   if (opt.integrator) world.settings.integrator = *parse_name<Integrator>(*opt.integrator);
@@ -234,8 +235,13 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
       check_time_step(dt);
       note_long_run(steps_for_duration(*opt.duration, dt, "--duration"), dt);
     }
+    // A session steps on one thread unless --threads says otherwise (the
+    // window and render threads want the other cores): the fills are done,
+    // so the pool shrinks to the caller alone.
+    if (!threads_given) pool.emplace(1);
     SessionRun run;  // the run's options that sessions take too (session_cli.h)
-    run.threads = threads_given ? opt.threads : 1;
+    run.pool = &*pool;
+    run.threads = pool->thread_count();
     run.schedule = *parse_name<PairSchedule>(opt.schedule);
     run.duration = opt.duration;
     run.state_out = opt.state_out;
@@ -249,7 +255,7 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
     return command_session(std::move(world), *session, std::move(run));
   }
 
-  Stepper stepper(pool, *parse_name<PairSchedule>(opt.schedule));
+  Stepper stepper(*pool, *parse_name<PairSchedule>(opt.schedule));
   const double dt = stepper.time_step(world);
   check_time_step(dt);
   const long long steps =
@@ -305,7 +311,7 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
     set_picture_antialias(fo.scene, material_draw_options(opt.mesh));
     parse_image_size(opt.size, fo.width, fo.height);
     recorder = std::make_unique<FrameRecorder>(fo);
-    every = opt.every ? *opt.every : std::max<long long>(1, std::llround(1.0 / (30.0 * dt)));
+    every = opt.every ? *opt.every : default_frame_every(dt);
     record_frame(0);
   }
   RunOutputs outputs(opt.analysis);  // --log, --vtk (analysis_cli.cpp)

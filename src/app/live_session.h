@@ -1,16 +1,21 @@
 // The session that run_session (session.h) runs, internal to the session
 // library: the simulation thread, which applies keys and commands between
-// steps (session.cpp); what it writes (shots, exports, saves, the key record,
-// the summary: session_outputs.cpp); the window and render threads
-// (session_window.cpp).
+// steps, and the run's start and end (session.cpp); the window and render
+// threads (session_window.cpp). What it writes is SessionOutputs'
+// (session_outputs.h).
 #pragma once
 
 #include "session.h"
+#include "session_clock.h"
+#include "session_core.h"
+#include "session_outputs.h"
+#include "session_view.h"
 
-#include <sculpt/draw_surface.h>
-#include <sculpt/frame_recorder.h>
+#include <sculpt/image.h>
 #include <sculpt/key_script.h>
+#include <sculpt/worker_pool.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -25,13 +30,18 @@ namespace sculpt {
 class Window;
 
 /// One run of a session: the core, the clock, the key script and log, the
-/// snapshots handed to the view, and the session's outputs.
+/// snapshots handed to the view, and the session's outputs. The core's
+/// stepper runs on SessionOptions::pool, or on a pool of the session's own.
 class LiveSession {
  public:
   using Clock = std::chrono::steady_clock;
 
   LiveSession(World world, const SessionOptions& options)
-      : m_options(options), m_core(std::move(world), options.threads, options.schedule), m_clock(options.ratio > 0 ? options.ratio : 1.0) {
+      : m_options(options),
+        m_own_pool(options.pool ? nullptr : std::make_unique<WorkerPool>(std::max(1, options.threads))),
+        m_core(std::move(world), options.pool ? *options.pool : *m_own_pool, options.schedule),
+        m_clock(options.ratio > 0 ? options.ratio : 1.0),
+        m_outputs(m_options) {
     m_start = Clock::now();
     m_recent_ratio.window = 0.3;
     if (m_options.script) m_script = *m_options.script;
@@ -52,26 +62,24 @@ class LiveSession {
   void fill(SessionFrame& f);
   void window_loop(Window& window);
   void render_loop(View& view);
-  void save_shot(const Image& image);
-  // --frames: a frame every m_frame_every steps, rendered on the simulation thread.
+  // A view drawn as the options ask; `async`: the skin on a thread of its own (the window).
+  void set_up(View& view, bool async) const;
+  // The session stops at the next boundary with status 1 and "error: `what`".
+  void fail(const std::string& what);
+  // --frames: a frame of the world now, rendered on the simulation thread.
   void record_frame();
-  std::unique_ptr<FrameRecorder> m_recorder;
-  long long m_frame_every = 1;
-  std::uint64_t m_first_step = 0;
-  SurfaceDeformer m_frame_deformer;
-  // E and K: write the deformed surface (or the objects) and the state.
-  void export_now(const World& world);
-  void save_now(const World& world, double time_step);
   // --log, --vtk and T (SessionOptions::observer), always on the simulation thread.
   bool observe_start();
   void vtk_frame_now();
-  int m_exports = 0;
-  int m_saves = 0;
+  // The end: the observer's last rows, the key record, the summary, the end outputs.
   int finish(int status);
+  void print_summary() const;
 
   SessionOptions m_options;
+  std::unique_ptr<WorkerPool> m_own_pool;  // when no pool was handed in
   SessionCore m_core;
   FrameClock m_clock;
+  SessionOutputs m_outputs;
   KeyScript m_script;
   std::size_t m_next_event = 0;
   std::optional<double> m_end;
@@ -98,7 +106,6 @@ class LiveSession {
   std::uint64_t m_serial = 0;
   // Headless view (P in a headless session renders on the simulation thread).
   std::unique_ptr<View> m_headless_view;
-  int m_shots = 0;
   // Window statistics, written by the window thread, read after it ends.
   long long m_frames_drawn = 0;
   long long m_updates_shown = 0;

@@ -1,11 +1,12 @@
 // Sessions (session.h): the simulation thread of a live session, which
 // steps the world paced by the clock and applies keys and commands only
-// between steps; the run of a session, headless or in a window.
-#include "session.h"
+// between steps; the run of a session, headless or in a window, from its
+// start to its summary.
 #include "live_session.h"
 #include "window.h"
 
 #include <sculpt/errors.h>
+#include <sculpt/statistics.h>
 
 #include <algorithm>
 #include <chrono>
@@ -59,21 +60,17 @@ void LiveSession::deliver(KeyEvent e) {
     m_view_out.push_back(e);
     return;
   }
-  // Headless: camera keys and P act here, at this step.
+  // Headless: camera keys, P, E and K act here, at this step.
   if (!m_headless_view) {
     m_headless_view = std::make_unique<View>(m_options.width, m_options.height);
-    m_headless_view->set_surfaces(&m_options.surfaces);
-    m_headless_view->set_color_mode(m_options.color_mode);
-    m_headless_view->set_draw(m_options.draw, false);
+    set_up(*m_headless_view, false);
   }
   if (e.key == Key::kP && e.down) {
     SessionFrame f;
     fill(f);
-    save_shot(m_headless_view->render(f, std::numeric_limits<double>::quiet_NaN()));
-  } else if (e.key == Key::kE && e.down) {
-    export_now(m_core.world());
-  } else if (e.key == Key::kK && e.down) {
-    save_now(m_core.world(), m_core.stepper().last_time_step());
+    m_outputs.save_shot(m_headless_view->render(f, std::numeric_limits<double>::quiet_NaN()), f.world.time);
+  } else if (SessionOutputs::writes_file(e)) {
+    m_outputs.write_file(e, m_core.world(), m_core.stepper().last_time_step());
   } else {
     m_headless_view->handle_key(e.key, e.down);
   }
@@ -96,29 +93,48 @@ void LiveSession::boundary() {
   if (m_end && now >= *m_end) m_quit = true;
 }
 
+void LiveSession::set_up(View& view, bool async) const {
+  view.set_surfaces(&m_options.surfaces);
+  view.set_color_mode(m_options.color_mode);
+  view.set_draw(m_options.draw, async);
+}
+
+void LiveSession::fail(const std::string& what) {
+  m_error = "error: " + what;
+  m_status = 1;
+  m_quit = true;
+}
+
 bool LiveSession::step_once() {
   if (m_core.step() == StepStatus::kOk) {
-    if (m_recorder && (m_core.world().step_count - m_first_step) % m_frame_every == 0) record_frame();
+    if (m_outputs.frame_due(m_core.world())) record_frame();
     if (m_options.observer) {
       try {
         m_options.observer->after_step(m_core.world(), m_core.stepper());
       } catch (const InputError& e) {
-        m_error = std::string("error: ") + e.what();
-        m_status = 1;
-        m_quit = true;
+        fail(e.what());
         return false;
       }
     }
     return true;
   }
   char line[256];
-  std::snprintf(line, sizeof line,
-                "error: the simulation diverged at t = %.6g s (object %u got a non-finite state)",
+  std::snprintf(line, sizeof line, "the simulation diverged at t = %.6g s (object %u got a non-finite state)",
                 m_core.world().time, m_core.stepper().diverged_object());
-  m_error = line;
-  m_status = 1;
-  m_quit = true;
+  fail(line);
   return false;
+}
+
+void LiveSession::record_frame() {
+  OverlayInfo info;
+  info.real_time = wall();
+  info.sim_real_ratio = m_sim_rate.rate(info.real_time);
+  info.steps_per_second = m_step_rate.rate(info.real_time);
+  try {
+    m_outputs.record_frame(m_core.world(), info);
+  } catch (const InputError& e) {
+    fail(e.what());
+  }
 }
 
 void LiveSession::fill(SessionFrame& f) {
@@ -244,17 +260,7 @@ void LiveSession::pace_tools(double now) {
 
 int LiveSession::run() {
   if (!m_options.frames_dir.empty()) {
-    FrameRecorderOptions fo;
-    fo.directory = m_options.frames_dir;
-    fo.width = m_options.frame_width;
-    fo.height = m_options.frame_height;
-    fo.scene.color_mode = m_options.color_mode;
-    set_picture_antialias(fo.scene, m_options.draw);
-    m_recorder = std::make_unique<FrameRecorder>(fo);  // throws InputError, RenderError
-    m_frame_every = m_options.frames_every > 0
-                        ? m_options.frames_every
-                        : std::max<long long>(1, std::llround(1.0 / (30.0 * m_core.time_step())));
-    m_first_step = m_core.world().step_count;
+    m_outputs.start_frames(m_core.world(), m_core.time_step());  // throws InputError, RenderError
     record_frame();
   }
   if (!m_options.window) {
@@ -288,6 +294,84 @@ int LiveSession::run() {
   sim.join();
   window.reset();
   return finish(m_status);
+}
+
+bool LiveSession::observe_start() {
+  if (!m_options.observer) return true;
+  try {
+    m_options.observer->start(m_core.world(), m_core.stepper(), m_core.time_step());
+    return true;
+  } catch (const InputError& e) {
+    fail(e.what());
+    return false;
+  }
+}
+
+void LiveSession::vtk_frame_now() {
+  const World& world = m_core.world();
+  if (!m_options.observer) {
+    if (!m_options.quiet) std::printf("T: this session writes no VTK frames\n");
+    return;
+  }
+  try {
+    const std::string path = m_options.observer->vtk_frame(world);
+    if (!m_options.quiet) {
+      std::printf("vtk frame written: %s (t %.4f s, step %llu)\n", path.c_str(), world.time,
+                  static_cast<unsigned long long>(world.step_count));
+    }
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());  // as P, E and K: the session goes on
+  }
+}
+
+int LiveSession::finish(int status) {
+  const World& w = m_core.world();
+  if (m_options.observer) {  // the log's last row and the series' last frame, of the final world
+    try {
+      m_options.observer->finish(w, m_core.stepper());
+    } catch (const InputError& e) {
+      if (m_error.empty()) m_error = std::string("error: ") + e.what();
+      status = 1;
+    }
+  }
+  if (!m_error.empty()) std::fprintf(stderr, "%s\n", m_error.c_str());
+  if (!m_outputs.write_key_record(m_log, w)) status = 1;
+  if (!m_options.quiet) print_summary();
+  // The run's outputs: frames, the end state CSV, --export/--export-points/--save.
+  try {
+    m_outputs.finish(w, m_core.stepper().last_time_step());
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    status = 1;
+  }
+  return status;
+}
+
+void LiveSession::print_summary() const {
+  const World& w = m_core.world();
+  const double real = wall();
+  std::printf("steps: %llu\n", static_cast<unsigned long long>(w.step_count));
+  std::printf("simulated time: %.6g s\n", w.time);
+  std::printf("wall time: %.6g s\n", real);
+  std::printf("ratio simulated/real: %.6g\n", real > 0 ? w.time / real : 0.0);
+  std::printf("key events applied: %zu\n", m_log.size());
+  if (m_frames_drawn > 0) {
+    const double span = m_window_end - m_window_start;
+    std::printf("frames drawn: %lld (%.1f a second; median frame %.1f ms)  updates shown: %.1f a second\n",
+                m_frames_drawn, span > 0 ? m_frames_drawn / span : 0.0, 1e3 * median(m_frame_times),
+                span > 0 ? m_updates_shown / span : 0.0);
+  }
+  for (std::size_t m = 0; m < m_core.manipulators().size(); ++m) {
+    const Manipulator& man = m_core.manipulators()[m];
+    const Vec3 p = man.box(w).min + 0.5 * (man.box(w).max - man.box(w).min);
+    const Vec3 f = m_core.force(static_cast<int>(m));
+    const Vec3 fs = m_core.smoothed_force(static_cast<int>(m));
+    std::printf("%s: centre %.5f %.5f %.5f m  force %.4f %.4f %.4f N (last step; over %.1f s: %.4f %.4f %.4f N)\n",
+                man.name().c_str(), p.x(), p.y(), p.z(), f.x(), f.y(), f.z(), kForceSmoothing, fs.x(), fs.y(),
+                fs.z());
+  }
+  std::printf("connections: %u  components: %u\n", w.connections.size(), count_components(w));
+  std::printf("state hash: %016llx\n", static_cast<unsigned long long>(state_hash(w)));
 }
 
 int run_session(World world, const SessionOptions& options, World* final_world) {

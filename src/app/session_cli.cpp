@@ -96,6 +96,7 @@ int command_session(World world, const SessionCli& o, SessionRun run) {
   s.window = (run.window_default || o.window) && !o.headless;
   s.ratio = o.ratio ? *o.ratio : (s.window || run.window_default ? 1.0 : 0.0);
   s.threads = run.threads;
+  s.pool = run.pool;
   s.schedule = run.schedule;
   if (!o.script.empty()) {
     s.script = read_key_script(o.script);

@@ -21,6 +21,8 @@ class App;
 
 namespace sculpt {
 
+class WorkerPool;
+
 /// Session options as given on the command line.
 struct SessionCli {
   std::string script;                ///< --script KEYS.txt
@@ -39,7 +41,8 @@ struct SessionCli {
 /// not session options (threads, schedule, duration, outputs).
 struct SessionRun {
   bool window_default = false;       ///< open a window unless --headless (the bare `sculpt`)
-  int threads = 1;                   ///< stepper workers
+  int threads = 1;                   ///< stepper workers when `pool` is null
+  WorkerPool* pool = nullptr;        ///< the run's pool (--threads), which the session's stepper runs on; null: one of `threads` of its own
   PairSchedule schedule = PairSchedule::kPartitioned;  ///< --schedule
   std::optional<double> duration;    ///< simulated s; none: the script's end (or the scene's, headless)
   std::string state_out;             ///< --state-out CSV at the end ("" none)

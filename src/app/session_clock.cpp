@@ -1,6 +1,8 @@
-// Pacing a live session (session.h): the simulated time the wall clock asks
+// Pacing a live session (session_clock.h): the simulated time the wall clock asks
 // for (FrameClock) and rates over a recent window (RateMeter).
-#include "session.h"
+#include "session_clock.h"
+
+#include <cstddef>
 
 #include <algorithm>
 #include <limits>

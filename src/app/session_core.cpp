@@ -1,8 +1,9 @@
-// The session's state between steps (SessionCore, session.h): keys and
+// The session's state between steps (SessionCore, session_core.h): keys and
 // commands applied to the world and its tools, the undo and redo states, the
 // step with the tools' readouts.
-#include "session.h"
+#include "session_core.h"
 
+#include <sculpt/camera.h>
 #include <sculpt/solids.h>
 
 #include <algorithm>
@@ -60,6 +61,15 @@ bool overlap(const Box& p, const Box& q) { return gap(p, q, 0) < 0 && gap(p, q, 
 
 SessionCore::SessionCore(World world, int thread_count, PairSchedule schedule)
     : m_world(std::move(world)), m_stepper(thread_count, schedule) {
+  start();
+}
+
+SessionCore::SessionCore(World world, WorkerPool& pool, PairSchedule schedule)
+    : m_world(std::move(world)), m_stepper(pool, schedule) {
+  start();
+}
+
+void SessionCore::start() {
   m_manipulators = find_manipulators(m_world);
   find_box_groups(m_world, m_box_groups);
   m_scene_gravity = m_world.settings.gravity;

@@ -1,6 +1,8 @@
-// What a session shows (View, session.h): the camera keys, mouse picking,
+// What a session shows (View, session_view.h): the camera keys, mouse picking,
 // the tools' cues over the rendered scene.
-#include "session.h"
+#include "session_view.h"
+
+#include <sculpt/manipulator.h>
 
 #include <algorithm>
 #include <array>
@@ -137,17 +139,7 @@ void View::draw_tools(const SessionFrame& f) {
   const float px = std::max(1.0f, std::round(h / 360.0f));  // line width unit
   std::vector<DrawOverlayVertex>& ov = m_scene.overlay;
   const World& world = f.world;
-  const std::size_t prefix = std::string(kManipulatorPrefix).size();
-  std::vector<std::string> sorted;
-  for (const std::string& g : world.group_names) {
-    if (g.compare(0, prefix, kManipulatorPrefix) == 0) sorted.push_back(g);
-  }
-  std::sort(sorted.begin(), sorted.end());
-  std::vector<Index> tool_of_group(world.group_names.size(), kNoIndex);
-  for (std::size_t g = 0; g < world.group_names.size(); ++g) {
-    const auto it = std::find(sorted.begin(), sorted.end(), world.group_names[g]);
-    if (it != sorted.end()) tool_of_group[g] = static_cast<Index>(it - sorted.begin());
-  }
+  const std::vector<Index> tool_of_group = manipulator_of_group(world);
   bool ok = false, ok2 = false;
   for (DrawBox& box : m_scene.boxes) {
     if (box.group >= tool_of_group.size() || tool_of_group[box.group] == kNoIndex) continue;

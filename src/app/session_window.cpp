@@ -5,6 +5,7 @@
 #include "window.h"
 
 #include <sculpt/errors.h>
+#include <sculpt/manipulator.h>
 
 #include <algorithm>
 #include <chrono>
@@ -13,22 +14,6 @@
 #include <thread>
 
 namespace sculpt {
-
-namespace {
-
-// Key order of the manipulator of rigid group `group` (find_manipulators: by name), or -1.
-int tool_of(const World& world, Index group) {
-  if (group >= world.group_names.size()) return -1;
-  std::vector<std::string> tools;
-  for (const std::string& n : world.group_names) {
-    if (n.rfind(kManipulatorPrefix, 0) == 0) tools.push_back(n);
-  }
-  std::sort(tools.begin(), tools.end());
-  const auto it = std::find(tools.begin(), tools.end(), world.group_names[group]);
-  return it == tools.end() ? -1 : static_cast<int>(it - tools.begin());
-}
-
-}  // namespace
 
 // The window thread only polls input and presents finished images, so a key
 // reaches the simulation within a few milliseconds however long a frame
@@ -59,10 +44,8 @@ void LiveSession::render_loop(View& view) {
       for (const KeyEvent& e : view_events) {
         if (e.key == Key::kP && e.down) {
           shot_pending = true;
-        } else if (e.key == Key::kE && e.down) {
-          if (m_have_frame) export_now(m_front.world);
-        } else if (e.key == Key::kK && e.down) {
-          if (m_have_frame) save_now(m_front.world, m_front.time_step);
+        } else if (SessionOutputs::writes_file(e)) {
+          if (m_have_frame) m_outputs.write_file(e, m_front.world, m_front.time_step);
         } else {
           view.handle_key(e.key, e.down);
         }
@@ -84,12 +67,10 @@ void LiveSession::render_loop(View& view) {
           }
           m_frame_times.push_back(wall() - f0);
           ++m_frames_drawn;
-          if (shot_pending) save_shot(image);
+          if (shot_pending) m_outputs.save_shot(image, m_front.world.time);
           shot_pending = false;
         } catch (const RenderError& e) {
-          m_error = std::string("error: ") + e.what();
-          m_status = 1;
-          m_quit = true;
+          fail(e.what());
         }
       }
     }
@@ -100,9 +81,7 @@ void LiveSession::render_loop(View& view) {
 
 void LiveSession::window_loop(Window& window) {
   View view(m_options.width, m_options.height);
-  view.set_surfaces(&m_options.surfaces);
-  view.set_color_mode(m_options.color_mode);
-  view.set_draw(m_options.draw, true);
+  set_up(view, true);
   std::vector<WindowEvent> events;
   const auto send = [this](const KeyEvent& e) {
     std::lock_guard<std::mutex> lock(m_in_mutex);
@@ -141,9 +120,11 @@ void LiveSession::window_loop(Window& window) {
       if (drag == Drag::kGrab) send(KeyEvent{0.0, Key::kRelease, true});
       if (drag == Drag::kPending) {
         // A click on a tool selects it.
-        const int m = tool_of(front.world, front.world.objects.group[picked]);
-        if (m >= 0 && m < 3) {
-          const Key k = static_cast<Key>(static_cast<int>(Key::k1) + m);
+        const Index group = front.world.objects.group[picked];
+        const std::vector<Index> tool_of_group = manipulator_of_group(front.world);
+        const Index m = group < tool_of_group.size() ? tool_of_group[group] : kNoIndex;
+        if (m < 3) {  // keys 1, 2, 3 (kNoIndex: no tool)
+          const Key k = static_cast<Key>(static_cast<int>(Key::k1) + static_cast<int>(m));
           send(KeyEvent{0.0, k, true});
           send(KeyEvent{0.0, k, false});
         }

@@ -86,7 +86,7 @@ Vec3 Manipulator::contact_force(const Stepper& stepper) const {
   return sum;
 }
 
-std::vector<Manipulator> find_manipulators(World& world) {
+std::vector<Index> manipulator_groups(const World& world) {
   std::vector<Index> groups;
   const std::size_t prefix = std::strlen(kManipulatorPrefix);
   for (Index g = 0; g < world.group_names.size(); ++g) {
@@ -94,8 +94,19 @@ std::vector<Manipulator> find_manipulators(World& world) {
   }
   std::sort(groups.begin(), groups.end(),
             [&](Index a, Index b) { return world.group_names[a] < world.group_names[b]; });
+  return groups;
+}
+
+std::vector<Index> manipulator_of_group(const World& world) {
+  std::vector<Index> order(world.group_names.size(), kNoIndex);
+  const std::vector<Index> groups = manipulator_groups(world);
+  for (std::size_t k = 0; k < groups.size(); ++k) order[groups[k]] = static_cast<Index>(k);
+  return order;
+}
+
+std::vector<Manipulator> find_manipulators(World& world) {
   std::vector<Manipulator> out;
-  for (Index g : groups) out.emplace_back(world, g);
+  for (Index g : manipulator_groups(world)) out.emplace_back(world, g);
   return out;
 }
 

@@ -9,6 +9,7 @@
 #include <sculpt/lammps_export.h>
 
 #include <sculpt/errors.h>
+#include <sculpt/frame_every.h>
 #include <sculpt/output_file.h>
 
 #include <algorithm>
@@ -146,8 +147,7 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
   out.time_step = world.settings.dt > 0.0 && world.settings.dt <= limit ? world.settings.dt : auto_dt;
   const double duration = options.duration > 0.0 ? options.duration : world.settings.duration;
   out.steps = std::max<long long>(1, std::llround(duration / out.time_step));
-  const long long dump_every =
-      options.dump_every > 0 ? options.dump_every : std::max<long long>(1, std::llround(1.0 / (30.0 * out.time_step)));
+  const long long dump_every = options.dump_every > 0 ? options.dump_every : default_frame_every(out.time_step);
 
   // What the LAMMPS run leaves out, for what this world uses.
   if (damped) out.warnings.push_back("bond damping: LAMMPS's harmonic bonds are undamped, so vibrations ring longer "
