@@ -859,6 +859,196 @@ void test_hidden_selected_tool_shows() {
   CHECK(unselected < 10);
 }
 
+
+// The tools' shadows straight down on the material (sphere impostors, and the
+// triangles of a surface): manipulator-1 hangs 9 mm above the bar's free end
+// in the default scene. The tops of the bar's objects under it are darker
+// than with shadows off and than with the tool moved away, and no clay pixel
+// changes outside the column under the tool.
+void test_tool_shadow_on_clay() {
+  Frame on = default_frame();
+  SceneOptions no_shadows;
+  no_shadows.shadows = false;
+  const auto same_view = [&](const World& w, const SceneOptions& options) {
+    Frame g;
+    g.world = w;
+    g.camera = on.camera;
+    g.scene.ground = on.scene.ground;
+    render(g, false, options);
+    return g;
+  };
+  const Frame off = same_view(on.world, no_shadows);
+  World aside_world = on.world;
+  const std::vector<Index> tool = objects_of_group(on.world, "manipulator-1");
+  CHECK(!tool.empty());
+  for (Index i : tool) aside_world.objects.position[i].y() += 0.12;  // over nothing but the ground
+  const Frame aside = same_view(aside_world, SceneOptions{});
+  write_png("render_tool_shadow.png", on.image);
+  write_png("render_tool_shadow_off.png", off.image);
+
+  // The tool's footprint and underside, from its objects.
+  Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
+  for (Index i : tool) {
+    const Vec3 r = Vec3::Constant(on.world.objects.radius[i]);
+    lo = lo.cwiseMin(on.world.objects.position[i] - r), hi = hi.cwiseMax(on.world.objects.position[i] + r);
+  }
+  // The tops of the bar's top layer inside the footprint (2 mm in from its edge)
+  // that are in view (clay with shadows off, the tool standing where it is).
+  const std::vector<Index> bar = bar_objects(on.world, false);
+  double top = -1e9;
+  for (Index i : bar) top = std::max(top, on.world.objects.position[i].z());
+  double dark_on = 0, light_off = 0, light_aside = 0;
+  int under = 0, darker = 0;
+  for (Index i : bar) {
+    const Vec3& c = on.world.objects.position[i];
+    if (c.z() < top - 1e-9 || c.x() < lo.x() + 2e-3 || c.x() > hi.x() - 2e-3 || c.y() < lo.y() + 2e-3 ||
+        c.y() > hi.y() - 2e-3) {
+      continue;
+    }
+    const Vec3 p = c + Vec3(0.0, 0.0, on.world.objects.radius[i]);
+    Rgba8 a, b, d;
+    if (!pixel_at(off, p, b) || !is_clay(b) || !pixel_at(on, p, a) || !pixel_at(aside, p, d)) continue;
+    ++under;
+    darker += brightness(a) < 0.8 * brightness(b);
+    dark_on += brightness(a), light_off += brightness(b), light_aside += brightness(d);
+  }
+  std::printf("  clay under tool 1: %d tops in view, %d darker by 20%%+; mean brightness %.0f with its shadow, "
+              "%.0f without, %.0f with the tool moved away\n",
+              under, darker, dark_on / std::max(under, 1), light_off / std::max(under, 1),
+              light_aside / std::max(under, 1));
+  CHECK(under >= 3);
+  CHECK(darker == under);
+  CHECK(dark_on < 0.75 * light_off);
+  CHECK(std::abs(light_aside - light_off) <= 0.02 * light_off);
+
+  // Everywhere else the clay is as it was: changed clay pixels lie within the
+  // screen box of the column under the tool (its footprint from its underside
+  // down to the bar's bottom), 3 px around it.
+  double bottom = 1e9;
+  for (Index i : bar) bottom = std::min(bottom, on.world.objects.position[i].z() - on.world.objects.radius[i]);
+  double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+  for (int k = 0; k < 8; ++k) {
+    const Vec3 q((k & 1) ? hi.x() : lo.x(), (k & 2) ? hi.y() : lo.y(), (k & 4) ? lo.z() : bottom);
+    const auto s = on.camera.project(q, kWidth, kHeight);
+    CHECK(s.has_value());
+    if (!s) return;
+    x0 = std::min(x0, s->x - 3), y0 = std::min(y0, s->y - 3), x1 = std::max(x1, s->x + 3), y1 = std::max(y1, s->y + 3);
+  }
+  int inside = 0, outside = 0, clay = 0;
+  for (int y = 0; y < kHeight; ++y) {
+    for (int x = 0; x < kWidth; ++x) {
+      const Rgba8 a = on.image.at(x, y), b = off.image.at(x, y);
+      if (!is_clay(b)) continue;
+      ++clay;
+      const bool changed = std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]) > 6;
+      if (!changed) continue;
+      (x >= x0 && x <= x1 && y >= y0 && y <= y1 ? inside : outside) += 1;
+    }
+  }
+  std::printf("  clay pixels changed by the shadow: %d under the tool, %d elsewhere (of %d)\n", inside, outside, clay);
+  CHECK(inside > 150);
+  CHECK(outside == 0);
+}
+
+// The same on triangles: a flat green sheet (a mesh) 1 cm under a box is
+// darker under the box with its shadow, the same elsewhere; and a box under
+// another box is shadowed by it.
+void test_tool_shadow_on_triangles() {
+  Frame f = default_frame();
+  DrawScene scene = f.scene;
+  scene.spheres.clear();
+  scene.boxes.resize(1);
+  DrawBox& box = scene.boxes[0];
+  box.center = Eigen::Vector3f(0.08f, 0.0f, 0.13f);
+  box.axes = Eigen::Matrix3f::Identity();
+  box.half_extent = Eigen::Vector3f(0.015f, 0.015f, 0.015f);
+  const float sheet_z = 0.13f - 0.015f - 0.01f;
+  DrawMesh sheet;
+  for (int k = 0; k < 4; ++k) {
+    sheet.positions.emplace_back(0.08f + ((k & 1) ? 0.06f : -0.06f), (k & 2) ? 0.06f : -0.06f, sheet_z);
+    sheet.normals.emplace_back(0.0f, 0.0f, 1.0f);
+  }
+  sheet.indices = {0, 1, 3, 0, 3, 2};
+  sheet.color = Eigen::Vector3f(0.1f, 0.8f, 0.1f);
+  scene.meshes = {sheet};
+  const Image on = g_renderer->render(scene, f.camera);
+  scene.tool_shadows = false;
+  const Image off = g_renderer->render(scene, f.camera);
+  write_png("render_sheet_shadow.png", on);
+  const auto green = [](const Rgba8& p) { return p[1] > p[0] + 30 && p[1] > p[2] + 30; };
+  // Only the sheet at (px, py) and 2 px around (not a pixel the box's outline shares).
+  const auto sheet_only = [&](int px, int py) {
+    for (int dy = -2; dy <= 2; ++dy)
+      for (int dx = -2; dx <= 2; ++dx)
+        if (!off.contains(px + dx, py + dy) || !green(off.at(px + dx, py + dy))) return false;
+    return true;
+  };
+  int under = 0, darker = 0, elsewhere = 0, changed_elsewhere = 0;
+  // Sample the sheet on a 1 mm grid: points in view (green without shadows).
+  for (float y = -0.055f; y <= 0.055f; y += 0.001f) {
+    for (float x = 0.08f - 0.055f; x <= 0.08f + 0.055f; x += 0.001f) {
+      const auto q = f.camera.project(Vec3(x, y, sheet_z), kWidth, kHeight);
+      if (!q) continue;
+      const int px = static_cast<int>(std::floor(q->x)), py = static_cast<int>(std::floor(q->y));
+      if (!on.contains(px, py)) continue;
+      const Rgba8 a = on.at(px, py), b = off.at(px, py);
+      if (!sheet_only(px, py)) continue;
+      const float inset = 0.002f, outset = 0.002f;
+      const bool in = std::abs(x - 0.08f) < 0.015f - inset && std::abs(y) < 0.015f - inset;
+      const bool out = std::abs(x - 0.08f) > 0.015f + outset || std::abs(y) > 0.015f + outset;
+      if (in) {
+        ++under;
+        darker += brightness(a) < 0.8 * brightness(b);
+      } else if (out) {
+        ++elsewhere;
+        changed_elsewhere += std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]) > 6;
+      }
+    }
+  }
+  std::printf("  sheet under a box: %d points in view under it, %d darker by 20%%+; %d elsewhere, %d changed\n",
+              under, darker, elsewhere, changed_elsewhere);
+  CHECK(under > 50);
+  CHECK(darker == under);
+  CHECK(elsewhere > 1000);
+  CHECK(changed_elsewhere == 0);
+
+  // A second box 2 cm above the first, offset by half its width in +x: the
+  // first box's top is shadowed where the second hangs over it, not elsewhere.
+  scene.tool_shadows = true;
+  scene.meshes.clear();
+  DrawBox upper = box;
+  upper.center = box.center + Eigen::Vector3f(0.015f, 0.0f, 0.05f);
+  scene.boxes.push_back(upper);
+  const Image stacked = g_renderer->render(scene, f.camera);
+  scene.tool_shadows = false;
+  const Image stacked_off = g_renderer->render(scene, f.camera);
+  scene.boxes.pop_back();
+  const Image single_off = g_renderer->render(scene, f.camera);  // which pixels show the lower box's top
+  int shaded = 0, shaded_darker = 0, open = 0, open_same = 0;
+  const float top = box.center.z() + box.half_extent.z();
+  for (float y = -0.012f; y <= 0.012f; y += 0.002f) {
+    for (float x = 0.08f - 0.012f; x <= 0.08f + 0.012f; x += 0.002f) {
+      const auto q = f.camera.project(Vec3(x, y, top), kWidth, kHeight);
+      if (!q) continue;
+      const int px = static_cast<int>(std::floor(q->x)), py = static_cast<int>(std::floor(q->y));
+      if (!stacked.contains(px, py) || !is_steel(stacked_off.at(px, py))) continue;
+      const Rgba8 a = stacked.at(px, py), b = stacked_off.at(px, py), c = single_off.at(px, py);
+      if (std::abs(b[0] - c[0]) + std::abs(b[1] - c[1]) + std::abs(b[2] - c[2]) > 3) continue;  // the upper box in front
+      if (x > 0.08f + 0.002f) {
+        ++shaded;
+        shaded_darker += brightness(a) < 0.8 * brightness(b);
+      } else if (x < 0.08f - 0.002f) {
+        ++open;
+        open_same += std::abs(brightness(a) - brightness(b)) <= 2;
+      }
+    }
+  }
+  std::printf("  box under a box: %d top points in view under the upper one, %d darker; %d open, %d unchanged\n",
+              shaded, shaded_darker, open, open_same);
+  CHECK(shaded > 5 && shaded_darker == shaded);
+  CHECK(open > 5 && open_same == open);
+}
+
 }  // namespace
 
 int main() {
@@ -885,5 +1075,7 @@ int main() {
   RUN_TEST(test_cli_render);
   RUN_TEST(test_cli_frames);
   RUN_TEST(test_hidden_selected_tool_shows);
+  RUN_TEST(test_tool_shadow_on_clay);
+  RUN_TEST(test_tool_shadow_on_triangles);
   return check_exit_code();
 }

@@ -115,7 +115,7 @@ struct SceneOptions {
   bool material_spheres = true; ///< objects outside rigid groups as spheres (off: a surface mesh stands for them)
   bool overlay = true;          ///< the text overlay
   bool ground = true;           ///< the ground grid
-  bool shadows = true;          ///< blob shadows on the ground
+  bool shadows = true;          ///< shadows straight down: blobs on the ground, the tools' on the material and each other
   int supersample = kDefaultSupersample;  ///< anti-aliasing: samples per pixel side, 1 (off) to kMaxSupersample; 2 draws 4 samples a pixel
   bool edge_filter = false;     ///< anti-aliasing by the edge filter, a pass over the image (with supersample 1 only)
 };
@@ -144,6 +144,7 @@ struct DrawScene {
   Index culled = 0;                    ///< objects skipped as hidden
   int supersample = 1;                 ///< samples per pixel side the scene is drawn at (SceneOptions::supersample)
   bool edge_filter = false;            ///< the edge filter over the image, when supersample is 1 (SceneOptions::edge_filter)
+  bool tool_shadows = true;            ///< the boxes' shadows straight down on the material and the other boxes (SceneOptions::shadows)
 };
 
 /// Appends the colour scale of `options.color_mode` (strain or load; nothing

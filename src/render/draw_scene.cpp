@@ -252,6 +252,7 @@ void SceneBuilder::build(const World& world, const SceneOptions& options, const 
   if (world.settings.floor.enabled) out.ground.z = static_cast<float>(world.settings.floor.height);
   out.ground.enabled = options.ground;
   out.ground.shadows = options.shadows;
+  out.tool_shadows = options.shadows;
   out.supersample = std::clamp(options.supersample, 1, kMaxSupersample);
   out.edge_filter = options.edge_filter && out.supersample == 1;
 

@@ -36,6 +36,8 @@ namespace {
 
 // Texels along each side of the shadow texture over the ground square.
 constexpr int kShadowSize = 512;
+// Texels along each side of the tools' shadow map (also over the ground square).
+constexpr int kToolShadowSize = 512;
 
 // Vertex of boxes and meshes: 28 bytes.
 struct TriVertex {
@@ -54,11 +56,14 @@ std::uint8_t to8(float v) {
   return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f));
 }
 
-void append_box(const DrawBox& box, std::vector<TriVertex>& out) {
+// The box's twelve triangles; with underside_only, only those of the faces
+// that look down (the tools' shadow map).
+void append_box(const DrawBox& box, std::vector<TriVertex>& out, bool underside_only = false) {
   const std::uint8_t c[4] = {to8(box.color.x()), to8(box.color.y()), to8(box.color.z()), 255};
   for (int axis = 0; axis < 3; ++axis) {
     for (int sign = -1; sign <= 1; sign += 2) {
       const Eigen::Vector3f n = box.axes.col(axis) * static_cast<float>(sign);
+      if (underside_only && !(n.z() < -1e-4f)) continue;
       const Eigen::Vector3f a = box.axes.col((axis + 1) % 3) * box.half_extent[(axis + 1) % 3];
       const Eigen::Vector3f b = box.axes.col((axis + 2) % 3) * box.half_extent[(axis + 2) % 3];
       const Eigen::Vector3f mid = box.center + n * box.half_extent[axis];
@@ -131,10 +136,15 @@ struct Renderer::Impl {
   GLuint sphere_vbo = 0, tri_vbo = 0, line_vbo = 0, overlay_vbo = 0;
   std::size_t sphere_capacity = 0, tri_capacity = 0, line_capacity = 0, overlay_capacity = 0;
   GLuint shadow_texture = 0, shadow_fbo = 0;
+  GLuint tool_texture = 0, tool_depth = 0, tool_fbo = 0, tool_vbo = 0;  // the tools' shadow map
+  std::size_t tool_capacity = 0;
+  std::vector<TriVertex> tool_tris;  // the boxes' undersides
   GLuint quad_ibo = 0;               // 6 indices per sphere quad
   std::size_t quad_ibo_spheres = 0;  // spheres the index buffer holds
   std::vector<DrawSphere> quads;     // each sphere four times, one per corner
   std::vector<std::uint32_t> quad_indices;
+  // *_tool_prog: the same with the tools' shadows (TOOL_SHADOWS).
+  GLuint sphere_tool_prog = 0, tri_tool_prog = 0, tool_map_prog = 0;
   GLuint sphere_prog = 0, tri_prog = 0, ground_prog = 0, sphere_shadow_prog = 0,
          tri_shadow_prog = 0, line_prog = 0, overlay_prog = 0, resolve_prog = 0, edge_detect_prog = 0, edge_prog = 0;
   // Supersampling: the scene drawn at factor x the image into ss_fbo, then
@@ -155,8 +165,11 @@ struct Renderer::Impl {
 
   void build_programs() {
     using namespace glsl;  // the sources, src/render/shaders.h
-    sphere_prog = link_program("sphere", {kSphereVs}, {kLighting, kSphereFs});
-    tri_prog = link_program("triangles", {kTriVs}, {kLighting, kTriFs});
+    sphere_prog = link_program("sphere", {kSphereVs}, {kLighting, kToolShadow, kSphereFs});
+    tri_prog = link_program("triangles", {kTriVs}, {kLighting, kToolShadow, kTriFs});
+    sphere_tool_prog = link_program("sphere, tool shadows", {kSphereVs}, {kToolShadowOn, kLighting, kToolShadow, kSphereFs});
+    tri_tool_prog = link_program("triangles, tool shadows", {kTriVs}, {kToolShadowOn, kLighting, kToolShadow, kTriFs});
+    tool_map_prog = link_program("tool shadow map", {kToolMapVs}, {kToolMapFs});
     ground_prog = link_program("ground", {kGroundVs}, {kLighting, kGroundCommon, kGroundFs});
     sphere_shadow_prog = link_program("sphere shadow", {kShadowCommon, kSphereShadowVs}, {kSphereShadowFs});
     tri_shadow_prog = link_program("box shadow", {kShadowCommon, kTriShadowVs}, {kTriShadowFs});
@@ -364,6 +377,27 @@ Renderer::Renderer(int width, int height) : m_impl(std::make_unique<Impl>()) {
   if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
     throw RenderError("the shadow framebuffer is not complete");
   }
+  // The tools' shadow map: a colour texture (RGBA8, as above) and a depth
+  // buffer that keeps the highest underside.
+  glGenTextures(1, &m_impl->tool_texture);
+  glBindTexture(GL_TEXTURE_2D, m_impl->tool_texture);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, kToolShadowSize, kToolShadowSize, 0, GL_RGBA, GL_UNSIGNED_BYTE,
+               nullptr);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glGenRenderbuffers(1, &m_impl->tool_depth);
+  glBindRenderbuffer(GL_RENDERBUFFER, m_impl->tool_depth);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, kToolShadowSize, kToolShadowSize);
+  glGenFramebuffers(1, &m_impl->tool_fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, m_impl->tool_fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, m_impl->tool_texture, 0);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, m_impl->tool_depth);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    throw RenderError("the tools' shadow framebuffer is not complete");
+  }
+  glGenBuffers(1, &m_impl->tool_vbo);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   m_impl->build_programs();
 }
@@ -413,9 +447,34 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   const Eigen::Vector3f up_view = view3 * Eigen::Vector3f::UnitZ();
   const Eigen::Vector3f background_linear = scene.background.cwiseProduct(scene.background);
   const DrawGround& g = scene.ground;
+  // The view is a rotation and a translation: its inverse is (R^T, -R^T t).
+  Eigen::Matrix4f view_inv = Eigen::Matrix4f::Identity();
+  view_inv.block<3, 3>(0, 0) = view3.transpose();
+  view_inv.block<3, 1>(0, 3) = -(view3.transpose() * view.block<3, 1>(0, 3));
+  // The tools' shadows: the undersides' heights in the map are 0..1 over the
+  // z range they span (from the lowest corner of a box to the highest centre;
+  // a receiver's height is not quantised), so the 8 bits are spent where the
+  // undersides are.
+  const bool tool_shadows = scene.tool_shadows && !scene.boxes.empty();
+  float tool_z0 = 0.0f, tool_span = 1.0f;
+  if (tool_shadows) {
+    float lo = 1e30f, hi = -1e30f;
+    for (const DrawBox& box : scene.boxes) {
+      const float reach = box.axes.row(2).cwiseAbs().dot(box.half_extent);
+      lo = std::min(lo, box.center.z() - reach);
+      hi = std::max(hi, box.center.z());
+    }
+    tool_z0 = lo;
+    tool_span = std::max(hi - lo, 1e-4f);
+  }
   const auto common = [&](GLuint prog) {
     glUseProgram(prog);
     set_mat4(prog, "u_view", view);
+    set_mat4(prog, "u_view_inv", view_inv);
+    glUniform2f(glGetUniformLocation(prog, "u_tool_z"), tool_z0, tool_span);
+    set_float(prog, "u_tool_bias", 2.5f * tool_span / 255.0f + 1e-4f * g.half_size);
+    set_float(prog, "u_tool_fade", 0.15f * g.half_size);
+    glUniform1i(glGetUniformLocation(prog, "u_tool_shadow"), 1);
     set_mat4(prog, "u_proj", proj);
     set_vec3(prog, "u_key_dir", key);
     set_vec3(prog, "u_fill_dir", fill);
@@ -534,6 +593,33 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
   }
 
+  // The tools' shadow map: the boxes' undersides seen from straight above.
+  if (tool_shadows) {
+    r.tool_tris.clear();
+    for (const DrawBox& box : scene.boxes) append_box(box, r.tool_tris, true);
+    glBindFramebuffer(GL_FRAMEBUFFER, r.tool_fbo);
+    glViewport(0, 0, kToolShadowSize, kToolShadowSize);
+    glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+    glClearDepth(1.0);
+    glDepthMask(GL_TRUE);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDisable(GL_BLEND);
+    glDisable(GL_CULL_FACE);
+    common(r.tool_map_prog);
+    glBindBuffer(GL_ARRAY_BUFFER, r.tool_vbo);
+    upload(GL_ARRAY_BUFFER, r.tool_capacity, r.tool_tris.data(), r.tool_tris.size() * sizeof(TriVertex));
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(TriVertex), nullptr);
+    glEnableVertexAttribArray(0);
+    glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(r.tool_tris.size()));
+    unbind();
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    glActiveTexture(GL_TEXTURE1);
+    glBindTexture(GL_TEXTURE_2D, r.tool_texture);
+    glActiveTexture(GL_TEXTURE0);
+  }
+
   while (factor > 1 && !r.bind_samples(factor)) --factor;  // too large for GL: fewer samples
   if (filter && !r.bind_samples(1)) filter = false;
   glViewport(0, 0, w * factor, h * factor);
@@ -547,7 +633,7 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
 
   // Boxes and meshes.
   if (tri_count > 0) {
-    common(r.tri_prog);
+    common(tool_shadows ? r.tri_tool_prog : r.tri_prog);
     bind_tris();
     glEnable(GL_CULL_FACE);
     glCullFace(GL_BACK);
@@ -558,7 +644,7 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
 
   // Spheres (impostors), instanced: four corners each.
   if (sphere_count > 0) {
-    common(r.sphere_prog);
+    common(tool_shadows ? r.sphere_tool_prog : r.sphere_prog);
     bind_spheres();
     draw_quads();
     unbind();

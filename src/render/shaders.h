@@ -14,7 +14,9 @@ uniform vec3 u_fill_dir;
 uniform vec3 u_up_view;    // world +z in view space
 // Display encoding: gamma 2 (a square root; close to sRGB and far cheaper than pow).
 vec3 encode_srgb(vec3 c) { return sqrt(clamp(c, 0.0, 1.0)); }
-vec3 shade(vec3 albedo, vec3 n, vec3 to_eye) {
+// lit: the share of the key and fill lights (and their highlight) that reaches
+// the point, 1 unless a tool's shadow falls on it (tool_light, kToolShadow).
+vec3 shade(vec3 albedo, vec3 n, vec3 to_eye, float lit) {
   float key = max(dot(n, u_key_dir), 0.0);
   float fill = max(dot(n, u_fill_dir), 0.0);
   float hemi = 0.5 + 0.5 * dot(n, u_up_view);
@@ -23,8 +25,39 @@ vec3 shade(vec3 albedo, vec3 n, vec3 to_eye) {
   float s = max(dot(n, h), 0.0);
   float s2 = s * s, s4 = s2 * s2, s8 = s4 * s4, s16 = s8 * s8;
   float spec = s16 * s16 * s16 * (key > 0.0 ? 1.0 : 0.0);  // s^48
-  return albedo * (ambient + 0.8 * key + 0.18 * fill) + vec3(0.25) * spec;
+  return albedo * (ambient + lit * (0.8 * key + 0.18 * fill)) + vec3(0.25 * lit) * spec;
 }
+)";
+
+// The tools' shadows on the material and on each other, straight down
+// (renderer.cpp draws the map each frame): u_tool_shadow holds, seen from
+// above over the ground square, r = the share of the texel under a box's
+// underside and g = r times the height of the highest underside there, as
+// 0..1 over u_tool_z (the z of 0, the span of 1). A point lower than that
+// underside (by more than u_tool_bias, the 8-bit rounding) is in the shadow:
+// its direct light is cut to 0.2 when the tool nearly touches it, to 0.5 when
+// it is u_tool_fade or more below it, so the shadow's darkness tells the gap.
+// Linear filtering makes the outline soft over one texel. With
+// TOOL_SHADOWS undefined (no boxes, or shadows off) it costs nothing: llvmpipe
+// would run the lookup for every fragment whatever a uniform said.
+inline constexpr const char* kToolShadowOn = "#define TOOL_SHADOWS 1\n";
+inline constexpr const char* kToolShadow = R"(
+#ifdef TOOL_SHADOWS
+uniform sampler2D u_tool_shadow;
+uniform vec2 u_ground_center;
+uniform float u_ground_half;
+uniform vec2 u_tool_z;
+uniform float u_tool_bias;
+uniform float u_tool_fade;
+float tool_light(vec3 world) {
+  vec4 s = texture(u_tool_shadow, (world.xy - u_ground_center) / (2.0 * u_ground_half) + 0.5);
+  float gap = u_tool_z.x + u_tool_z.y * s.g / max(s.r, 0.004) - world.z;
+  float cover = gap > u_tool_bias ? s.r : 0.0;
+  return 1.0 - cover * mix(0.8, 0.5, clamp(gap / u_tool_fade, 0.0, 1.0));
+}
+#else
+float tool_light(vec3 world) { return 1.0; }
+#endif
 )";
 
 inline constexpr const char* kSphereVs = R"(
@@ -70,6 +103,7 @@ flat in float v_radius;
 flat in vec3 v_color;
 flat in float v_fixed;
 uniform mat4 u_proj;
+uniform mat4 u_view_inv;  // view to world
 out vec4 o_color;
 void main() {
   vec3 dir = normalize(v_pos);
@@ -86,7 +120,8 @@ void main() {
     float facing = dot(n, -dir);
     albedo = mix(albedo, vec3(0.05, 0.06, 0.12), facing < 0.55 ? 0.85 : 0.55);
   }
-  o_color = vec4(encode_srgb(shade(albedo, n, -dir)), 1.0);
+  float lit = tool_light((u_view_inv * vec4(p, 1.0)).xyz);
+  o_color = vec4(encode_srgb(shade(albedo, n, -dir, lit)), 1.0);
   vec4 clip = u_proj * vec4(p, 1.0);
   gl_FragDepth = 0.5 * (clip.z / clip.w) + 0.5;
 }
@@ -99,10 +134,12 @@ layout(location = 2) in vec4 a_color;
 uniform mat4 u_view;
 uniform mat4 u_proj;
 out vec3 v_pos;
+out vec3 v_world;
 out vec3 v_normal;
 out vec3 v_color;
 void main() {
   vec4 p = u_view * vec4(a_pos, 1.0);
+  v_world = a_pos;
   v_pos = p.xyz;
   v_normal = mat3(u_view) * a_normal;
   v_color = a_color.rgb;
@@ -112,6 +149,7 @@ void main() {
 
 inline constexpr const char* kTriFs = R"(
 in vec3 v_pos;
+in vec3 v_world;
 in vec3 v_normal;
 in vec3 v_color;
 out vec4 o_color;
@@ -119,7 +157,7 @@ void main() {
   vec3 to_eye = normalize(-v_pos);
   vec3 n = normalize(v_normal);
   if (dot(n, to_eye) < 0.0) n = -n;  // meshes may be seen from inside
-  o_color = vec4(encode_srgb(shade(v_color, n, to_eye)), 1.0);
+  o_color = vec4(encode_srgb(shade(v_color, n, to_eye, tool_light(v_world))), 1.0);
 }
 )";
 
@@ -224,6 +262,28 @@ inline constexpr const char* kTriShadowFs = R"(
 flat in float v_strength;
 out vec4 o_color;
 void main() { o_color = vec4(v_strength, 0.0, 0.0, 1.0); }
+)";
+
+// The tools' shadow map (kToolShadow): the undersides of the boxes seen from
+// straight above, orthographic over the ground square; the depth test keeps
+// the highest underside, and each texel gets (1, its height 0..1).
+inline constexpr const char* kToolMapVs = R"(
+layout(location = 0) in vec3 a_pos;
+uniform vec2 u_ground_center;
+uniform float u_ground_half;
+uniform vec2 u_tool_z;
+out float v_height;
+void main() {
+  float h = clamp((a_pos.z - u_tool_z.x) / u_tool_z.y, 0.0, 1.0);
+  v_height = h;
+  gl_Position = vec4((a_pos.xy - u_ground_center) / u_ground_half, 0.999 - 1.998 * h, 1.0);
+}
+)";
+
+inline constexpr const char* kToolMapFs = R"(
+in float v_height;
+out vec4 o_color;
+void main() { o_color = vec4(1.0, v_height, 0.0, 1.0); }
 )";
 
 inline constexpr const char* kLineVs = R"(
