@@ -575,6 +575,29 @@ void test_cli_render() {
   r = run_sculpt("run --steps 5 --antialias edge");
   CHECK(r.status == 2);
   CHECK_CONTAINS(r.out, "--antialias changes frames and sessions only");
+  // --shadows on|off: off takes the tool's shadow off the clay (and the ground's).
+  r = run_sculpt("render --out cli_render_shadows_off.png --size 320x180 --antialias 1 --shadows off");
+  CHECK(r.status == 0);
+  r = run_sculpt("render --out cli_render_shadows_on.png --size 320x180 --antialias 1 --shadows on");
+  CHECK(r.status == 0);
+  if (r.status == 0) {
+    const Image on = read_png("cli_render_shadows_on.png"), off = read_png("cli_render_shadows_off.png");
+    int darker = 0;
+    for (std::size_t i = 0; i + 3 < on.rgba.size(); i += 4) {
+      const Rgba8 a{on.rgba[i], on.rgba[i + 1], on.rgba[i + 2], 255}, b{off.rgba[i], off.rgba[i + 1], off.rgba[i + 2], 255};
+      darker += is_clay(b) && brightness(a) < 0.8 * brightness(b);
+    }
+    std::printf("  render --shadows on: %d clay pixels darker than with --shadows off\n", darker);
+    CHECK(darker > 30);
+  }
+  for (const char* bad : {"yes", "0", "", "Off"}) {
+    r = run_sculpt(std::string("render --out bad.png --size 64x64 --shadows ") + bad);
+    CHECK(r.status == 2);
+    CHECK_CONTAINS(r.out, "--shadows");
+  }
+  r = run_sculpt("run --steps 5 --shadows off");  // nothing drawn
+  CHECK(r.status == 2);
+  CHECK_CONTAINS(r.out, "--shadows changes frames and sessions only");
   r = run_sculpt("run --steps 3 --frames cli_frames_edge --every 3 --size 64x36 --antialias edge");
   CHECK(r.status == 0);
   CHECK(std::filesystem::exists("cli_frames_edge/frame_000000.png"));

@@ -37,21 +37,24 @@ struct MaterialDrawOptions {
   SkinOptions skin;           ///< how the skin is built
   int supersample = 0;        ///< anti-aliasing, samples per pixel side (SceneOptions::supersample); 0: the default
   bool edge_filter = false;   ///< anti-aliasing by the edge filter (SceneOptions::edge_filter), supersample 1
+  bool shadows = true;        ///< shadows straight down (SceneOptions::shadows): on the ground, and the tools' on the material
 };
 
 /// The anti-aliasing of pictures (render, frames) into `scene`: what `options`
-/// ask, or by default kDefaultSupersample samples a pixel side.
+/// ask, or by default kDefaultSupersample samples a pixel side; and their shadows.
 inline void set_picture_antialias(SceneOptions& scene, const MaterialDrawOptions& options) {
   scene.supersample = options.edge_filter ? 1 : options.supersample > 0 ? options.supersample : kDefaultSupersample;
   scene.edge_filter = options.edge_filter;
+  scene.shadows = options.shadows;
 }
 
 /// The anti-aliasing of the window (and its shots) into `scene`: what
-/// `options` ask, or by default kWindowSupersample and kWindowEdgeFilter.
+/// `options` ask, or by default kWindowSupersample and kWindowEdgeFilter; and its shadows.
 inline void set_window_antialias(SceneOptions& scene, const MaterialDrawOptions& options) {
   const bool asked = options.edge_filter || options.supersample > 0;
   scene.supersample = options.edge_filter ? 1 : asked ? options.supersample : kWindowSupersample;
   scene.edge_filter = asked ? options.edge_filter : kWindowEdgeFilter;
+  scene.shadows = options.shadows;
 }
 
 /// True when `options` draw the material as spheres too (SceneOptions::material_spheres).

@@ -552,6 +552,10 @@ int run_cli(int argc, char** argv) {
       std::fprintf(stderr, "error: --antialias changes frames and sessions only; add --frames DIR or --window\n");
       return 2;
     }
+    if (run_cmd->count("--shadows") && !drawn) {
+      std::fprintf(stderr, "error: --shadows changes frames and sessions only; add --frames DIR or --window\n");
+      return 2;
+    }
     if (run_cmd->count("--surface") && !drawn && run.mesh.export_surface.empty()) {
       std::fprintf(stderr, "error: --surface changes frames, sessions and --export only\n");
       return 2;

@@ -62,6 +62,11 @@ void add_draw_options(CLI::App& command, MeshCliOptions& o) {
                    value + "'";
           },
           "edge|1.." + std::to_string(kMaxSupersample), "antialias"));
+  command
+      .add_option("--shadows", o.shadows,
+                  "Shadows straight down: on (the default; the objects' on the ground, the tools' on the material "
+                  "and on each other) or off; docs/rendering.md")
+      ->check(CLI::IsMember({"on", "off"}));
 }
 
 MaterialDrawOptions material_draw_options(const MeshCliOptions& o) {
@@ -70,6 +75,7 @@ MaterialDrawOptions material_draw_options(const MeshCliOptions& o) {
   d.bound_surface = o.surface != "skin";
   d.edge_filter = o.antialias == "edge";
   if (!o.antialias.empty() && !d.edge_filter) d.supersample = std::stoi(o.antialias);  // checked: 1..kMaxSupersample
+  d.shadows = o.shadows != "off";
   return d;
 }
 

@@ -31,19 +31,20 @@ struct MeshCliOptions {
   std::string draw = "skin";          ///< --draw: skin, spheres or both (frames, window, render)
   std::string surface = "bound";      ///< --surface: an imported mesh's own bound surface, or the skin
   std::string antialias;              ///< --antialias: "edge" (the filter) or samples per pixel side, 1 (off) to kMaxSupersample; empty: the default
+  std::string shadows = "on";         ///< --shadows: on (the ground's and the tools' shadows straight down) or off
   int threads = WorkerPool::hardware_threads();  ///< workers of the mesh fills (the run's --threads)
   WorkerPool* pool = nullptr;         ///< the run's pool, shared by the fills and its stepper (null: a pool of `threads` for the load)
 };
 
 /// Adds --mesh, --mesh-size, --mesh-scale, --spacing, --objects, --mesh-fix,
-/// --load, --draw, --surface and --antialias to `command`, and --export, --export-points
+/// --load, --draw, --surface, --antialias and --shadows to `command`, and --export, --export-points
 /// and --save when `outputs` (run; render has no end of run to write at).
 void add_mesh_options(CLI::App& command, MeshCliOptions& options, bool outputs = true);
 
-/// Adds --draw, --surface and --antialias to `command` (the bare `sculpt FILE` window).
+/// Adds --draw, --surface, --antialias and --shadows to `command` (the bare `sculpt FILE` window).
 void add_draw_options(CLI::App& command, MeshCliOptions& options);
 
-/// What --draw, --surface and --antialias ask for.
+/// What --draw, --surface, --antialias and --shadows ask for.
 MaterialDrawOptions material_draw_options(const MeshCliOptions& options);
 
 /// The world `sculpt run` starts from: a state file (--load), a mesh (--mesh
