@@ -610,6 +610,38 @@ void test_cli_render() {
     CHECK(r.status == 0);
     CHECK(std::filesystem::exists(prefix + "-000.png"));
   }
+  // --color-by alone with a session: its shots (as the window draws) are
+  // coloured so; the default bar at rest has no strain, so it turns grey.
+  // (Drawn as spheres: the skin keeps the material's colour whatever the mode.)
+  {
+    int clay_pixels[2] = {0, 0}, grey_pixels[2] = {0, 0};  // grey: the strain map's 0, lit
+    const auto grey = [](const Rgba8& p) {
+      return brightness(p) > 150 && std::abs(p[0] - p[1]) <= 8 && std::abs(p[1] - p[2]) <= 8;
+    };
+    const char* modes[2] = {"material", "strain"};
+    for (int m = 0; m < 2; ++m) {
+      const std::string prefix = std::string("cli_color_shot_") + modes[m];
+      std::filesystem::remove(prefix + "-000.png");
+      r = run_sculpt("run --script cli_aa_shot.keys --shots " + prefix + " --window-size 640x360 --quiet --draw spheres --color-by " + modes[m]);
+      CHECK(r.status == 0);
+      if (r.status != 0 || !std::filesystem::exists(prefix + "-000.png")) continue;
+      const Image shot = read_png(prefix + "-000.png");
+      // Below the overlay's text panel, above the legend.
+      for (int y = 130; y < 300; ++y)
+        for (int x = 0; x < shot.width; ++x) clay_pixels[m] += is_clay(shot.at(x, y)), grey_pixels[m] += grey(shot.at(x, y));
+    }
+    std::printf("  session shots: %d clay and %d grey pixels coloured by material, %d and %d by strain\n",
+                clay_pixels[0], grey_pixels[0], clay_pixels[1], grey_pixels[1]);
+    CHECK(clay_pixels[0] > 2000);
+    CHECK(clay_pixels[1] < clay_pixels[0] / 2);
+    CHECK(grey_pixels[1] > 1000 && grey_pixels[0] < grey_pixels[1] / 10);
+  }
+  r = run_sculpt("run --steps 5 --color-by strain");  // nothing drawn
+  CHECK(r.status == 2);
+  CHECK_CONTAINS(r.out, "--color-by colours frames and sessions only");
+  r = run_sculpt("--color-by bogus");
+  CHECK(r.status == 2);
+  CHECK_CONTAINS(r.out, "--color-by");
   r = run_sculpt("render --size 100x100");  // no --out
   CHECK(r.status == 2);
   CHECK(contains(r.out, "--out"));

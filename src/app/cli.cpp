@@ -456,9 +456,11 @@ int run_cli(int argc, char** argv) {
   run_cmd->add_option("--size", run.size, "Frame size in pixels (default 1280x720)")
       ->check(ImageSizeValidator())
       ->needs(frames_opt);
-  run_cmd->add_option("--color-by", run.color_by, "Frames coloured by material (default), strain or load")
-      ->check(CLI::IsMember({"material", "strain", "load"}))
-      ->needs(frames_opt);
+  // Frames and sessions (the window's first colouring; M cycles it there):
+  // refused below on a run that draws nothing.
+  run_cmd->add_option("--color-by", run.color_by,
+                      "Colour frames and the window by material (default), strain or load (tension/tolerance)")
+      ->check(CLI::IsMember({"material", "strain", "load"}));
 
   RenderCommandOptions render;
   CLI::App* render_cmd =
@@ -504,6 +506,10 @@ int run_cli(int argc, char** argv) {
       ->transform(ExistingDataFile());
   MeshCliOptions top_mesh;
   add_draw_options(app, top_mesh);  // --draw, --surface for the window (mesh_cli.cpp)
+  std::string top_color_by = "material";
+  app.add_option("--color-by", top_color_by,
+                 "The window's first colouring: material (default), strain or load (tension/tolerance); M cycles it")
+      ->check(CLI::IsMember({"material", "strain", "load"}));
 
   BenchCommand bench(app);  // `sculpt bench`: the paper's timing experiment (bench.cpp)
   PlotCommand plot(app);    // `sculpt plot LOG`: a run log drawn with gnuplot (analysis_cli.cpp)
@@ -540,6 +546,7 @@ int run_cli(int argc, char** argv) {
       run.window_default = true;
       run.surfaces = std::move(top_surfaces);
       run.outputs = top_mesh;  // --draw, --surface
+      run.color_by = kColorModeNames.at(top_color_by);
       return command_session(std::move(top_world), top_session, std::move(run));
     }
     // --draw and --surface change what is drawn or exported: refused where nothing is.
@@ -550,6 +557,10 @@ int run_cli(int argc, char** argv) {
     }
     if (run_cmd->count("--antialias") && !drawn) {
       std::fprintf(stderr, "error: --antialias changes frames and sessions only; add --frames DIR or --window\n");
+      return 2;
+    }
+    if (run_cmd->count("--color-by") && !drawn) {
+      std::fprintf(stderr, "error: --color-by colours frames and sessions only; add --frames DIR or --window\n");
       return 2;
     }
     if (run_cmd->count("--shadows") && !drawn) {

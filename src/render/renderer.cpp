@@ -83,9 +83,21 @@ void append_box(const DrawBox& box, std::vector<TriVertex>& out, bool underside_
   }
 }
 
-void append_mesh(const DrawMesh& mesh, std::vector<TriVertex>& out) {
+// The mesh's triangles, each into `shaded` when `in_shadow(lo, hi)` says its
+// bounding box may be under a tool, else into `out`.
+template <class InShadow>
+void append_mesh(const DrawMesh& mesh, std::vector<TriVertex>& out, std::vector<TriVertex>& shaded,
+                 const InShadow& in_shadow) {
   const std::uint8_t c[4] = {to8(mesh.color.x()), to8(mesh.color.y()), to8(mesh.color.z()), 255};
   for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
+    Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = Eigen::Vector3f::Constant(-1e30f);
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t i = mesh.indices[t + static_cast<std::size_t>(k)];
+      if (i >= mesh.positions.size()) continue;
+      lo = lo.cwiseMin(mesh.positions[i]);
+      hi = hi.cwiseMax(mesh.positions[i]);
+    }
+    std::vector<TriVertex>& into = in_shadow(lo, hi) ? shaded : out;
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t i = mesh.indices[t + static_cast<std::size_t>(k)];
       if (i >= mesh.positions.size()) continue;
@@ -94,7 +106,7 @@ void append_mesh(const DrawMesh& mesh, std::vector<TriVertex>& out) {
       const Eigen::Vector3f n = i < mesh.normals.size() ? mesh.normals[i] : Eigen::Vector3f::UnitZ();
       std::memcpy(v.normal, n.data(), sizeof v.normal);
       std::memcpy(v.color, c, sizeof v.color);
-      out.push_back(v);
+      into.push_back(v);
     }
   }
 }
@@ -139,6 +151,11 @@ struct Renderer::Impl {
   GLuint tool_texture = 0, tool_depth = 0, tool_fbo = 0, tool_vbo = 0;  // the tools' shadow map
   std::size_t tool_capacity = 0;
   std::vector<TriVertex> tool_tris;  // the boxes' undersides
+  std::vector<TriVertex> plain_tris;  // triangles no tool is over (tris holds those that may be under one first)
+  struct Footprint {
+    float x0, y0, x1, y1, top;  // a tool's (x, y) box, grown by its shadow's soft edge; its top's z
+  };
+  std::vector<Footprint> footprints;
   GLuint quad_ibo = 0;               // 6 indices per sphere quad
   std::size_t quad_ibo_spheres = 0;  // spheres the index buffer holds
   std::vector<DrawSphere> quads;     // each sphere four times, one per corner
@@ -488,12 +505,51 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
     set_float(prog, "u_supersample", static_cast<float>(factor));
   };
 
-  // Upload: boxes and meshes as triangles, spheres as instances.
+  // What may be under a tool is drawn with the shadow lookup, the rest
+  // without: llvmpipe pays for the lookup in every fragment a program with it
+  // draws, and most of a frame is under no tool. May be: its bounding box
+  // overlaps a tool's (x, y) box grown by two texels of the map (the soft
+  // outline) and its bottom is below the tool's top. Everything else would
+  // get a lookup that finds no tool, so the picture is the same.
+  r.footprints.clear();
+  if (tool_shadows) {
+    const float grow = 4.0f * g.half_size / kToolShadowSize;
+    for (const DrawBox& box : scene.boxes) {
+      const Eigen::Vector3f reach = box.axes.cwiseAbs() * box.half_extent;
+      r.footprints.push_back({box.center.x() - reach.x() - grow, box.center.y() - reach.y() - grow,
+                              box.center.x() + reach.x() + grow, box.center.y() + reach.y() + grow,
+                              box.center.z() + reach.z()});
+    }
+  }
+  const auto under_tool = [&](const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, std::size_t skip) {
+    for (std::size_t k = 0; k < r.footprints.size(); ++k) {
+      const Impl::Footprint& f = r.footprints[k];
+      if (k != skip && lo.x() <= f.x1 && hi.x() >= f.x0 && lo.y() <= f.y1 && hi.y() >= f.y0 && lo.z() < f.top) {
+        return true;
+      }
+    }
+    return false;
+  };
+  constexpr std::size_t kNoSkip = static_cast<std::size_t>(-1);
+
+  // Upload: boxes and meshes as triangles (those that may be under a tool
+  // first), spheres as quads (likewise).
   r.tris.clear();
-  for (const DrawBox& box : scene.boxes) append_box(box, r.tris);
-  for (const DrawMesh& mesh : scene.meshes) append_mesh(mesh, r.tris);
+  r.plain_tris.clear();
+  for (std::size_t k = 0; k < scene.boxes.size(); ++k) {
+    const DrawBox& box = scene.boxes[k];
+    const Eigen::Vector3f reach = box.axes.cwiseAbs() * box.half_extent;
+    append_box(box, under_tool(box.center - reach, box.center + reach, k) ? r.tris : r.plain_tris);
+  }
+  for (const DrawMesh& mesh : scene.meshes) {
+    append_mesh(mesh, r.plain_tris, r.tris,
+                [&](const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) { return under_tool(lo, hi, kNoSkip); });
+  }
+  const GLsizei tri_shaded = static_cast<GLsizei>(r.tris.size());
+  r.tris.insert(r.tris.end(), r.plain_tris.begin(), r.plain_tris.end());
   const GLsizei tri_count = static_cast<GLsizei>(r.tris.size());
   const GLsizei sphere_count = static_cast<GLsizei>(scene.spheres.size());
+  GLsizei sphere_shaded = 0;
   if (tri_count > 0) {
     glBindBuffer(GL_ARRAY_BUFFER, r.tri_vbo);
     upload(GL_ARRAY_BUFFER, r.tri_capacity, r.tris.data(), r.tris.size() * sizeof(TriVertex));
@@ -504,12 +560,18 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
     // pixels. Each sphere is four vertices (gl_VertexID & 3 is the corner)
     // drawn by one indexed call.
     r.quads.resize(4 * scene.spheres.size());
-    for (std::size_t i = 0; i < scene.spheres.size(); ++i) {
-      const DrawSphere& sp = scene.spheres[i];
-      r.quads[4 * i] = sp;
-      r.quads[4 * i + 1] = sp;
-      r.quads[4 * i + 2] = sp;
-      r.quads[4 * i + 3] = sp;
+    std::size_t at = 0;
+    for (int pass = 0; pass < 2; ++pass) {  // those that may be under a tool, then the others
+      for (const DrawSphere& sp : scene.spheres) {
+        const Eigen::Vector3f rad = Eigen::Vector3f::Constant(sp.radius);
+        if (under_tool(sp.center - rad, sp.center + rad, kNoSkip) != (pass == 0)) continue;
+        r.quads[4 * at] = sp;
+        r.quads[4 * at + 1] = sp;
+        r.quads[4 * at + 2] = sp;
+        r.quads[4 * at + 3] = sp;
+        ++at;
+      }
+      if (pass == 0) sphere_shaded = static_cast<GLsizei>(at);
     }
     glBindBuffer(GL_ARRAY_BUFFER, r.sphere_vbo);
     upload(GL_ARRAY_BUFFER, r.sphere_capacity, r.quads.data(), r.quads.size() * sizeof(DrawSphere));
@@ -528,9 +590,12 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
       r.quad_ibo_spheres = n;
     }
   }
-  const auto draw_quads = [&]() {
+  // Spheres first .. first + count - 1 of the uploaded quads.
+  const auto draw_quads = [&](GLsizei first, GLsizei count) {
+    if (count <= 0) return;
     glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, r.quad_ibo);
-    glDrawElements(GL_TRIANGLES, 6 * sphere_count, GL_UNSIGNED_INT, nullptr);
+    glDrawElements(GL_TRIANGLES, 6 * count, GL_UNSIGNED_INT,
+                   reinterpret_cast<void*>(static_cast<std::size_t>(first) * 6 * sizeof(std::uint32_t)));
   };
   const auto bind_tris = [&]() {
     glBindBuffer(GL_ARRAY_BUFFER, r.tri_vbo);
@@ -576,7 +641,7 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
         common(r.sphere_shadow_prog);
         bind_spheres();
         glDisableVertexAttribArray(1);
-        draw_quads();
+        draw_quads(0, sphere_count);
         unbind();
       }
       if (tri_count > 0) {
@@ -633,20 +698,30 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
 
   // Boxes and meshes.
   if (tri_count > 0) {
-    common(tool_shadows ? r.tri_tool_prog : r.tri_prog);
     bind_tris();
     glEnable(GL_CULL_FACE);
     glCullFace(GL_BACK);
-    glDrawArrays(GL_TRIANGLES, 0, tri_count);
+    if (tri_shaded > 0) {
+      common(r.tri_tool_prog);
+      glDrawArrays(GL_TRIANGLES, 0, tri_shaded);
+    }
+    if (tri_count > tri_shaded) {
+      common(r.tri_prog);
+      glDrawArrays(GL_TRIANGLES, tri_shaded, tri_count - tri_shaded);
+    }
     glDisable(GL_CULL_FACE);
     unbind();
   }
 
   // Spheres (impostors), instanced: four corners each.
   if (sphere_count > 0) {
-    common(tool_shadows ? r.sphere_tool_prog : r.sphere_prog);
     bind_spheres();
-    draw_quads();
+    if (sphere_shaded > 0) {
+      common(r.sphere_tool_prog);
+      draw_quads(0, sphere_shaded);
+    }
+    common(r.sphere_prog);
+    draw_quads(sphere_shaded, sphere_count - sphere_shaded);
     unbind();
   }
 
