@@ -196,6 +196,27 @@ void test_skin_splits_after_the_cut() {
   std::printf("  the two large parts: %.3g and %.3g m^3\n", volumes[0], volumes.size() > 1 ? volumes[1] : 0.0);
 }
 
+void test_coarse_skin_matches_a_fine_one() {
+  // The default voxels (0.7 radii) against voxels of 0.25 radii (the bar 124
+  // voxels long: two blocks of the level set, so their seam is crossed):
+  // the same closing, so about the same volume, one closed part, and no
+  // vertex farther than half a spacing from the spheres' surface.
+  const World w = load_default_scene();
+  SkinOptions fine;
+  fine.voxel = 0.25;
+  const Skin a = build_skin(w), b = build_skin(w, fine);
+  const Topology top = topology(b.mesh);
+  CHECK(top.parts == 1);
+  CHECK(top.bad_edges == 0);
+  double worst = 0.0;
+  for (const Vec3& p : b.mesh.positions) worst = std::max(worst, std::fabs(sphere_union_distance(w, p)));
+  CHECK(worst < 0.5 * 0.01);
+  const double va = mesh_volume(a.mesh), vb = mesh_volume(b.mesh);
+  std::printf("skin volume: %.4g m^3 at voxel %.3g m, %.4g m^3 at voxel %.3g m (%.2f%%)\n", va, a.voxel, vb, b.voxel,
+              100.0 * (va / vb - 1.0));
+  CHECK(std::fabs(va / vb - 1.0) < 0.02);
+}
+
 void test_thread_count_does_not_change_the_skin() {
   const World w = load_default_scene();
   SkinOptions one, two;
@@ -233,6 +254,7 @@ int main() {
   RUN_TEST(test_default_bar_skin);
   RUN_TEST(test_skin_follows_the_material);
   RUN_TEST(test_skin_splits_after_the_cut);
+  RUN_TEST(test_coarse_skin_matches_a_fine_one);
   RUN_TEST(test_thread_count_does_not_change_the_skin);
   RUN_TEST(test_exported_skins_read_back);
   RUN_TEST(test_empty_world_has_no_skin);
