@@ -15,7 +15,7 @@ base=${3:-}
 here=$(cd "$(dirname "$0")/../.." && pwd)
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
-surface_ms() { sed -n 's/.*surface \([0-9.]*\).*/\1/p'; }
+surface_ms() { sed -n 's/^frame ms.* surface \([0-9.]*\).*/\1/p'; }
 median() { sort -g | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
 one_run() {  # BINARY TAG
   local d b
