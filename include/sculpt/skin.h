@@ -6,8 +6,8 @@
 // contacts: a crack splits it, material that stuck together is one, a touch
 // that cannot pull does not join two pieces) is turned into a narrow-band level set of its spheres and
 // meshed, and the mesh is smoothed so the spheres blend into one surface
-// (optionally after a closing that bridges gaps between spheres). OpenVDB
-// does the level set and the mesh (ParticlesToLevelSet, VolumeToMesh);
+// (after a closing that bridges gaps between spheres). The level set is
+// computed on dense blocks of voxels and meshed by OpenVDB (VolumeToMesh);
 // src/skin/skin.cpp is the only code that sees it. Rigid groups (the wall,
 // the manipulators) get no skin: they are drawn as boxes.
 #pragma once
@@ -24,7 +24,7 @@ struct SkinOptions {
   double voxel = 0.7;     ///< voxel size as a fraction of the median object radius, [0.05, 1]
   double blend = 0.8;     ///< closing distance as a fraction of the median object radius (0: none), >= 0
   int smooth = 10;        ///< Taubin smoothing iterations of the mesh (0: none), >= 0
-  int threads = 1;        ///< threads OpenVDB may use, >= 1
+  int threads = 1;        ///< threads OpenVDB's mesher may use, >= 1 (the skin does not depend on it)
 };
 
 /// A skin: closed triangle meshes, one piece after another.
