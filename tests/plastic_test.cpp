@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -171,17 +172,35 @@ double spin_momentum(const World& world) {
   return l;
 }
 
+// The angle (about z, unwrapped) the cube has turned: object 0's bearing
+// from the centre of mass, followed step by step.
+double bearing(const World& world) {
+  Vec3 c = Vec3::Zero();
+  double m = 0.0;
+  for (Index i = 0; i < world.objects.size(); ++i) {
+    c += world.objects.mass[i] * world.objects.position[i];
+    m += world.objects.mass[i];
+  }
+  const Vec3 r = world.objects.position[0] - c / m;
+  return std::atan2(r.y(), r.x());
+}
+
 void test_spin_keeps_going() {
-  // A piece cut off and set spinning: lattice bonds carry no friction
-  // (docs/model.md, "Friction on bonds"), so only the drag brakes its spin,
-  // by exp(-d t / m); with the paper's friction on every bond (u = 0.3) the
-  // same spin is braked far more. On the explicit step that is exact; the
-  // implicit step brakes a spin by its own numerical damping as well (each
-  // step's linearization takes the bonds' tension along their direction at
-  // the start of the step), measured here and in docs/model.md.
+  // A piece cut off and set spinning keeps turning: lattice bonds carry no
+  // friction (docs/model.md, "Friction on bonds"), so only the drag brakes
+  // its spin. The symplectic step brakes it by exp(-d t / m) exactly; on the
+  // implicit step, whose own numerical damping would stop a spin within a
+  // second, each free piece's angular momentum is kept through the step
+  // as far as the energy the step took allows (docs/model.md, "Spin on the
+  // implicit step"): nearly the drag's backward Euler share
+  // (1 + h d / m)^-steps is left. The cube turns by the angle its spin
+  // integrates to. With the paper's friction on every bond (u = 0.3) both
+  // steps brake the same spin far more (each bond's ends slide across it as
+  // the body turns).
   for (const char* integrator : {"symplectic", "implicit"}) {
+    const bool implicit = std::string(integrator) == "implicit";
     double kept[2] = {0.0, 0.0};
-    double drag_share = 0.0;
+    double drag_share = 0.0, turned = 0.0, expected_turn = 0.0;
     for (int with_friction = 0; with_friction < 2; ++with_friction) {
       World world = load_scene_text(std::string("[world]\nintegrator = \"") + integrator +
                                         "\"\n[[material]]\nname = \"clay\"\npreset = \"clay\"\n"
@@ -197,16 +216,44 @@ void test_spin_keeps_going() {
         world.objects.velocity[i] = Vec3(-omega * p.y(), omega * p.x(), 0.0);
       }
       const double before = spin_momentum(world);
+      const double rate = world.objects.drag[0] / world.objects.mass[0];  // 1/s
       Stepper stepper(1);
-      std::vector<Manipulator> none;
-      run_for(world, stepper, none, 1.0);
+      double angle = bearing(world), total = 0.0, share = 1.0, integral = 0.0;
+      while (world.time < 1.0 - 1e-9) {
+        const double dt = stepper.time_step(world);
+        const std::uint64_t substeps = stepper.counters().substeps;
+        CHECK(stepper.step(world) == StepStatus::kOk);
+        const double n = static_cast<double>(stepper.counters().substeps - substeps);
+        const double h = dt / n;
+        const double now = bearing(world);
+        total += std::remainder(now - angle, 2.0 * M_PI);
+        angle = now;
+        // The drag's share of the spin after this step, and its integral.
+        for (int k = 0; k < static_cast<int>(n); ++k) {
+          share = implicit ? share / (1.0 + h * rate) : std::exp(-rate * (world.time - dt + (k + 1) * h));
+          integral += h * share;
+        }
+      }
       kept[with_friction] = spin_momentum(world) / before;
-      drag_share = std::exp(-world.objects.drag[0] / world.objects.mass[0] * world.time);
+      if (!with_friction) {
+        drag_share = share;
+        turned = total;
+        expected_turn = omega * integral;
+      }
     }
-    std::printf("  spin (%s): %.1f%% of the angular momentum kept after 1 s (drag alone: %.1f%%); with friction on "
-                "the bonds %.1f%%\n",
-                integrator, 100.0 * kept[0], 100.0 * drag_share, 100.0 * kept[1]);
-    if (std::string(integrator) == "symplectic") CHECK(std::fabs(kept[0] / drag_share - 1.0) < 0.01);
+    std::printf("  spin (%s): %.1f%% of the angular momentum kept after 1 s (the drag's share: %.1f%%), turned "
+                "%.3f rad (the spin integrates to %.3f); with friction on the bonds %.1f%% kept\n",
+                integrator, 100.0 * kept[0], 100.0 * drag_share, turned, expected_turn, 100.0 * kept[1]);
+    if (implicit) {
+      // The turn that restores the spin is capped by the energy the solve
+      // took (the step never adds energy): at least 90% of the drag's share
+      // is kept, never more than it.
+      CHECK(kept[0] > 0.9 * drag_share && kept[0] < 1.001 * drag_share);
+      CHECK(turned > 0.9 * expected_turn && turned < 1.01 * expected_turn);
+    } else {
+      CHECK(std::fabs(kept[0] / drag_share - 1.0) < 0.01);
+      CHECK(std::fabs(turned / expected_turn - 1.0) < 0.02);
+    }
     CHECK(kept[1] < 0.5 * kept[0]);
   }
 }

@@ -107,6 +107,7 @@ class Stepper {
   void force_phase(World& world, double h);
   void implicit_force_phase(World& world, double h);
   void implicit_contact_forces(const World& world, double h);
+  void keep_free_spin(World& world, double h);
   void solid_reactions(const World& world, double h, bool implicit);
   bool integrate_phase(World& world, double h, bool implicit);
   bool energy_runs_away(double energy);
@@ -151,6 +152,29 @@ class Stepper {
   std::vector<Sym3> m_diag;                // (objects) mass, drag, floor, point springs
   std::vector<Vec3> m_rhs;                 // (objects) h (f + h K v)
   SolveStats m_last_solve;
+  // Free pieces' angular momentum through the implicit substep (keep_free_spin).
+  struct PieceSpin {
+    double mass = 0.0;
+    Index count = 0;
+    bool held = false;             // touches something outside: an immovable object, the floor, a solid, a spring
+    bool free = false;             // not held, and of two objects or more: its spin is kept
+    double spent = 0.0;            // energy the solve took from it (kinetic + elastic, start - end), J
+    Vec3 center = Vec3::Zero();    // sum of m x, then the centre of mass at the start
+    Vec3 momentum = Vec3::Zero();  // with the solve's velocities
+    Vec3 before = Vec3::Zero();    // angular momentum about the centre at the start of the substep
+    Vec3 after = Vec3::Zero();     // the same with the solve's velocities
+    Vec3 drag = Vec3::Zero();      // torque of the drag on the solve's velocities
+    Vec3 spin_end = Vec3::Zero();  // sum of m r' x v, r' the offsets at the end
+    Eigen::Matrix3d coupling = Eigen::Matrix3d::Zero();  // how a turn changes the angular momentum (with drag)
+    Sym3 inertia_end;              // about the centre at the end: I'
+    Sym3 stretch;                  // Q: a turn's elastic energy is at most w . Q w + quartic |w|^4
+    double quartic = 0.0;
+    Vec3 turn = Vec3::Zero();      // the angular velocity added
+  };
+  std::vector<std::uint8_t> m_held;        // (objects) 1: touches the floor, a solid or a spring this substep
+  std::vector<Index> m_piece;              // (objects) the root (smallest object) of its piece over this substep's connections; kNoIndex: immovable
+  std::vector<Index> m_piece_parent;       // (objects) the union-find of the pieces
+  std::vector<PieceSpin> m_piece_spin;     // (objects) by piece root
   // Divergence watch of the explicit integrators: energy growth per step.
   double m_last_energy = 0.0;
   int m_growth_steps = 0;

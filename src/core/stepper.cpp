@@ -12,6 +12,9 @@
 #include <sculpt/names.h>
 #include <sculpt/solids.h>
 
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -106,6 +109,10 @@ void Stepper::prepare(World& world) {
     }
     m_diag.assign(n, Sym3{});
     m_rhs.assign(n, Vec3::Zero());
+    m_held.assign(n, 0);
+    m_piece.assign(n, kNoIndex);
+    m_piece_parent.assign(n, 0);
+    m_piece_spin.assign(n, PieceSpin{});
     const std::size_t chunks = (n + BlockCG::kChunk - 1) / BlockCG::kChunk + 1;
     m_chunk_diverged.assign(chunks, kNoIndex);
     m_chunk_value.assign(chunks, 0.0);
@@ -648,8 +655,10 @@ void Stepper::implicit_force_phase(World& world, double h) {
           f += fc;
         }
       }
+      m_held[i] = 0;
       if (floor.enabled) {
         const FloorContact fl = floor_contact(floor, obj.position[i], v, obj.radius[i], slip2, h);
+        if (fl.law.normal_stiffness > 0.0) m_held[i] = 1;
         f += Vec3(0.0, 0.0, fl.law.force) - h * fl.law.normal_stiffness * v.z() * ez;
         d.add_outer(h2 * fl.law.normal_stiffness + h * fl.law.normal_damping, ez);
         if (fl.law.slide > 0.0) {  // frozen viscous friction, as for connections
@@ -660,6 +669,7 @@ void Stepper::implicit_force_phase(World& world, double h) {
       }
       if (obj.inv_mass[i] != 0.0 && may_touch_any(m_solids, obj, static_cast<Index>(i), v, h)) {
         SolidTouch touches[kMaxTouches];
+        m_held[i] = 1;
         const int n = solid_touches(m_solids, obj, static_cast<Index>(i), v, slip2, h, touches);
         for (int k = 0; k < n; ++k) {
           const SolidTouch& t = touches[k];
@@ -684,6 +694,163 @@ void Stepper::implicit_force_phase(World& world, double h) {
     const Vec3 f = s.stiffness * (s.target - obj.position[s.object]) - s.damping * v;
     m_rhs[s.object] += h * (f - h * s.stiffness * v);
     m_diag[s.object].add_identity(h2 * s.stiffness + h * s.damping);
+    m_held[s.object] = 1;
+  }
+}
+
+void Stepper::keep_free_spin(World& world, double h) {
+  // Backward Euler brakes the spin of a free piece by itself: each substep
+  // takes the bonds' tension along their directions at its start, which for
+  // a turning body has a part against the turn (docs/model.md, "Spin on the
+  // implicit step"). A piece that touches nothing outside itself feels only
+  // its own connections, gravity and drag, so its angular momentum about its
+  // centre of mass changes only by the drag's torque: the solve's velocities
+  // get the rigid turn that restores it, as far as the energy the solve took
+  // from the piece allows (so the step still never adds energy). Linear
+  // momentum is unchanged (the turn is about the centre of mass), and so is
+  // every connection's stretching rate. Serial, in object order: the sums
+  // are the same for any thread count.
+  const ObjectStore& obj = world.objects;
+  const ConnectionStore& con = world.connections;
+  // The pieces: a union-find over the connections kept, each piece's root
+  // its smallest object (so, in object order, a root comes before the rest
+  // of its piece). m_piece[i] is the root of movable object i.
+  const Index n = obj.size();
+  std::vector<Index>& parent = m_piece_parent;
+  for (Index i = 0; i < n; ++i) parent[i] = i;
+  const auto find = [&parent](Index x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (Index c = 0; c < con.size(); ++c) {
+    if (!m_keep[c]) continue;
+    const Index a = con.a[c], b = con.b[c];
+    const bool movable_a = obj.inv_mass[a] != 0.0, movable_b = obj.inv_mass[b] != 0.0;
+    if (!movable_a || !movable_b) {  // a connection to an immovable object holds its piece
+      if (movable_a) m_held[a] = 1;
+      if (movable_b) m_held[b] = 1;
+      continue;
+    }
+    const Index ra = find(a), rb = find(b);
+    if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);
+  }
+  for (Index i = 0; i < n; ++i) {
+    if (obj.inv_mass[i] == 0.0) {
+      m_piece[i] = kNoIndex;
+      continue;
+    }
+    const Index r = find(i);
+    m_piece[i] = r;
+    PieceSpin& s = m_piece_spin[r];
+    if (r == i) s = PieceSpin{};
+    s.mass += obj.mass[i];
+    s.center += obj.mass[i] * obj.position[i];
+    ++s.count;
+    s.held = s.held || m_held[i] != 0;
+  }
+  bool any = false;
+  for (Index i = 0; i < n; ++i) {
+    if (m_piece[i] != i) continue;
+    PieceSpin& s = m_piece_spin[i];
+    s.free = !s.held && s.count >= 2;
+    if (!s.free) continue;
+    s.center /= s.mass;
+    any = true;
+  }
+  if (!any) return;
+  std::vector<Vec3>& dv = world.velocity_change;
+  // Each object's offset from its piece's centre: r at the start of the
+  // substep, r' = r + h (v - V) at its end (V the piece's velocity).
+  for (Index i = 0; i < obj.size(); ++i) {
+    const Index p = m_piece[i];
+    if (p == kNoIndex || !m_piece_spin[p].free) continue;
+    m_piece_spin[p].momentum += obj.mass[i] * (obj.velocity[i] + dv[i]);
+  }
+  // The energy the solve took from each free piece (kinetic and elastic at
+  // the start of the substep, less the same at its end), and the bound Q on
+  // how much a turn w of the end positions by h w stretches its connections:
+  // a connection of length L under tension T turned by the angle t gains
+  // about T L t^2 / 2 (at rest length, nothing to second order).
+  for (Index c = 0; c < con.size(); ++c) {
+    const Index a = con.a[c];
+    const Index p = m_piece[a];
+    if (!m_keep[c] || p == kNoIndex || !m_piece_spin[p].free) continue;
+    const Index b = con.b[c];
+    const double k = con.stiffness[c], rest = con.rest_length[c];
+    const Vec3 x = obj.position[a] - obj.position[b];
+    const Vec3 x_end = x + h * (obj.velocity[a] + dv[a] - obj.velocity[b] - dv[b]);
+    const double length = x_end.norm();
+    const double before = x.norm() - rest, after = length - rest;
+    PieceSpin& s = m_piece_spin[p];
+    s.spent += 0.5 * k * (before * before - after * after);
+    if (after > 0.0 && length > 1e-12) {
+      const double t = 0.5 * h * h * k * after / length;  // (h^2 / 2) T / L
+      s.stretch.add_identity(t * length * length);
+      s.stretch.add_outer(-t, x_end);
+    }
+    s.quartic += 0.125 * h * h * h * h * k * length * length;  // k d^2 / 2 with d <= h^2 |w|^2 L / 2
+  }
+  for (Index i = 0; i < obj.size(); ++i) {
+    const Index p = m_piece[i];
+    if (p == kNoIndex || !m_piece_spin[p].free) continue;
+    PieceSpin& s = m_piece_spin[p];
+    const Vec3 v = obj.velocity[i] + dv[i];
+    const Vec3 r = obj.position[i] - s.center;
+    const Vec3 r_end = r + h * (v - s.momentum / s.mass);
+    s.before += obj.mass[i] * r.cross(obj.velocity[i]);
+    s.after += obj.mass[i] * r.cross(v);
+    s.drag += obj.drag[i] * r.cross(v);
+    s.spin_end += obj.mass[i] * r_end.cross(v);
+    s.spent += 0.5 * obj.mass[i] * (obj.velocity[i].squaredNorm() - v.squaredNorm());
+    // The turn w adds w x r' to the velocity (about the end positions, so it
+    // turns the connections as they are at the end: no first-order
+    // stretch); the angular momentum at the end, sum m r x v, gains
+    // (m (r . r') I - m r' r^T) w, and the drag's torque h d times the same.
+    const double weight = obj.mass[i] + h * obj.drag[i];
+    s.coupling += weight * (r.dot(r_end) * Eigen::Matrix3d::Identity() - r_end * r.transpose());
+    s.inertia_end.add_identity(obj.mass[i] * r_end.squaredNorm());
+    s.inertia_end.add_outer(-obj.mass[i], r_end);
+  }
+  for (Index p = 0; p < n; ++p) {
+    if (m_piece[p] != p) continue;
+    PieceSpin& s = m_piece_spin[p];
+    if (!s.free) continue;
+    // The turn w with (coupling) w = the momentum lost; the matrix is
+    // singular for a piece on a line (no momentum about that line either):
+    // its pseudo-inverse.
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(s.coupling, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const Vec3 lost = svd.matrixU().transpose() * (s.before - h * s.drag - s.after);
+    const Eigen::Vector3d& sigma = svd.singularValues();
+    Vec3 turn = Vec3::Zero();
+    for (int k = 0; k < 3; ++k) {
+      if (sigma[k] > 1e-9 * sigma[0]) turn[k] = lost[k] / sigma[k];
+    }
+    turn = svd.matrixV() * turn;
+    // At scale u the turn adds u (w . L') + u^2 (w . I' w) / 2 of kinetic
+    // energy and at most u^2 (w . Q w) of elastic: no more than the solve
+    // took (a vibrating, slowly turning piece would otherwise gain a little
+    // each substep, and the step must never add energy).
+    const double linear = turn.dot(s.spin_end);
+    // (The quartic term k d^2 / 2 of a connection at its rest length is
+    // bounded at u = 1 and counted as quadratic: u^4 <= u^2.)
+    const double turn2 = turn.squaredNorm();
+    const double quadratic =
+        turn.dot(s.inertia_end * turn) + 2.0 * turn.dot(s.stretch * turn) + 2.0 * s.quartic * turn2 * turn2;
+    const double budget = std::max(0.0, s.spent);
+    double scale = 1.0;
+    if (linear + 0.5 * quadratic > budget && quadratic > 0.0) {
+      scale = (-linear + std::sqrt(std::max(0.0, linear * linear + 2.0 * quadratic * budget))) / quadratic;
+      scale = std::clamp(scale, 0.0, 1.0);
+    }
+    s.turn = scale * turn;
+  }
+  for (Index i = 0; i < obj.size(); ++i) {
+    const Index p = m_piece[i];
+    if (p == kNoIndex || !m_piece_spin[p].free) continue;
+    const PieceSpin& s = m_piece_spin[p];
+    const Vec3 v = obj.velocity[i] + dv[i];
+    const Vec3 r_end = obj.position[i] - s.center + h * (v - s.momentum / s.mass);
+    dv[i] += s.turn.cross(r_end);
   }
 }
 
@@ -969,6 +1136,7 @@ bool Stepper::substep(World& world, double& h, bool implicit) {
     m_counters.cg_iterations += static_cast<std::uint64_t>(m_last_solve.iterations);
     if (!m_last_solve.converged) ++m_counters.unconverged;
     if (m_last_solve.coarse_built) ++m_counters.coarse_builds;
+    keep_free_spin(world, h);
     implicit_contact_forces(world, h);
     solid_reactions(world, h, true);
     m_profile.solve += seconds_since(t);
