@@ -99,9 +99,19 @@ void stop_xvfb() {
 void sleep_s(double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
 
 // Runs an xdotool command on the session's window; false when it failed.
+// Bounded in time: without a window manager, `windowfocus --sync` can wait
+// for ever (seen under load, three times in 15 December's runs, always on the
+// third window of the test, just after the second closed), so a command is
+// stopped after 20 s and one that timed out is tried once more.
 bool xdotool(const std::string& args) {
-  const std::string cmd = "xdotool search --sync --name '^sculpt$' " + args + " >/dev/null 2>&1";
-  return std::system(cmd.c_str()) == 0;
+  const std::string cmd = "timeout -k 2 20 xdotool search --sync --name '^sculpt$' " + args + " >/dev/null 2>&1";
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    const int status = std::system(cmd.c_str());
+    if (status == 0) return true;
+    if (!(WIFEXITED(status) && WEXITSTATUS(status) == 124)) return false;
+    std::printf("xdotool timed out after 20 s (attempt %d): %s\n", attempt + 1, args.c_str());
+  }
+  return false;
 }
 
 // Runs a live session while another thread, once the window is open and has
