@@ -612,7 +612,8 @@ void test_cli_render() {
   }
   // --color-by alone with a session: its shots (as the window draws) are
   // coloured so; the default bar at rest has no strain, so it turns grey.
-  // (Drawn as spheres: the skin keeps the material's colour whatever the mode.)
+  // (The skin has one colour per material, so strain and load are drawn on
+  // the spheres without --draw being asked for.)
   {
     int clay_pixels[2] = {0, 0}, grey_pixels[2] = {0, 0};  // grey: the strain map's 0, lit
     const auto grey = [](const Rgba8& p) {
@@ -622,7 +623,7 @@ void test_cli_render() {
     for (int m = 0; m < 2; ++m) {
       const std::string prefix = std::string("cli_color_shot_") + modes[m];
       std::filesystem::remove(prefix + "-000.png");
-      r = run_sculpt("run --script cli_aa_shot.keys --shots " + prefix + " --window-size 640x360 --quiet --draw spheres --color-by " + modes[m]);
+      r = run_sculpt("run --script cli_aa_shot.keys --shots " + prefix + " --window-size 640x360 --quiet --color-by " + modes[m]);
       CHECK(r.status == 0);
       if (r.status != 0 || !std::filesystem::exists(prefix + "-000.png")) continue;
       const Image shot = read_png(prefix + "-000.png");
@@ -635,6 +636,40 @@ void test_cli_render() {
     CHECK(clay_pixels[0] > 2000);
     CHECK(clay_pixels[1] < clay_pixels[0] / 2);
     CHECK(grey_pixels[1] > 1000 && grey_pixels[0] < grey_pixels[1] / 10);
+  }
+  // render --color-by strain without --draw draws the spheres (the same
+  // picture as --draw spheres, not the skin's clay colour); --draw skin with
+  // a colouring the skin cannot show is refused.
+  {
+    r = run_sculpt("render --out cli_strain_default.png --size 320x180 --color-by strain");
+    CHECK(r.status == 0);
+    const CommandResult r2 = run_sculpt("render --out cli_strain_spheres.png --size 320x180 --color-by strain --draw spheres");
+    CHECK(r2.status == 0);
+    const CommandResult r3 = run_sculpt("render --out cli_strain_skin_material.png --size 320x180");
+    CHECK(r3.status == 0);
+    if (r.status == 0 && r2.status == 0 && r3.status == 0) {
+      const Image a = read_png("cli_strain_default.png"), b = read_png("cli_strain_spheres.png"),
+                  c = read_png("cli_strain_skin_material.png");
+      int differ_spheres = 0, differ_skin = 0, clay = 0;
+      for (int y = 0; y < a.height; ++y)
+        for (int x = 0; x < a.width; ++x) {
+          differ_spheres += a.at(x, y) != b.at(x, y);
+          differ_skin += a.at(x, y) != c.at(x, y);
+          clay += is_clay(a.at(x, y));
+        }
+      std::printf("  render --color-by strain: %d pixels differ from --draw spheres, %d from the skin by material; "
+                  "%d clay-coloured\n", differ_spheres, differ_skin, clay);
+      CHECK(differ_spheres == 0);
+      CHECK(differ_skin > 1000);
+      CHECK(clay < 50);
+    }
+    for (const std::string bad : {"render --out x.png --size 64x64 --draw skin --color-by strain",
+                                  "run --script cli_aa_shot.keys --quiet --draw skin --color-by load",
+                                  "--draw skin --color-by strain"}) {
+      r = run_sculpt(bad);
+      CHECK(r.status == 2);
+      CHECK_CONTAINS(r.out, "the skin has one colour per material");
+    }
   }
   r = run_sculpt("run --steps 5 --color-by strain");  // nothing drawn
   CHECK(r.status == 2);

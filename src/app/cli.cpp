@@ -532,12 +532,22 @@ int run_cli(int argc, char** argv) {
   run.mesh.threads = run.threads;  // the mesh fills run on a pool of the run's threads
   try {
     if (*pairs_cmd) return command_pairs(pairs);
-    if (*render_cmd) return command_render(render);
+    // Strain and load colour the objects: drawn as spheres unless --draw asks otherwise (mesh_cli.h).
+    const auto refuse_colour_look = [](MeshCliOptions& mesh, const std::string& color_by) {
+      const std::string why = fit_draw_to_colour(mesh, kColorModeNames.at(color_by));
+      if (!why.empty()) std::fprintf(stderr, "error: %s\n", why.c_str());
+      return !why.empty();
+    };
+    if (*render_cmd) {
+      if (refuse_colour_look(render.mesh, render.color_by)) return 2;
+      return command_render(render);
+    }
     if (bench.selected()) return bench.run();
     if (plot.selected()) return plot.run();
     if (export_lammps.selected()) return export_lammps.run();
     if (import_lammps.selected()) return import_lammps.run();
     if (!*run_cmd) {
+      if (refuse_colour_look(top_mesh, top_color_by)) return 2;
       std::vector<Surface> top_surfaces;
       std::string top_name;
       World top_world = top_file.empty() ? load_default_scene()
@@ -571,6 +581,7 @@ int run_cli(int argc, char** argv) {
       std::fprintf(stderr, "error: --surface changes frames, sessions and --export only\n");
       return 2;
     }
+    if (refuse_colour_look(run.mesh, run.color_by)) return 2;
     if (session_requested(run_session_cli)) {
       return command_run(run, &run_session_cli, run_cmd->count("--threads") > 0);
     }

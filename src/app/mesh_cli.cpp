@@ -44,7 +44,7 @@ void add_mesh_options(CLI::App& run, MeshCliOptions& o, bool outputs) {
 }
 
 void add_draw_options(CLI::App& command, MeshCliOptions& o) {
-  command.add_option("--draw", o.draw, "How the material is drawn: skin (default; a smooth surface), spheres or both")
+  command.add_option("--draw", o.draw, "How the material is drawn: skin (default; a smooth surface; spheres with --color-by strain or load), spheres or both")
       ->check(CLI::IsMember({"skin", "spheres", "both"}));
   command.add_option("--surface", o.surface,
                      "The surface of an imported mesh: bound (default; the mesh itself, deformed) or skin (built from the objects)")
@@ -77,6 +77,18 @@ MaterialDrawOptions material_draw_options(const MeshCliOptions& o) {
   if (!o.antialias.empty() && !d.edge_filter) d.supersample = std::stoi(o.antialias);  // checked: 1..kMaxSupersample
   d.shadows = o.shadows != "off";
   return d;
+}
+
+std::string fit_draw_to_colour(MeshCliOptions& o, ColorMode mode) {
+  if (mode == ColorMode::kMaterial) return {};
+  if (o.draw.empty()) {
+    o.draw = "spheres";
+    return {};
+  }
+  if (o.draw != "skin") return {};
+  return std::string("--color-by ") + (mode == ColorMode::kStrain ? "strain" : "load") +
+         " colours the objects, and the skin has one colour per material: use --draw spheres or both, or leave "
+         "--draw out (the objects are then drawn as spheres)";
 }
 
 namespace {

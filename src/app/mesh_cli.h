@@ -28,7 +28,7 @@ struct MeshCliOptions {
   std::string export_points;          ///< OUT.ply point cloud at the end of the run
   std::string save;                   ///< state file written at the end of the run
   std::string load;                   ///< state file to continue from
-  std::string draw = "skin";          ///< --draw: skin, spheres or both (frames, window, render)
+  std::string draw;                   ///< --draw: skin, spheres or both (frames, window, render); empty: skin (spheres when coloured by strain or load)
   std::string surface = "bound";      ///< --surface: an imported mesh's own bound surface, or the skin
   std::string antialias;              ///< --antialias: "edge" (the filter) or samples per pixel side, 1 (off) to kMaxSupersample; empty: the default
   std::string shadows = "on";         ///< --shadows: on (the ground's and the tools' shadows straight down) or off
@@ -46,6 +46,12 @@ void add_draw_options(CLI::App& command, MeshCliOptions& options);
 
 /// What --draw, --surface, --antialias and --shadows ask for.
 MaterialDrawOptions material_draw_options(const MeshCliOptions& options);
+
+/// Fits --draw to a colouring: strain and load colour the objects, and the
+/// skin has one colour per material, so with --draw left out they are drawn
+/// as spheres. Returns why the pair is refused ("--draw skin" asked with
+/// them), or "" when it is not.
+std::string fit_draw_to_colour(MeshCliOptions& options, ColorMode mode);
 
 /// The world `sculpt run` starts from: a state file (--load), a mesh (--mesh
 /// or a positional mesh file), or the scene file (`scene`, empty: default

@@ -238,10 +238,16 @@ void View::draw_tools(const SessionFrame& f) {
 const Image& View::render(const SessionFrame& f, double update_hz) {
   const auto t0 = std::chrono::steady_clock::now();
   if (!m_renderer) m_renderer = std::make_unique<Renderer>(m_width, m_height);
+  // Strain and load colour the objects, and the skin has one colour per
+  // material: coloured so, the skin is drawn as spheres (M back to material
+  // brings it back).
+  MaterialDrawOptions draw = m_draw;
+  const bool spheres_for_colour = m_color_mode != ColorMode::kMaterial && draw.look == MaterialLook::kSkin;
+  if (spheres_for_colour) draw.look = MaterialLook::kSpheres;
   SceneOptions options;
   options.color_mode = m_color_mode;
-  options.material_spheres = draws_material_spheres(m_draw);
-  set_window_antialias(options, m_draw);
+  options.material_spheres = draws_material_spheres(draw);
+  set_window_antialias(options, draw);
   OverlayInfo info;
   info.real_time = f.real_time;
   info.sim_real_ratio = f.ratio;
@@ -250,19 +256,19 @@ const Image& View::render(const SessionFrame& f, double update_hz) {
   // The material's surface: imported meshes' own, deformed with it, or the skin.
   const std::vector<Surface> none;
   const std::vector<Surface>& surfaces = m_surfaces ? *m_surfaces : none;
-  if (m_draw.look == MaterialLook::kSpheres) {
+  if (draw.look == MaterialLook::kSpheres) {
     m_scene.meshes.clear();
-  } else if (!uses_skin(m_draw, surfaces)) {
+  } else if (!uses_skin(draw, surfaces)) {
     m_scene.meshes.resize(surfaces.size());
     for (std::size_t i = 0; i < surfaces.size(); ++i) surface_draw_mesh(f.world, surfaces[i], m_deformer, m_scene.meshes[i]);
   } else if (!m_async_skin) {
-    skin_draw_meshes(f.world, build_skin(f.world, m_draw.skin), m_scene.meshes);
+    skin_draw_meshes(f.world, build_skin(f.world, draw.skin), m_scene.meshes);
   } else {
     // The skin's thread builds from the newest state while this frame shows
     // the last one finished; until the first is, the spheres stand in.
     if (!m_skin) m_skin = std::make_unique<SkinWorker>();
     m_skin->take(m_skin_meshes);
-    m_skin->submit(f.world, m_draw.skin);
+    m_skin->submit(f.world, draw.skin);
     m_scene.meshes = m_skin_meshes;
     if (m_skin_meshes.empty()) options.material_spheres = true;
   }
@@ -306,9 +312,9 @@ const Image& View::render(const SessionFrame& f, double update_hz) {
     }
     lines.emplace_back(line);
   }
-  std::snprintf(line, sizeof line, "colour: %s (M)   undo %zu  redo %zu",
+  std::snprintf(line, sizeof line, "colour: %s%s (M)   undo %zu  redo %zu",
                 m_color_mode == ColorMode::kMaterial ? "material" : m_color_mode == ColorMode::kStrain ? "strain" : "load",
-                f.undo_levels, f.redo_levels);
+                spheres_for_colour ? ", drawn as spheres" : "", f.undo_levels, f.redo_levels);
   lines.emplace_back(line);
   if (!f.action.empty()) lines.push_back(f.action);
   if (m_help) {
