@@ -155,15 +155,20 @@ void test_dent_stays() {
   CHECK(bonds(world) == bonds_before);
 }
 
-// Angular momentum about the z axis through the centre of mass, kg m^2/s.
-double spin_momentum(const World& world) {
+// The centre of mass of every object, m.
+Vec3 mass_centre(const World& world) {
   Vec3 c = Vec3::Zero();
   double m = 0.0;
   for (Index i = 0; i < world.objects.size(); ++i) {
     c += world.objects.mass[i] * world.objects.position[i];
     m += world.objects.mass[i];
   }
-  c /= m;
+  return c / m;
+}
+
+// Angular momentum about the z axis through the centre of mass, kg m^2/s.
+double spin_momentum(const World& world) {
+  const Vec3 c = mass_centre(world);
   double l = 0.0;
   for (Index i = 0; i < world.objects.size(); ++i) {
     const Vec3 r = world.objects.position[i] - c;
@@ -175,13 +180,7 @@ double spin_momentum(const World& world) {
 // The angle (about z, unwrapped) the cube has turned: object 0's bearing
 // from the centre of mass, followed step by step.
 double bearing(const World& world) {
-  Vec3 c = Vec3::Zero();
-  double m = 0.0;
-  for (Index i = 0; i < world.objects.size(); ++i) {
-    c += world.objects.mass[i] * world.objects.position[i];
-    m += world.objects.mass[i];
-  }
-  const Vec3 r = world.objects.position[0] - c / m;
+  const Vec3 r = world.objects.position[0] - mass_centre(world);
   return std::atan2(r.y(), r.x());
 }
 

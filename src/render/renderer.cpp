@@ -120,6 +120,20 @@ void append_rect(float x0, float y0, float x1, float y1, const std::uint8_t c[4]
   }
 }
 
+// A size x size RGBA8 texture drawn into and sampled with linear filtering,
+// clamped at its edges (the shadow maps); left bound.
+GLuint make_shadow_texture(int size) {
+  GLuint texture = 0;
+  glGenTextures(1, &texture);
+  glBindTexture(GL_TEXTURE_2D, texture);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, size, size, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  return texture;
+}
+
 }  // namespace
 
 std::string parse_image_size(const std::string& text, int& width, int& height) {
@@ -379,15 +393,8 @@ Renderer::Renderer(int width, int height) : m_impl(std::make_unique<Impl>()) {
   m_impl->tri_vbo = buffers[1];
   m_impl->line_vbo = buffers[2];
   m_impl->overlay_vbo = buffers[3];
-  glGenTextures(1, &m_impl->shadow_texture);
-  glBindTexture(GL_TEXTURE_2D, m_impl->shadow_texture);
   // RGBA8, not R8: llvmpipe draws and samples R8 on a much slower path.
-  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, kShadowSize, kShadowSize, 0, GL_RGBA, GL_UNSIGNED_BYTE,
-               nullptr);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  m_impl->shadow_texture = make_shadow_texture(kShadowSize);
   glGenFramebuffers(1, &m_impl->shadow_fbo);
   glBindFramebuffer(GL_FRAMEBUFFER, m_impl->shadow_fbo);
   glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, m_impl->shadow_texture, 0);
@@ -396,14 +403,7 @@ Renderer::Renderer(int width, int height) : m_impl(std::make_unique<Impl>()) {
   }
   // The tools' shadow map: a colour texture (RGBA8, as above) and a depth
   // buffer that keeps the highest underside.
-  glGenTextures(1, &m_impl->tool_texture);
-  glBindTexture(GL_TEXTURE_2D, m_impl->tool_texture);
-  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, kToolShadowSize, kToolShadowSize, 0, GL_RGBA, GL_UNSIGNED_BYTE,
-               nullptr);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  m_impl->tool_texture = make_shadow_texture(kToolShadowSize);
   glGenRenderbuffers(1, &m_impl->tool_depth);
   glBindRenderbuffer(GL_RENDERBUFFER, m_impl->tool_depth);
   glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, kToolShadowSize, kToolShadowSize);
