@@ -120,6 +120,19 @@ void append_rect(float x0, float y0, float x1, float y1, const std::uint8_t c[4]
   }
 }
 
+// Clears the bound framebuffer's colour to `color` and its depth to the far
+// plane, and sets up for opaque drawing: depth test (less), depth writes, no
+// blending.
+void clear_for_opaque(const Eigen::Vector4f& color) {
+  glClearColor(color.x(), color.y(), color.z(), color.w());
+  glClearDepth(1.0);
+  glDepthMask(GL_TRUE);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glDisable(GL_BLEND);
+}
+
 // A size x size RGBA8 texture drawn into and sampled with linear filtering,
 // clamped at its edges (the shadow maps); left bound.
 GLuint make_shadow_texture(int size) {
@@ -664,13 +677,7 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
     for (const DrawBox& box : scene.boxes) append_box(box, r.tool_tris, true);
     glBindFramebuffer(GL_FRAMEBUFFER, r.tool_fbo);
     glViewport(0, 0, kToolShadowSize, kToolShadowSize);
-    glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
-    glClearDepth(1.0);
-    glDepthMask(GL_TRUE);
-    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-    glEnable(GL_DEPTH_TEST);
-    glDepthFunc(GL_LESS);
-    glDisable(GL_BLEND);
+    clear_for_opaque(Eigen::Vector4f::Zero());
     glDisable(GL_CULL_FACE);
     common(r.tool_map_prog);
     glBindBuffer(GL_ARRAY_BUFFER, r.tool_vbo);
@@ -688,13 +695,7 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   while (factor > 1 && !r.bind_samples(factor)) --factor;  // too large for GL: fewer samples
   if (filter && !r.bind_samples(1)) filter = false;
   glViewport(0, 0, w * factor, h * factor);
-  glClearColor(scene.background.x(), scene.background.y(), scene.background.z(), 1.0f);
-  glClearDepth(1.0);
-  glDepthMask(GL_TRUE);
-  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-  glEnable(GL_DEPTH_TEST);
-  glDepthFunc(GL_LESS);
-  glDisable(GL_BLEND);
+  clear_for_opaque(Eigen::Vector4f(scene.background.x(), scene.background.y(), scene.background.z(), 1.0f));
 
   // Boxes and meshes.
   if (tri_count > 0) {
