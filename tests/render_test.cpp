@@ -540,6 +540,44 @@ void test_parse_image_size() {
 
 // --- the command line --------------------------------------------------------
 
+// A session's frames (--script with --frames) draw the material as a plain
+// run's frames do: the skin by default, the spheres with --draw spheres. The
+// session and the plain run reach the same state at the same step, so below
+// the overlay (whose text differs: the real time) their frames are the same
+// picture.
+void test_session_frames_draw_as_a_run() {
+  std::ofstream("frames_half.keys") << "0.5 end\n";
+  std::system("rm -rf frames_sess frames_plain frames_sph");
+  const std::string common = " --every 30 --size 480x270 --quiet --threads 1";
+  CommandResult r = run_sculpt("run --script frames_half.keys --frames frames_sess" + common);
+  CHECK(r.status == 0);
+  r = run_sculpt("run --duration 0.5 --frames frames_plain" + common);
+  CHECK(r.status == 0);
+  r = run_sculpt("run --script frames_half.keys --frames frames_sph --draw spheres" + common);
+  CHECK(r.status == 0);
+  const char* name = "/frame_000001.png";
+  if (!std::filesystem::exists(std::string("frames_sess") + name) ||
+      !std::filesystem::exists(std::string("frames_plain") + name) ||
+      !std::filesystem::exists(std::string("frames_sph") + name)) {
+    CHECK(false);
+    return;
+  }
+  const Image sess = read_png(std::string("frames_sess") + name), plain = read_png(std::string("frames_plain") + name),
+              sph = read_png(std::string("frames_sph") + name);
+  CHECK(sess.width == plain.width && sess.height == plain.height && sph.width == sess.width);
+  int differ_plain = 0, differ_spheres = 0, pixels = 0;
+  for (int y = 70; y < sess.height; ++y)  // below the overlay's text
+    for (int x = 0; x < sess.width; ++x) {
+      ++pixels;
+      differ_plain += sess.at(x, y) != plain.at(x, y);
+      differ_spheres += sess.at(x, y) != sph.at(x, y);
+    }
+  std::printf("  session frame at 0.5 s: %d of %d pixels differ from the plain run's, %d from --draw spheres\n",
+              differ_plain, pixels, differ_spheres);
+  CHECK(differ_plain * 100 < pixels);
+  CHECK(differ_spheres * 20 > pixels);
+}
+
 void test_cli_render() {
   std::filesystem::remove("cli_render.png");
   CommandResult r = run_sculpt("render --out cli_render.png --size 320x180 --repeat 3");
@@ -1163,6 +1201,7 @@ int main() {
   RUN_TEST(test_antialiased_edges);
   RUN_TEST(test_edge_filter);
   RUN_TEST(test_cli_render);
+  RUN_TEST(test_session_frames_draw_as_a_run);
   RUN_TEST(test_cli_frames);
   RUN_TEST(test_hidden_selected_tool_shows);
   RUN_TEST(test_tool_shadow_on_clay);

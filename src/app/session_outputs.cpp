@@ -37,6 +37,7 @@ void SessionOutputs::start_frames(const World& world, double time_step) {
   fo.width = m_options.frame_width;
   fo.height = m_options.frame_height;
   fo.scene.color_mode = m_options.color_mode;
+  fo.scene.material_spheres = draws_material_spheres(m_options.draw);
   set_picture_antialias(fo.scene, m_options.draw);
   m_recorder = std::make_unique<FrameRecorder>(fo);  // throws InputError, RenderError
   m_frame_every = m_options.frames_every > 0 ? m_options.frames_every : default_frame_every(time_step);
@@ -48,13 +49,20 @@ bool SessionOutputs::frame_due(const World& world) const {
 }
 
 void SessionOutputs::record_frame(const World& world, const OverlayInfo& info) {
-  if (!m_options.surfaces.empty()) {
-    std::vector<DrawMesh> meshes(m_options.surfaces.size());
-    for (std::size_t i = 0; i < meshes.size(); ++i) {
-      surface_draw_mesh(world, m_options.surfaces[i], m_frame_deformer, meshes[i]);
+  // What a plain run's frames show for --draw: the skin by default, an
+  // imported mesh's own surface, or the spheres alone.
+  std::vector<DrawMesh> meshes;
+  if (m_options.draw.look != MaterialLook::kSpheres) {
+    if (uses_skin(m_options.draw, m_options.surfaces)) {
+      skin_draw_meshes(world, build_skin(world, m_options.draw.skin), meshes);
+    } else {
+      meshes.resize(m_options.surfaces.size());
+      for (std::size_t i = 0; i < meshes.size(); ++i) {
+        surface_draw_mesh(world, m_options.surfaces[i], m_frame_deformer, meshes[i]);
+      }
     }
-    m_recorder->set_meshes(std::move(meshes));
   }
+  m_recorder->set_meshes(std::move(meshes));
   m_recorder->record(world, info);
 }
 
