@@ -99,12 +99,15 @@ void stop_xvfb() {
 void sleep_s(double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
 
 // Runs an xdotool command on the session's window; false when it failed.
-// Bounded in time: without a window manager, `windowfocus --sync` can wait
-// for ever (seen under load, three times in 15 December's runs, always on the
-// third window of the test, just after the second closed), so a command is
-// stopped after 20 s and one that timed out is tried once more.
+// The window is searched among the viewable ones only (--onlyvisible): under
+// load the session reports its window open before the X server has mapped
+// it, and focusing an unmapped window fails, so `windowfocus --sync` waited
+// for ever (seen four times on 15 December, on the test's third window) and
+// the session never got its Escape. Bounded in time all the same: a command
+// is stopped after 20 s and one that timed out is tried once more.
 bool xdotool(const std::string& args) {
-  const std::string cmd = "timeout -k 2 20 xdotool search --sync --name '^sculpt$' " + args + " >/dev/null 2>&1";
+  const std::string cmd =
+      "timeout -k 2 20 xdotool search --sync --onlyvisible --name '^sculpt$' " + args + " >/dev/null 2>&1";
   for (int attempt = 0; attempt < 2; ++attempt) {
     const int status = std::system(cmd.c_str());
     if (status == 0) return true;
@@ -125,7 +128,10 @@ int play_in_window(const World& start, const SessionOptions& o, const std::vecto
       ok = xdotool(c) && ok;
       sleep_s(0.3);
     }
-    ok = xdotool("key Escape") && ok;
+    if (!xdotool("key Escape")) {
+      ok = false;
+      Window::inject_key(Key::kEscape, true);  // the session ends (and the test fails) rather than hang
+    }
   });
   const int status = run_session(start, o, final_world);
   typist.join();
