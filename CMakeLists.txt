@@ -166,6 +166,7 @@ sculpt_module(session
   src/app/session.cpp
   src/app/session_outputs.cpp
   src/app/session_window.cpp
+  src/app/session_trace.cpp
   src/app/window.cpp
 )
 target_include_directories(sculpt_session PUBLIC src/app)

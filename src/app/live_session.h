@@ -9,6 +9,7 @@
 #include "session_clock.h"
 #include "session_core.h"
 #include "session_outputs.h"
+#include "session_trace.h"
 #include "session_view.h"
 
 #include <sculpt/image.h>
@@ -18,6 +19,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -53,11 +55,13 @@ class LiveSession {
 
  private:
   double wall() const { return std::chrono::duration<double>(Clock::now() - m_start).count(); }
-  void boundary();
+  // Applies the script's due events and the window's; true when a key from the window was among them.
+  bool boundary();
   void deliver(KeyEvent e);
   bool step_once();
   void sim_loop();
-  void publish();
+  // Hands the world over to the render thread; `urgent`: it carries a key's effect (drawn at once).
+  void publish(bool urgent = false);
   void pace_tools(double now);
   void fill(SessionFrame& f);
   void window_loop(Window& window);
@@ -90,11 +94,22 @@ class LiveSession {
   int m_status = 0;
   std::string m_error;
 
-  // Live key events from the window to the simulation thread.
+  // Live events from the window to the simulation thread; `keyboard`: a key
+  // pressed or released (not the mouse, the camera angles or the pacing).
+  struct LiveInput {
+    KeyEvent event;
+    bool keyboard = false;
+  };
   std::mutex m_in_mutex;
-  std::vector<KeyEvent> m_in;
-  std::vector<KeyEvent> m_in_taken;
+  std::vector<LiveInput> m_in;
+  std::vector<LiveInput> m_in_taken;
   std::atomic<bool> m_has_in{false};
+  bool m_in_keyboard = false;  // m_in holds a key (under m_in_mutex): wakes the simulation thread
+  std::condition_variable m_in_wake;
+  // The latency trace (SCULPT_TRACE): keyboard events sent by the window
+  // thread, applied by the simulation thread, and stepped with.
+  SessionTrace m_trace;
+  std::uint64_t m_keys_sent = 0, m_keys_applied = 0, m_keys_stepped = 0;
   // View events from the simulation thread (stamped) to the window thread.
   std::vector<KeyEvent> m_view_out;
   // Snapshots: the simulation fills m_back, swaps it with m_middle under the
@@ -102,6 +117,8 @@ class LiveSession {
   std::mutex m_frame_mutex;
   SessionFrame m_back, m_middle;
   bool m_fresh = false;
+  bool m_urgent = false;  // m_middle carries a key's effect: the render thread draws it at once
+  std::condition_variable m_frame_wake;
   RateMeter m_sim_rate, m_step_rate;
   std::uint64_t m_serial = 0;
   // Headless view (P in a headless session renders on the simulation thread).
@@ -119,6 +136,13 @@ class LiveSession {
   std::mutex m_present_mutex;
   Image m_present;
   bool m_present_fresh = false;
+  std::condition_variable m_present_wake;
+  // The camera's angles as last drawn or moved, so the window thread reads
+  // them without waiting for a frame to be drawn (m_view_mutex).
+  std::mutex m_angles_mutex;
+  double m_azimuth = 0.0, m_elevation = 0.0;
+  void note_camera(const View& view);
+  std::uint64_t m_present_serial = 0, m_present_keys = 0;  // the snapshot m_present shows
   // Tool speed in real seconds (pace_tools): the distance asked for and moved
   // since the move began, and the ratio achieved lately.
   bool m_moving = false;

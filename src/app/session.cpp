@@ -76,8 +76,9 @@ void LiveSession::deliver(KeyEvent e) {
   }
 }
 
-void LiveSession::boundary() {
+bool LiveSession::boundary() {
   const double now = m_core.world().time;
+  bool keyboard = false;
   while (m_next_event < m_script.events.size() && m_script.events[m_next_event].time <= now) {
     deliver(m_script.events[m_next_event++]);
   }
@@ -86,11 +87,20 @@ void LiveSession::boundary() {
       std::lock_guard<std::mutex> lock(m_in_mutex);
       m_in_taken.swap(m_in);
       m_has_in = false;
+      m_in_keyboard = false;
     }
-    for (const KeyEvent& e : m_in_taken) deliver(e);
+    for (const LiveInput& in : m_in_taken) {
+      if (in.keyboard) {
+        ++m_keys_applied;
+        m_trace.event("apply", m_keys_applied, m_core.world().step_count);
+        keyboard = true;
+      }
+      deliver(in.event);
+    }
     m_in_taken.clear();
   }
   if (m_end && now >= *m_end) m_quit = true;
+  return keyboard;
 }
 
 void LiveSession::set_up(View& view, bool async) const {
@@ -106,7 +116,14 @@ void LiveSession::fail(const std::string& what) {
 }
 
 bool LiveSession::step_once() {
-  if (m_core.step() == StepStatus::kOk) {
+  const bool traced = m_keys_stepped < m_keys_applied;  // the first step with a key's effect
+  if (traced) m_trace.event("step", m_keys_applied, m_core.world().step_count);
+  const StepStatus status = m_core.step();
+  if (traced) {
+    m_trace.event("stepped", m_keys_applied, m_core.world().step_count);
+    m_keys_stepped = m_keys_applied;
+  }
+  if (status == StepStatus::kOk) {
     if (m_outputs.frame_due(m_core.world())) record_frame();
     if (m_options.observer) {
       try {
@@ -168,13 +185,19 @@ void LiveSession::fill(SessionFrame& f) {
   f.real_time = w;
   f.action = m_core.last_action();
   f.serial = ++m_serial;
+  f.keys = m_keys_applied;
 }
 
-void LiveSession::publish() {
+void LiveSession::publish(bool urgent) {
   fill(m_back);
-  std::lock_guard<std::mutex> lock(m_frame_mutex);
-  std::swap(m_back, m_middle);
-  m_fresh = true;
+  {
+    std::lock_guard<std::mutex> lock(m_frame_mutex);
+    std::swap(m_back, m_middle);
+    m_fresh = true;
+    m_urgent = m_urgent || urgent;
+    m_trace.event("publish", m_middle.serial, m_middle.keys);
+  }
+  if (urgent) m_frame_wake.notify_one();
 }
 
 void LiveSession::sim_loop() {
@@ -188,11 +211,21 @@ void LiveSession::sim_loop() {
     std::uint64_t steps = 0;
     pace_tools(now);
     const double sim_before = m_core.world().time;
+    // A key from the window is stepped with at once and its state handed
+    // over at once (the render thread is woken for it): when the simulation
+    // is ahead of the clock, by less than a step (it stops as soon as it
+    // has reached the clock), it takes that step now instead of when the
+    // clock catches up, so it leads by at most two steps and the ratio holds
+    // on average. The key still applies at a step boundary, recorded with
+    // its step, so a replay is unchanged.
+    bool urgent = false, key_step = false;
     while (!m_quit) {
-      boundary();
-      if (m_quit || m_paused || m_core.world().time >= target) break;
+      if (boundary()) urgent = key_step = true;
+      if (m_quit || m_paused) break;
+      if (m_core.world().time >= target + (key_step ? m_core.time_step() : 0.0)) break;
       if (!step_once()) break;
       ++steps;
+      if (key_step) break;  // hand the key's first step over now
       if ((steps & 7) == 0 && wall() > batch_end) break;
     }
     now = wall();
@@ -201,16 +234,19 @@ void LiveSession::sim_loop() {
     m_recent_ratio.add(now, m_core.world().time - sim_before);
     m_step_rate.add(now, static_cast<double>(steps));
     m_clock.limit_lag(now, m_core.world().time, 0.25);
-    if (now - last_publish >= 0.5 * frame_period || m_quit) {
-      publish();
+    if (urgent || now - last_publish >= 0.5 * frame_period || m_quit) {
+      publish(urgent);
       last_publish = now;
     }
     if (!m_quit && (m_paused || m_core.world().time >= m_clock.target(wall()))) {
-      // Ahead of the clock: sleep until the next step is due (at most 2 ms).
+      // Ahead of the clock: sleep until the next step is due (at most 2 ms),
+      // or until a key comes from the window.
       const double due = m_paused ? 0.002
                                   : std::min(0.002, (m_core.world().time - m_clock.target(wall())) /
                                                         m_clock.ratio());
-      std::this_thread::sleep_for(std::chrono::duration<double>(std::max(due, 0.0002)));
+      std::unique_lock<std::mutex> lock(m_in_mutex);
+      m_in_wake.wait_for(lock, std::chrono::duration<double>(std::max(due, 0.0002)),
+                         [this] { return m_in_keyboard || m_quit; });
     }
   }
 }

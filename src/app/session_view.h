@@ -51,6 +51,7 @@ struct SessionFrame {
   std::string action;
   double time_step = 0.0;         ///< step length in use, s (for saving the state)
   std::uint64_t serial = 0;       ///< counts the snapshots
+  std::uint64_t keys = 0;         ///< keyboard events of the window applied before this state
 };
 
 /// The camera and what is drawn; used by the window and by headless shots.

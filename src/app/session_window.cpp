@@ -28,8 +28,20 @@ void LiveSession::render_loop(View& view) {
   std::uint64_t shown_serial = 0;
   bool shot_pending = false;
   const double period = 1.0 / std::max(1.0, m_options.max_frames_per_second);
+  // A frame a period, at most: the next is due a period after the last one
+  // began. A snapshot that carries a key's effect (an urgent one) is drawn
+  // as soon as it comes, ahead of its turn, and takes that turn: the frame
+  // after it waits for the turn after. So at most one frame is early and the
+  // cap holds on average.
+  double due = wall();
   while (!m_quit) {
+    {
+      std::unique_lock<std::mutex> lock(m_frame_mutex);
+      m_frame_wake.wait_until(lock, m_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(due)),
+                              [&] { return m_quit || (m_urgent && wall() >= due - period); });
+    }
     const double t0 = wall();
+    due = std::max(due, t0) + period;
     {
       std::lock_guard<std::mutex> view_lock(m_view_mutex);
       {
@@ -39,6 +51,7 @@ void LiveSession::render_loop(View& view) {
           m_fresh = false;
           m_have_frame = true;
         }
+        m_urgent = false;
         view_events.swap(m_view_out);
       }
       for (const KeyEvent& e : view_events) {
@@ -59,12 +72,18 @@ void LiveSession::render_loop(View& view) {
         }
         try {
           const double f0 = wall();
+          m_trace.event("render", m_front.serial, m_front.keys);
           const Image& image = view.render(m_front, updates.rate(wall()));
+          m_trace.event("drawn", m_front.serial, m_front.keys);
           {
             std::lock_guard<std::mutex> lock(m_present_mutex);
             m_present = image;
             m_present_fresh = true;
+            m_present_serial = m_front.serial;
+            m_present_keys = m_front.keys;
           }
+          m_present_wake.notify_one();
+          note_camera(view);
           m_frame_times.push_back(wall() - f0);
           ++m_frames_drawn;
           if (shot_pending) m_outputs.save_shot(image, m_front.world.time);
@@ -74,19 +93,29 @@ void LiveSession::render_loop(View& view) {
         }
       }
     }
-    const double spent = wall() - t0;
-    if (spent < period) std::this_thread::sleep_for(std::chrono::duration<double>(period - spent));
   }
+}
+
+void LiveSession::note_camera(const View& view) {
+  std::lock_guard<std::mutex> lock(m_angles_mutex);
+  m_azimuth = view.camera().azimuth;
+  m_elevation = view.camera().elevation;
 }
 
 void LiveSession::window_loop(Window& window) {
   View view(m_options.width, m_options.height);
   set_up(view, true);
+  note_camera(view);
   std::vector<WindowEvent> events;
-  const auto send = [this](const KeyEvent& e) {
+  const auto send = [this](const KeyEvent& e, bool keyboard = false) {
     std::lock_guard<std::mutex> lock(m_in_mutex);
-    m_in.push_back(e);
+    m_in.push_back(LiveInput{e, keyboard});
     m_has_in = true;
+    if (keyboard) {
+      m_in_keyboard = true;
+      m_in_wake.notify_one();
+      m_trace.event("key", ++m_keys_sent, e.down);
+    }
   };
   // The mouse: a left press on an object picks it; dragged more than a few
   // pixels it becomes a grab (a spring to the cursor, or the tool follows);
@@ -132,6 +161,7 @@ void LiveSession::window_loop(Window& window) {
       drag = Drag::kNone;
     } else if (drag == Drag::kCamera || (e.button & 4)) {
       view.drag(e.dx, e.dy);
+      note_camera(view);
     } else if (drag == Drag::kPending && std::hypot(x - press_x, y - press_y) > 3.0) {
       KeyEvent g{0.0, Key::kGrab, true};
       g.values = {static_cast<double>(picked), picked_center.x(), picked_center.y(), picked_center.z()};
@@ -159,7 +189,7 @@ void LiveSession::window_loop(Window& window) {
           m_quit = true;
           break;
         case WindowEvent::Type::kKey:
-          send(KeyEvent{0.0, e.key, e.down});
+          send(KeyEvent{0.0, e.key, e.down}, true);
           break;
         case WindowEvent::Type::kMouseDown:
         case WindowEvent::Type::kMouseUp:
@@ -169,6 +199,7 @@ void LiveSession::window_loop(Window& window) {
         case WindowEvent::Type::kWheel: {
           std::lock_guard<std::mutex> view_lock(m_view_mutex);
           view.wheel(e.dx);
+          note_camera(view);
           break;
         }
         case WindowEvent::Type::kResize:
@@ -176,11 +207,14 @@ void LiveSession::window_loop(Window& window) {
       }
     }
     if (!m_options.script) {
+      // Not under m_view_mutex, which the render thread holds while it draws:
+      // this thread would wait a frame's draw (more under load) before it
+      // polled the next key or showed the frame just drawn.
       double azimuth, elevation;
       {
-        std::lock_guard<std::mutex> view_lock(m_view_mutex);
-        azimuth = view.camera().azimuth;
-        elevation = view.camera().elevation;
+        std::lock_guard<std::mutex> lock(m_angles_mutex);
+        azimuth = m_azimuth;
+        elevation = m_elevation;
       }
       if (azimuth != sent_azimuth || elevation != sent_elevation) {
         sent_azimuth = azimuth;
@@ -191,14 +225,18 @@ void LiveSession::window_loop(Window& window) {
       }
     }
     {
-      std::lock_guard<std::mutex> lock(m_present_mutex);
+      // Input is polled every 2 ms; a frame drawn meanwhile is shown at once.
+      std::unique_lock<std::mutex> lock(m_present_mutex);
+      m_present_wake.wait_for(lock, std::chrono::milliseconds(2), [&] { return m_present_fresh || m_quit; });
       if (m_present_fresh) {
+        m_trace.event("present", m_present_serial, m_present_keys);
         window.present(m_present);
+        m_trace.event("shown", m_present_serial, m_present_keys);
         m_present_fresh = false;
       }
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
+  m_frame_wake.notify_all();
   render.join();
   m_window_end = wall();
 }

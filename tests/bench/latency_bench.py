@@ -13,6 +13,13 @@ and the median. ctypes only (libX11, libXtst); one poll of the patch takes a
 few milliseconds, which bounds the resolution.
 
     DISPLAY=:9 tests/bench/latency_bench.py [BUILD_DIR] [PRESSES]
+
+With SCULPT_TRACE=FILE in the environment, sculpt writes the times of each
+key's way to the screen there (docs/sessions.md, "Latency"), and this script
+then prints, for each press, where the time went: the X server to the
+window thread, to the simulation's step boundary, the wait for the step
+and the step, the hand-over to the render thread, the draw, the present,
+and the present to the pixels seen here.
 """
 import ctypes
 import ctypes.util
@@ -79,6 +86,56 @@ def window_origin():
     return int(x), int(y)
 
 
+def trace_report(path, pressed):
+    """Where each press's time went, from sculpt's trace (SCULPT_TRACE): the
+    first event of each kind after the press that carries its key."""
+    events = []  # (time, name, a, b)
+    with open(path) as f:
+        for line in f:
+            t, name, a, b = line.split()
+            events.append((float(t), name, int(a), int(b)))
+    stages = [("X to window", "key"), ("to boundary", "apply"), ("wait clock", "step"), ("step", "stepped"),
+              ("to publish", "publish"), ("wait render", "render"), ("draw", "drawn"), ("to present", "present"),
+              ("present", "shown")]
+    rows = []
+    for t_send, t_press, t_seen in pressed:  # the window may have the key before XSync returns here
+        key = next((e for e in events if e[1] == "key" and e[0] >= t_send and e[3] == 1), None)
+        if key is None or t_seen is None:
+            continue
+        k = key[2]
+        row, prev = [], t_press
+        for _, name in stages:
+            if name == "key":
+                e = key
+            elif name in ("apply",):
+                e = next((e for e in events if e[1] == name and e[2] == k), None)
+            elif name in ("step", "stepped"):
+                e = next((e for e in events if e[1] == name and e[2] >= k and e[0] >= prev), None)
+            else:
+                e = next((e for e in events if e[1] == name and e[3] >= k and e[0] >= prev), None)
+            if e is None:
+                break
+            row.append(e[0] - prev)
+            prev = e[0]
+        if len(row) != len(stages):
+            continue
+        shown = [e for e in events if e[1] == "shown" and e[3] >= k and e[0] <= t_seen]
+        row.append(t_seen - prev)
+        row.append(len(shown))  # frames with the key's effect shown before the change was seen
+        rows.append(row)
+    if not rows:
+        print("trace: no press found in", path)
+        return
+    names = [n for n, _ in stages] + ["to seen"]
+    print("trace, ms a stage (" + str(len(rows)) + " presses; 'frames': frames with the key shown until seen):")
+    print("  " + "  ".join(f"{n:>11}" for n in names) + "  frames")
+    for r in rows:
+        print("  " + "  ".join(f"{1e3 * v:11.1f}" for v in r[:-1]) + f"  {r[-1]:6d}")
+    med = [statistics.median(r[i] for r in rows) for i in range(len(names))]
+    print("  " + "  ".join(f"{1e3 * v:11.1f}" for v in med) + "  (medians)")
+
+
+pressed = []  # (times the press was sent and synced, time its motion was seen or None), monotonic clock
 app = subprocess.Popen([os.path.join(build, "sculpt"), "--window-size", f"{W}x{H}", "--quiet"])
 try:
     time.sleep(1.0)
@@ -111,6 +168,7 @@ try:
     for n in range(presses):
         base = grab(px, py, pw, ph)
         code = keys[n % 2]
+        t_send = time.perf_counter()
         xtst.XTestFakeKeyEvent(display, code, 1, 0)
         x11.XSync(display, 0)
         t0 = time.perf_counter()
@@ -125,6 +183,7 @@ try:
         x11.XSync(display, 0)
         print(f"press {n + 1}: {'Right' if n % 2 == 0 else 'Left'}: "
               + (f"{1e3 * seen:.0f} ms" if seen is not None else "no motion seen in 2 s"))
+        pressed.append((t_send, t0, None if seen is None else t0 + seen))
         if seen is not None:
             latencies.append(seen)
         time.sleep(0.7)
@@ -137,3 +196,5 @@ finally:
         app.wait(timeout=5)
     except subprocess.TimeoutExpired:
         app.terminate()
+if os.environ.get("SCULPT_TRACE"):  # written out when sculpt ends
+    trace_report(os.environ["SCULPT_TRACE"], pressed)
