@@ -66,7 +66,9 @@ std::string choose_display() {
       const std::string display = ":" + std::to_string(n);
       g_xvfb = fork();
       if (g_xvfb == 0) {
-        execlp("Xvfb", "Xvfb", display.c_str(), "-screen", "0", "1280x800x24", "-nolisten", "tcp",
+        // -noreset: without it the server resets whenever its last client
+        // leaves (between two sessions), refusing connections meanwhile.
+        execlp("Xvfb", "Xvfb", display.c_str(), "-screen", "0", "1280x800x24", "-nolisten", "tcp", "-noreset",
                static_cast<char*>(nullptr));
         _exit(127);
       }
@@ -98,16 +100,21 @@ void stop_xvfb() {
 
 void sleep_s(double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
 
-// Runs an xdotool command on the session's window; false when it failed.
-// The window is searched among the viewable ones only (--onlyvisible): under
-// load the session reports its window open before the X server has mapped
-// it, and focusing an unmapped window fails, so `windowfocus --sync` waited
-// for ever (seen four times on 15 December, on the test's third window) and
-// the session never got its Escape. Bounded in time all the same: a command
-// is stopped after 20 s and one that timed out is tried once more.
-bool xdotool(const std::string& args) {
-  const std::string cmd =
-      "timeout -k 2 20 xdotool search --sync --onlyvisible --name '^sculpt$' " + args + " >/dev/null 2>&1";
+// Runs an xdotool command on the session's X window, whose id the session's
+// Window gives (WIN in `args` stands for it); false when it failed. No search
+// by name: under load a search for the window once found it before it was
+// mapped (windowfocus --sync then waited for ever), and once found nothing
+// for 40 s, because the window had opened on SDL's offscreen driver (Xvfb
+// resets when its last client leaves, and X11 failed to start meanwhile;
+// Window now insists on X11 when DISPLAY is set, and the test's own Xvfb runs
+// with -noreset). Bounded in time all the same: a command is stopped after
+// 20 s and one that timed out is tried once more.
+bool xdotool(unsigned long window, std::string args) {
+  const std::string id = std::to_string(window);
+  for (std::size_t at = args.find("WIN"); at != std::string::npos; at = args.find("WIN", at + id.size())) {
+    args.replace(at, 3, id);
+  }
+  const std::string cmd = "timeout -k 2 20 xdotool " + args + " >/dev/null 2>&1";
   for (int attempt = 0; attempt < 2; ++attempt) {
     const int status = std::system(cmd.c_str());
     if (status == 0) return true;
@@ -117,18 +124,27 @@ bool xdotool(const std::string& args) {
   return false;
 }
 
-// Runs a live session while another thread, once the window is open and has
-// drawn its first frames, runs each xdotool command 0.3 s apart, then Esc.
+// Runs a live session while another thread, once the window is open on X11
+// and has drawn its first frames, runs each xdotool command 0.3 s apart,
+// then Esc.
 int play_in_window(const World& start, const SessionOptions& o, const std::vector<std::string>& commands, bool& ok,
                    World* final_world = nullptr) {
   std::thread typist([&] {
-    for (int i = 0; i < 200 && !Window::is_open(); ++i) sleep_s(0.05);
+    for (int i = 0; i < 600 && !Window::is_open(); ++i) sleep_s(0.05);
+    const unsigned long window = Window::open_x11_id();
+    if (window == 0) {
+      std::printf("the session's window is %s\n", Window::is_open() ? "not an X window (SDL chose another video driver)"
+                                                                     : "not open after 30 s");
+      ok = false;
+      Window::inject_key(Key::kEscape, true);
+      return;
+    }
     sleep_s(1.0);
     for (const std::string& c : commands) {
-      ok = xdotool(c) && ok;
+      ok = xdotool(window, c) && ok;
       sleep_s(0.3);
     }
-    if (!xdotool("key Escape")) {
+    if (!xdotool(window, "windowfocus --sync WIN key Escape")) {
       ok = false;
       Window::inject_key(Key::kEscape, true);  // the session ends (and the test fails) rather than hang
     }
@@ -156,7 +172,7 @@ void test_real_x_events(const World& start) {
   bool ok = true;
   World live;
   const int status =
-      play_in_window(start, o, {"windowfocus --sync key 1", "keydown Right sleep 1 keyup Right"}, ok, &live);
+      play_in_window(start, o, {"windowfocus --sync WIN key 1", "windowfocus --sync WIN keydown Right sleep 1 keyup Right"}, ok, &live);
   CHECK(status == 0);
   CHECK(ok);
   World probe = start;
@@ -191,7 +207,7 @@ void test_real_x_events(const World& start) {
   // Ctrl+Z after a move: the tool is back where it was.
   o.record_path.clear();
   World undone;
-  CHECK(play_in_window(start, o, {"windowfocus --sync keydown Left sleep 0.4 keyup Left", "key ctrl+z"}, ok,
+  CHECK(play_in_window(start, o, {"windowfocus --sync WIN keydown Left sleep 0.4 keyup Left", "windowfocus --sync WIN key ctrl+z"}, ok,
                        &undone) == 0);
   CHECK(ok);
   std::printf("after Left and Ctrl+Z tool 1 is %.3g m from its start\n",
@@ -222,10 +238,10 @@ void test_mouse_drag(const World& start) {
   if (!at) return;
   const int x0 = static_cast<int>(std::lround(at->x)), y0 = static_cast<int>(std::lround(at->y));
   const int drop = 50;  // pixels down the screen
-  std::string drag = "windowfocus --sync mousemove --window %1 " + std::to_string(x0) + " " + std::to_string(y0) +
+  std::string drag = "windowfocus --sync WIN mousemove --window WIN " + std::to_string(x0) + " " + std::to_string(y0) +
                      " sleep 0.2 mousedown 1";
   for (int k = 1; k <= 10; ++k) {
-    drag += " sleep 0.05 mousemove --window %1 " + std::to_string(x0) + " " + std::to_string(y0 + drop * k / 10);
+    drag += " sleep 0.05 mousemove --window WIN " + std::to_string(x0) + " " + std::to_string(y0 + drop * k / 10);
   }
   drag += " sleep 1.5";  // held there; Esc follows with the button still down
 

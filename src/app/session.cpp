@@ -320,8 +320,11 @@ int LiveSession::run() {
     std::fprintf(stderr, "error: %s (use --headless to run without a window)\n", e.what());
     return 3;
   }
-  if (!m_options.quiet) std::printf("window: %dx%d, video driver %s\n", m_options.width, m_options.height,
-                                    window->driver().c_str());
+  if (!m_options.quiet) {
+    std::printf("window: %dx%d, video driver %s", m_options.width, m_options.height, window->driver().c_str());
+    if (window->x11_id() != 0) std::printf(", X window 0x%lx", window->x11_id());
+    std::printf("\n");
+  }
   std::fflush(stdout);
   if (!observe_start()) return finish(m_status);
   std::thread sim([this] { sim_loop(); });

@@ -2,13 +2,45 @@
 #include "window.h"
 
 #include <SDL.h>
+#include <SDL_syswm.h>
 
 #include <atomic>
+#include <cstdio>
+#include <cstdlib>
 
 namespace sculpt {
 namespace {
 
 std::atomic<bool> g_open{false};
+std::atomic<unsigned long> g_x11_window{0};
+
+// SDL starts the first video driver that works, so when the X server does not
+// answer at that moment it silently opens an offscreen "window" that nobody
+// sees. Xvfb does so for a moment each time its last client leaves (it resets
+// unless started with -noreset): window_test, opening one window after
+// another under load, got an offscreen one about once in five runs. So when
+// DISPLAY names a server and no driver is asked for (SDL_VIDEODRIVER), X11 is
+// tried for up to 2 s before SDL's own order.
+bool start_video() {
+  const char* display = std::getenv("DISPLAY");
+  const char* asked = std::getenv("SDL_VIDEODRIVER");
+  if (display && *display && !(asked && *asked)) {
+    SDL_SetHint(SDL_HINT_VIDEODRIVER, "x11");
+    std::string why;
+    for (int attempt = 0; attempt < 40; ++attempt) {
+      if (SDL_Init(SDL_INIT_VIDEO | SDL_INIT_EVENTS) == 0) {
+        SDL_ResetHint(SDL_HINT_VIDEODRIVER);
+        return true;
+      }
+      why = SDL_GetError();
+      SDL_Delay(50);
+    }
+    SDL_ResetHint(SDL_HINT_VIDEODRIVER);
+    std::fprintf(stderr, "warning: cannot open the X display %s (%s); trying SDL's other video drivers\n", display,
+                 why.c_str());
+  }
+  return SDL_Init(SDL_INIT_VIDEO | SDL_INIT_EVENTS) == 0;
+}
 
 // SDL keycodes of the session keys; Shift is either Shift key.
 struct KeyCode {
@@ -54,15 +86,14 @@ struct Window::Impl {
   SDL_Renderer* renderer = nullptr;
   SDL_Texture* texture = nullptr;
   int texture_w = 0, texture_h = 0;
+  unsigned long x11_window = 0;
 };
 
 Window::Window(int width, int height, const std::string& title) : m_impl(std::make_unique<Impl>()) {
   // No GL context from SDL: it would take OSMesa's place on this thread.
   SDL_SetHint(SDL_HINT_FRAMEBUFFER_ACCELERATION, "0");
   SDL_SetHint(SDL_HINT_RENDER_DRIVER, "software");
-  if (SDL_Init(SDL_INIT_VIDEO | SDL_INIT_EVENTS) != 0) {
-    throw WindowError(std::string("cannot start SDL video: ") + SDL_GetError());
-  }
+  if (!start_video()) throw WindowError(std::string("cannot start SDL video: ") + SDL_GetError());
   m_impl->window = SDL_CreateWindow(title.c_str(), SDL_WINDOWPOS_CENTERED, SDL_WINDOWPOS_CENTERED,
                                     width, height, SDL_WINDOW_SHOWN | SDL_WINDOW_RESIZABLE);
   if (!m_impl->window) {
@@ -77,11 +108,18 @@ Window::Window(int width, int height, const std::string& title) : m_impl(std::ma
     SDL_Quit();
     throw WindowError("cannot make an SDL software renderer: " + why);
   }
+  SDL_SysWMinfo info;
+  SDL_VERSION(&info.version);
+  if (SDL_GetWindowWMInfo(m_impl->window, &info) == SDL_TRUE && info.subsystem == SDL_SYSWM_X11) {
+    m_impl->x11_window = info.info.x11.window;  // mapped: SDL waits for it when it shows the window
+  }
+  g_x11_window = m_impl->x11_window;
   g_open = true;
 }
 
 Window::~Window() {
   g_open = false;
+  g_x11_window = 0;
   if (m_impl->texture) SDL_DestroyTexture(m_impl->texture);
   if (m_impl->renderer) SDL_DestroyRenderer(m_impl->renderer);
   if (m_impl->window) SDL_DestroyWindow(m_impl->window);
@@ -189,5 +227,9 @@ bool Window::inject_key(Key key, bool down) {
 }
 
 bool Window::is_open() { return g_open; }
+
+unsigned long Window::x11_id() const { return m_impl->x11_window; }
+
+unsigned long Window::open_x11_id() { return g_x11_window; }
 
 }  // namespace sculpt

@@ -59,6 +59,11 @@ class Window {
   static bool inject_key(Key key, bool down);
   /// True while a Window is open (for injectors waiting for it).
   static bool is_open();
+  /// The window's X11 id (XID), or 0 when the video driver is not X11.
+  unsigned long x11_id() const;
+  /// The open window's X11 id, or 0 (none open, or not on X11): for a test
+  /// that sends X events to it without searching for it.
+  static unsigned long open_x11_id();
 
  private:
   struct Impl;
