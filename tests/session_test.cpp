@@ -449,6 +449,79 @@ void test_frame_clock() {
   CHECK_NEAR(r.rate(1.0), 10.0, 1e-12);
 }
 
+// The window's frames: one a period; a frame with a key's effect at once,
+// ahead of its turn, but never more than one ahead, so the cap holds.
+void test_frame_pacer() {
+  const double period = 1.0 / 30.0;
+  FramePacer p(period);
+  p.start(0.0);
+  CHECK(p.ready(0.0, false));
+  p.begin(0.0);
+  CHECK(!p.ready(0.01, false));  // the next waits for its turn, at one period
+  CHECK(p.ready(0.01, true));    // a key's effect is drawn at once
+  p.begin(0.01);                 // and takes that turn
+  CHECK_NEAR(p.due(), 2 * period, 1e-12);
+  CHECK(!p.ready(0.02, true));   // a second one waits: at most one frame ahead
+  CHECK(p.ready(period, true));
+  CHECK(!p.ready(period, false));
+
+  // Ten seconds of a render thread that draws whenever the pacer lets it
+  // (each frame takes 5 ms), with a key's effect published every 7 ms, far
+  // more often than anyone types: in every stretch of a second at most 30 + 2
+  // frames begin, and over the ten seconds at most 300 + 2.
+  std::vector<double> begins;
+  {
+    FramePacer q(period);
+    q.start(0.0);
+    bool urgent = false;
+    double next_key = 0.0, busy_until = 0.0;
+    for (int tick = 0; tick <= 20000; ++tick) {  // 0.5 ms ticks
+      const double t = tick * 0.0005;
+      if (t >= next_key) {
+        urgent = true;
+        next_key += 0.007;
+      }
+      if (t >= busy_until && q.ready(t, urgent)) {
+        q.begin(t);
+        begins.push_back(t);
+        urgent = false;
+        busy_until = t + 0.005;
+      }
+    }
+  }
+  int most = 0;
+  for (std::size_t i = 0; i < begins.size(); ++i) {
+    int n = 0;
+    for (std::size_t j = i; j < begins.size() && begins[j] < begins[i] + 1.0; ++j) ++n;
+    most = std::max(most, n);
+  }
+  std::printf("frame pacer: %zu frames in 10 s with a key every 7 ms, at most %d in a second\n", begins.size(), most);
+  CHECK(begins.size() <= 302 && most <= 32);
+  CHECK(begins.size() >= 299);  // and the cap is reached
+
+  // Keys 0.25 s apart, each arriving while no frame is being drawn: each is
+  // drawn at once, not at the next turn.
+  {
+    FramePacer q(period);
+    q.start(0.0);
+    double worst = 0.0;
+    for (int tick = 0, key = 0; tick <= 20000; ++tick) {
+      const double t = tick * 0.0005;
+      const double key_at = 0.013 + 0.25 * key;  // 13 ms after a turn
+      const bool urgent = t >= key_at;
+      if (q.ready(t, urgent)) {
+        q.begin(t);
+        if (urgent) {
+          worst = std::max(worst, t - key_at);
+          ++key;
+        }
+      }
+    }
+    std::printf("frame pacer: keys 0.25 s apart drawn at most %.1f ms after they came\n", 1e3 * worst);
+    CHECK(worst < 0.001);
+  }
+}
+
 }  // namespace
 
 int main() {
@@ -457,6 +530,7 @@ int main() {
   RUN_TEST(test_fix_and_free_inside);
   RUN_TEST(test_script_errors);
   RUN_TEST(test_frame_clock);
+  RUN_TEST(test_frame_pacer);
   RUN_TEST(test_core_keys);
   RUN_TEST(test_scripted_bending);
   RUN_TEST(test_scripted_clamping_severs);

@@ -29,7 +29,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
+#include <iterator>
 #include <string>
 #include <thread>
 #include <vector>
@@ -320,6 +322,34 @@ void test_mouse_drag(const World& start) {
   CHECK(state_hash(replay) == state_hash(live));
 }
 
+// The trace follows the first key (1, pressed) to the screen, in order: the
+// window thread got it, the simulation applied it at a boundary and stepped
+// with it, handed the state over, the render thread drew it, the window
+// showed it.
+void check_trace(const char* path) {
+  std::FILE* f = std::fopen(path, "r");
+  CHECK(f != nullptr);
+  if (!f) return;
+  const char* stages[] = {"key", "apply", "step", "stepped", "publish", "render", "drawn", "present", "shown"};
+  std::size_t stage = 0;
+  double t = 0.0, last = 0.0;
+  char name[32];
+  unsigned long long a = 0, b = 0;
+  while (stage < std::size(stages) && std::fscanf(f, "%lf %31s %llu %llu", &t, name, &a, &b) == 4) {
+    // key and apply name the key (1: the first); the others carry the keys applied so far (in b, for
+    // the snapshot's stages) or the key stepped with (a).
+    const std::string n = name;
+    const unsigned long long keys = n == "key" || n == "apply" || n == "step" || n == "stepped" ? a : b;
+    if (n == stages[stage] && keys >= 1 && t >= last) {
+      last = t;
+      ++stage;
+    }
+  }
+  std::fclose(f);
+  std::printf("trace: %zu of %zu stages of the first key found in order\n", stage, std::size(stages));
+  CHECK(stage == std::size(stages));
+}
+
 }  // namespace
 
 int main() {
@@ -338,6 +368,9 @@ int main() {
   o.shot_prefix = "window_test_shot";
   o.quiet = true;
 
+  // The latency trace (SCULPT_TRACE, docs/sessions.md) of this session.
+  std::remove("window_test_trace.txt");
+  setenv("SCULPT_TRACE", "window_test_trace.txt", 1);
   bool injected = true;
   std::thread injector([&] {
     for (int i = 0; i < 200 && !Window::is_open(); ++i) sleep_s(0.05);
@@ -366,6 +399,8 @@ int main() {
   }
   CHECK(status == 0);
   CHECK(injected);
+  unsetenv("SCULPT_TRACE");
+  check_trace("window_test_trace.txt");
 
   World probe = start;
   const std::vector<Manipulator> m0 = find_manipulators(probe);

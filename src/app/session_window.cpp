@@ -27,21 +27,19 @@ void LiveSession::render_loop(View& view) {
   RateMeter updates;
   std::uint64_t shown_serial = 0;
   bool shot_pending = false;
-  const double period = 1.0 / std::max(1.0, m_options.max_frames_per_second);
-  // A frame a period, at most: the next is due a period after the last one
-  // began. A snapshot that carries a key's effect (an urgent one) is drawn
-  // as soon as it comes, ahead of its turn, and takes that turn: the frame
-  // after it waits for the turn after. So at most one frame is early and the
-  // cap holds on average.
-  double due = wall();
+  // At most --max-fps frames a second; a snapshot that carries a key's
+  // effect (publish's urgent one) is drawn as soon as it comes, ahead of its
+  // turn (FramePacer).
+  FramePacer pacer(1.0 / std::max(1.0, m_options.max_frames_per_second));
+  pacer.start(wall());
   while (!m_quit) {
     {
       std::unique_lock<std::mutex> lock(m_frame_mutex);
-      m_frame_wake.wait_until(lock, m_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(due)),
-                              [&] { return m_quit || (m_urgent && wall() >= due - period); });
+      const auto due = m_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(pacer.due()));
+      m_frame_wake.wait_until(lock, due, [&] { return m_quit || pacer.ready(wall(), m_urgent); });
     }
-    const double t0 = wall();
-    due = std::max(due, t0) + period;
+    if (m_quit) break;
+    pacer.begin(wall());
     {
       std::lock_guard<std::mutex> view_lock(m_view_mutex);
       {
