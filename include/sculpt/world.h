@@ -223,6 +223,15 @@ double auto_time_step(const World& world);
 /// before dt_safety, s (Gershgorin over the current connections and the floor).
 double explicit_stability_limit(const World& world);
 
+struct Solid;
+/// The explicit bound of one movable object i, s: its connections' summed
+/// stiffness and damping (at least one contact of its own material, so a
+/// loose object stays stable when it first touches something), its drag,
+/// the floor and one contact with each of `solids`, in a Gershgorin bound.
+/// explicit_stability_limit is its minimum over the objects.
+double object_stability_limit(const World& world, Index i, double connection_stiffness,
+                              double connection_damping, const std::vector<Solid>& solids);
+
 /// The time step the stepper starts with: settings.dt; or when it is 0,
 /// kImplicitFrameStep for the implicit integrator and auto_time_step otherwise.
 double effective_time_step(const World& world);

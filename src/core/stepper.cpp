@@ -1038,29 +1038,15 @@ void Stepper::remove_broken(World& world) {
 double Stepper::object_step_bound(const World& world, Index i) const {
   // The symplectic bound of auto_time_step for one object, from its
   // connections as they are now (docs/model.md, "Automatic time step").
-  const ObjectStore& obj = world.objects;
   const ConnectionStore& con = world.connections;
-  if (obj.inv_mass[i] == 0.0) return std::numeric_limits<double>::infinity();
+  if (world.objects.inv_mass[i] == 0.0) return std::numeric_limits<double>::infinity();
   double k = 0.0, b = 0.0;
   for (Index e = m_adj_offset[i]; e < m_adj_offset[i + 1]; ++e) {
     const Index c = m_adj[e] & kAdjIndexMask;
     k += con.stiffness[c];
     b += con.damping[c];
   }
-  k = std::max(k, obj.stiffness[i]);
-  b = std::max(b, obj.bond_damping[i]) + obj.drag[i];
-  if (world.settings.floor.enabled) {
-    k += world.settings.floor.stiffness;
-    b += world.settings.floor.damping;
-  }
-  for (const Solid& s : m_solids) {  // each solid it may touch, as one more contact
-    const SolidContactParameters p = combine_solid_contact(obj, i, s);
-    k += p.stiffness;
-    b += p.damping;
-  }
-  const double w2 = 2.0 * k * obj.inv_mass[i];
-  const double c = 2.0 * b * obj.inv_mass[i];
-  return 4.0 / (c + std::sqrt(c * c + 4.0 * w2));
+  return object_stability_limit(world, i, k, b, m_solids);
 }
 
 void Stepper::lower_step_for_new_contacts(const World& world) {

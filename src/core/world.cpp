@@ -220,30 +220,36 @@ double explicit_stability_limit(const World& world) {
   // Each solid (solids.h) an object may touch is one more contact.
   std::vector<Solid> solids;
   find_solids(world, solids);
-  // Symplectic Euler on x'' = -w^2 x - c x' is stable when w^2 h^2 + 2 c h < 4,
-  // that is h < 4 / (c + sqrt(c^2 + 4 w^2)); take the smallest over objects.
   double limit = 1.0;  // s; a world with nothing that moves
   for (Index i = 0; i < n; ++i) {
     if (obj.fixed[i]) continue;
-    double k = std::max(k_sum[i], obj.stiffness[i]);
-    double b = std::max(b_sum[i], obj.bond_damping[i]) + obj.drag[i];
-    if (world.settings.floor.enabled) {  // the floor is one more spring to an immovable point
-      k += world.settings.floor.stiffness;
-      b += world.settings.floor.damping;
-    }
-    for (const Solid& s : solids) {
-      const SolidContactParameters p = combine_solid_contact(obj, i, s);
-      k += p.stiffness;
-      b += p.damping;
-    }
-    // Block Gershgorin: every connection adds at most 2k/m to the largest
-    // eigenvalue of M^-1 K in the rows of its two objects (and 2b/m to M^-1 B).
-    const double w2 = 2.0 * k * obj.inv_mass[i];
-    const double c = 2.0 * b * obj.inv_mass[i];
-    const double h = 4.0 / (c + std::sqrt(c * c + 4.0 * w2));
+    const double h = object_stability_limit(world, i, k_sum[i], b_sum[i], solids);
     if (h > 0.0) limit = std::min(limit, h);
   }
   return limit;
+}
+
+double object_stability_limit(const World& world, Index i, double connection_stiffness,
+                              double connection_damping, const std::vector<Solid>& solids) {
+  const ObjectStore& obj = world.objects;
+  double k = std::max(connection_stiffness, obj.stiffness[i]);
+  double b = std::max(connection_damping, obj.bond_damping[i]) + obj.drag[i];
+  if (world.settings.floor.enabled) {  // the floor is one more spring to an immovable point
+    k += world.settings.floor.stiffness;
+    b += world.settings.floor.damping;
+  }
+  for (const Solid& s : solids) {  // each solid it may touch, as one more contact
+    const SolidContactParameters p = combine_solid_contact(obj, i, s);
+    k += p.stiffness;
+    b += p.damping;
+  }
+  // Symplectic Euler on x'' = -w^2 x - c x' is stable when w^2 h^2 + 2 c h < 4,
+  // that is h < 4 / (c + sqrt(c^2 + 4 w^2)). Block Gershgorin: every
+  // connection adds at most 2k/m to the largest eigenvalue of M^-1 K in the
+  // rows of its two objects (and 2b/m to M^-1 B).
+  const double w2 = 2.0 * k * obj.inv_mass[i];
+  const double c = 2.0 * b * obj.inv_mass[i];
+  return 4.0 / (c + std::sqrt(c * c + 4.0 * w2));
 }
 
 double effective_time_step(const World& world) {
