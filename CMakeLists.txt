@@ -37,12 +37,17 @@ if(SCULPT_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "SCULPT_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
   endif()
-  # Coverage for libFuzzer in every library; the fuzz targets link libFuzzer.
-  # FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION (the usual name) lets the state
-  # parser's mutations past its checksum.
-  add_compile_options(-fsanitize=fuzzer-no-link)
-  add_compile_definitions(FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION)
+  # libFuzzer's coverage only in the libraries of what is fuzzed (the loaders
+  # of io and the mesh checks it calls; sculpt_fuzz_coverage below), so the
+  # tests of the same build run the physics uninstrumented. Nothing else
+  # changes: a fuzz build can run the whole test suite (.ci/run's sanitize
+  # stage does), and the fuzz targets link libFuzzer.
 endif()
+function(sculpt_fuzz_coverage target)
+  if(SCULPT_FUZZ)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
+  endif()
+endfunction()
 
 include(GNUInstallDirs)
 find_package(Eigen3 3.4 CONFIG REQUIRED)
@@ -94,6 +99,7 @@ sculpt_module(mesh
   src/mesh/surface_binding.cpp
 )
 target_link_libraries(sculpt_mesh PUBLIC sculpt::core)
+sculpt_fuzz_coverage(sculpt_mesh)
 
 # io: scene, sphere, mesh, state and key-script files; the only module that
 # sees toml++ and assimp. The embedded default scene is
@@ -122,6 +128,7 @@ sculpt_module(io
   ${CMAKE_CURRENT_BINARY_DIR}/default_scene.cpp
 )
 target_link_libraries(sculpt_io PUBLIC sculpt::mesh PRIVATE tomlplusplus::tomlplusplus assimp::assimp)
+sculpt_fuzz_coverage(sculpt_io)
 # Where an installed binary finds its scenes and demos, relative to its own
 # folder (bin/ -> share/sculpt/): see src/io/data_path.cpp.
 file(RELATIVE_PATH SCULPT_BIN_TO_DATA ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/sculpt)
@@ -139,6 +146,10 @@ list(APPEND CMAKE_MODULE_PATH ${SCULPT_OPENVDB_MODULE_DIR})
 find_package(OpenVDB REQUIRED)
 sculpt_module(skin src/skin/skin.cpp)
 target_link_libraries(sculpt_skin PUBLIC sculpt::mesh PRIVATE OpenVDB::openvdb)  # mesh: TriangleMesh
+if(SCULPT_SANITIZE AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  # oneTBB's headers, which OpenVDB includes, are not instrumented (tests/sanitizer_ignore.txt says why).
+  target_compile_options(sculpt_skin PRIVATE -fsanitize-ignorelist=${PROJECT_SOURCE_DIR}/tests/sanitizer_ignore.txt)
+endif()
 
 # png: PNG images (libpng); used by the renderer's frames and by sessions.
 sculpt_module(png src/io/png_file.cpp)

@@ -102,7 +102,9 @@ void loaders_have_a_size_bound() {
       std::printf("skipped: a sparse file of %lld bytes (%s)\n", bytes, std::strerror(errno));
       continue;
     }
-    CHECK(message_has_all(error_of([&] { kLoaders[loader].load(path); }), {path, "MiB", "more than"}));
+    const Loader& l = kLoaders[loader];  // clang 14 (the sanitizer build) cannot capture a structured binding
+    const char* file = path;
+    CHECK(message_has_all(error_of([&] { l.load(file); }), {file, "MiB", "more than"}));
     std::remove(path);
   }
 }

@@ -313,14 +313,9 @@ SimulationState parse_state(std::string_view file, const std::string& where) {
   std::uint64_t stored_sum = 0;
   std::memcpy(&stored_sum, file.data() + kHeaderBytes + size, 8);
   const std::uint64_t basis = version <= 2 ? kVersion1OffsetBasis : kFnvOffsetBasis;
-#ifndef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION  // fuzz builds: let mutations past the checksum (tests/fuzz)
   if (checksum(file.data() + kHeaderBytes, size, basis) != stored_sum) {
     throw InputError(where + ": corrupt: the checksum does not match the data");
   }
-#else
-  (void)basis;
-  (void)stored_sum;
-#endif
 
   Reader r(file.data() + kHeaderBytes, size, where);
   SimulationState state;

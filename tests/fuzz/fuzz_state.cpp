@@ -1,10 +1,11 @@
-// libFuzzer target: state files through the state parser. The fuzz build
-// defines FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION, under which a checksum
-// mismatch is not a refusal (random bytes would almost never get past it);
-// every other check runs. A first byte 'S' (as in SCULPTST) passes the input
-// as a whole file; otherwise the input is the payload and the header is made
-// here, so the mutations reach the sections behind it.
+// libFuzzer target: state files through the state parser. A first byte 'S'
+// (as in SCULPTST) passes the input as a whole file, header and checksum
+// included; otherwise the input is the payload, and the header and the
+// payload's checksum (FNV-1a, docs/state-format.md) are made here, so the
+// mutations get past the checksum and reach the sections behind it. The
+// parser is the one every build runs: no check is switched off for fuzzing.
 #include <sculpt/errors.h>
+#include <sculpt/hash.h>
 #include <sculpt/state_file.h>
 #include <sculpt/stepper.h>
 
@@ -19,7 +20,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     file.assign(reinterpret_cast<const char*>(data), size);
   } else {
     const std::uint32_t version = sculpt::kStateFormatVersion, flags = 0;
-    const std::uint64_t payload = size, checksum = 0;
+    const std::uint64_t payload = size, checksum = sculpt::fnv1a(data, size);
     file.append("SCULPTST", 8);
     file.append(reinterpret_cast<const char*>(&version), 4);
     file.append(reinterpret_cast<const char*>(&flags), 4);
