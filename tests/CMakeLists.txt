@@ -47,7 +47,7 @@ sculpt_add_test(determinism_test LABEL unit)
 # The same, briefly, on the default scene: short enough for ThreadSanitizer (.ci/run).
 sculpt_add_test(thread_test LABEL unit LIBS sculpt::io)
 sculpt_add_test(pinned_hash_test LABEL unit)
-sculpt_add_test(allocation_test LABEL unit)
+sculpt_add_test(allocation_test LABEL unit LIBS sculpt::io)
 sculpt_add_test(scene_test LABEL unit LIBS sculpt::io)
 sculpt_add_test(sphere_file_test LABEL unit LIBS sculpt::io)
 # Meshes: import (assimp, through sculpt::io), fill, surface, export; save and resume.

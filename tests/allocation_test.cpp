@@ -3,6 +3,7 @@
 // breaking is warmed up, and the next 500 steps must not allocate.
 #include <sculpt/lattice.h>
 #include <sculpt/stepper.h>
+#include <sculpt/vtk_series.h>
 #include <sculpt/world.h>
 
 #include <atomic>
@@ -188,10 +189,37 @@ void count_implicit_steps(int threads) {
   CHECK(allocations == 0);
 }
 
+// A VTK frame's text, made at its step on the run's pool (--vtk with two
+// threads or more), allocates nothing once its buffers have a frame's size:
+// the frames between steps keep the step's promise.
+void count_vtk_frames(int threads) {
+  World w = bouncing_scene();
+  Stepper stepper(threads);
+  VtuScratch scratch;
+  for (int n = 0; n < 200; ++n) stepper.step(w);
+  make_vtu_text(w, scratch, &stepper.pool());
+  const std::size_t first_size = scratch.text_size;
+  long allocations = 0;
+  for (int frame = 0; frame < 10; ++frame) {
+    for (int n = 0; n < 20; ++n) stepper.step(w);
+    const long before = g_new_calls.load();
+    make_vtu_text(w, scratch, &stepper.pool());
+    allocations += g_new_calls.load() - before;
+  }
+  std::printf("  vtk frames, %d thread(s): %zu characters each, 10 frames after the first: %ld allocations\n", threads,
+              scratch.text_size, allocations);
+  CHECK(first_size > 1000 * w.objects.size() / 100);  // the frame has its arrays' text
+  CHECK(allocations == 0);
+}
+
 void test_no_allocation_one_thread() { count_steps(1); }
 void test_no_allocation_three_threads() { count_steps(3); }
 void test_no_allocation_implicit_one_thread() { count_implicit_steps(1); }
 void test_no_allocation_implicit_two_threads() { count_implicit_steps(2); }
+void test_no_allocation_vtk_frames() {
+  count_vtk_frames(1);
+  count_vtk_frames(2);
+}
 
 }  // namespace
 
@@ -200,5 +228,6 @@ int main() {
   RUN_TEST(test_no_allocation_three_threads);
   RUN_TEST(test_no_allocation_implicit_one_thread);
   RUN_TEST(test_no_allocation_implicit_two_threads);
+  RUN_TEST(test_no_allocation_vtk_frames);
   return check_exit_code();
 }

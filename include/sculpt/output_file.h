@@ -22,12 +22,19 @@ namespace sculpt {
 /// full (no space left on device)" or "permission denied".
 std::string write_failure_reason(int error);
 
+/// Whether commit() syncs the file to disk before the rename.
+enum class OutputSync {
+  kSync,    ///< fsync: after a crash of the system the name points at the whole file (state files, exports)
+  kNoSync,  ///< no fsync: renamed once complete, so a crash of sculpt leaves no partial file, but a crash
+            ///< of the system may lose the file's last data (the frames of a series: --vtk)
+};
+
 /// One output file being written. Not copyable; not thread-safe (one writer).
 class OutputFile {
  public:
   /// Opens the output for `path`; `what` names it in messages ("state file").
   /// Throws InputError "cannot write WHAT 'PATH': reason".
-  OutputFile(const std::string& path, std::string what);
+  OutputFile(const std::string& path, std::string what, OutputSync sync = OutputSync::kSync);
   /// Removes the temporary file unless commit() succeeded.
   ~OutputFile();
   OutputFile(const OutputFile&) = delete;
@@ -42,7 +49,7 @@ class OutputFile {
   /// True when the bytes go straight to the target (a character device or FIFO).
   bool direct() const { return m_direct; }
 
-  /// Flushes, syncs (regular files), closes, checking each, then renames the
+  /// Flushes, syncs (regular files, unless OutputSync::kNoSync), closes, checking each, then renames the
   /// temporary file onto the target. Throws InputError naming the file and
   /// what failed (disk full, permission, ...); the partial file is removed.
   void commit();
@@ -57,10 +64,12 @@ class OutputFile {
   std::string m_what;
   std::FILE* m_file = nullptr;
   bool m_direct = false;
+  bool m_sync = true;
   int m_error = 0;        // errno of the first failed write
 };
 
 /// Writes `bytes` to `path` through an OutputFile. Throws InputError.
-void write_output_file(const std::string& path, std::string_view bytes, const std::string& what);
+void write_output_file(const std::string& path, std::string_view bytes, const std::string& what,
+                       OutputSync sync = OutputSync::kSync);
 
 }  // namespace sculpt

@@ -8,15 +8,19 @@
 // Arrays are written in the XML format's inline binary encoding (base64 of
 // the little-endian bytes), so a file is well-formed XML that any XML parser
 // reads, while writing it costs a copy rather than printing millions of
-// numbers. A frame is captured on the stepping thread (a copy of the arrays
-// of the object and connection stores that it reports, reusing its buffers)
-// and written by a writer thread, so the steps go on while it is encoded and
-// written: one pass over the connections for their fields and the objects',
-// the arrays base64-encoded straight from where they are.
+// numbers. With a pool of two or more threads, a frame's text is made at its
+// step on the run's worker pool, every thread of the run working on it (the
+// pass over the connections in fixed chunks, the pieces labelled beside the
+// objects' fields, each array base64-encoded in pieces of a multiple of 3
+// bytes), and a writer thread only writes the text while the run steps on.
+// With one thread, the frame is captured (a copy of the arrays it reports)
+// and the writer thread makes and writes it, on a core the run does not use.
+// Both give the same bytes.
 #pragma once
 
 #include <sculpt/world.h>
 
+#include <sculpt/worker_pool.h>
 #include <sculpt/writer_thread.h>
 
 #include <cstdint>
@@ -37,17 +41,42 @@ struct VtkSnapshot {
 /// Copies what a frame needs from `world` into `out`, reusing its buffers.
 void capture_vtk_snapshot(const World& world, VtkSnapshot& out);
 
-/// The writer's buffers, reused from frame to frame.
+/// The buffers of a frame's text, reused from frame to frame (they only grow,
+/// so once they have a frame's size no frame allocates).
 struct VtuScratch {
-  std::vector<char> piece;                       ///< the text on its way to the file
+  std::vector<char> text;                        ///< the frame file's text (text_size of it used)
+  std::size_t text_size = 0;
+  std::string tags;                              ///< the XML between the arrays, before it goes into text
+  std::vector<Index> parent;                     ///< (objects) union-find of the pieces
   std::vector<std::int32_t> component;           ///< (objects) the piece, -1 fixed
-  std::vector<double> strain, load;              ///< (objects) of the most strained / loaded connection
-  std::vector<float> tension, cell_strain;       ///< (connections)
+  std::vector<std::int32_t> material;            ///< (objects)
+  std::vector<float> strain, load;               ///< (objects) of the most strained / loaded connection
+  std::vector<double> fold_strain, fold_load;    ///< (objects) the same, folded in double
+  std::vector<double> measure_strain, measure_load;  ///< (connections) in double, for the objects' fold
+  std::vector<float> tension, cell_strain;       ///< (connections) as written
+  std::vector<std::int32_t> connectivity, offsets;  ///< (2 per connection, 1 per connection)
+  std::vector<std::uint8_t> types;               ///< (connections) VTK_LINE
+  struct Segment {                               ///< tags, then an array's encoded bytes
+    std::size_t tags_at, tags_size, text_at;     ///< the tags in `tags`, where they go in `text`
+    const unsigned char* data;                   ///< the array's bytes (after its UInt64 byte count)
+    std::uint64_t bytes;
+    bool array;                                  ///< false: tags only (the closing ones)
+  };
+  std::vector<Segment> segments;
+  struct Piece {                                 ///< one task of the encoding: segment, stream bytes [from, to)
+    std::size_t segment, from, to;
+  };
+  std::vector<Piece> pieces;
 };
 
-/// Writes one frame file of `snapshot` to `path` (a .vtu). Throws InputError
+/// Makes the text of the frame file of `world` in scratch.text (the
+/// first scratch.text_size characters), on `pool` when it has two threads or
+/// more (null: on this thread). The text is the same for any pool.
+void make_vtu_text(const World& world, VtuScratch& scratch, WorkerPool* pool);
+
+/// Writes one frame file of `world` to `path` (a .vtu). Throws InputError
 /// naming the file when it cannot be written.
-void write_vtu(const std::string& path, const VtkSnapshot& snapshot, VtuScratch& scratch);
+void write_vtu(const std::string& path, const World& world, VtuScratch& scratch, WorkerPool* pool = nullptr);
 
 /// The time series of a run.
 class VtkSeries {
@@ -58,10 +87,13 @@ class VtkSeries {
   VtkSeries(const VtkSeries&) = delete;
   VtkSeries& operator=(const VtkSeries&) = delete;
 
-  /// Captures `world` as the next frame and hands it to the writer thread
-  /// (waiting while the previous frame is still being written). Throws
-  /// InputError when an earlier frame could not be written.
-  void write(const World& world);
+  /// Makes `world`'s frame (waiting while the previous frame is still being
+  /// written): its text on `pool` when the pool has two threads or more,
+  /// then written by the writer thread; with a pool of one thread or none, a
+  /// copy of the arrays it reports, made into text and written by the writer
+  /// thread. `pool` is idle (between steps) and used only during the call.
+  /// Throws InputError when an earlier frame could not be written.
+  void write(const World& world, WorkerPool* pool = nullptr);
   /// Waits until every frame is on disk and run.pvd lists it; throws InputError on a failure.
   void finish();
   /// Frames handed over so far.
@@ -82,8 +114,8 @@ class VtkSeries {
   long long m_frames = 0;
   unsigned long long m_last_step = ~0ull;
   std::vector<double> m_times;   // (frames written) simulated time of each, s; the writer's
-  VtuScratch m_scratch;          // the writer's buffers
-  VtkSnapshot m_pending;         // the frame being written; the writer's until m_writer.wait()
+  VtuScratch m_scratch;          // the frame's text; the writer's until m_writer.wait()
+  VtkSnapshot m_pending;         // the captured frame (one thread); the writer's until m_writer.wait()
   WriterThread m_writer;         // last: it stops (finishing its job) before the buffers go
 };
 

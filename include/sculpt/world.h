@@ -254,6 +254,9 @@ Index count_components(const World& world);
 /// object i (numbered in order of each piece's smallest object), -1 for a
 /// fixed object. Returns the number of pieces.
 Index label_components(const World& world, std::vector<std::int32_t>& label);
+/// The same with `parent` as the scratch of its union-find: with buffers that
+/// have grown to the world's size, it allocates nothing (the VTK frames).
+Index label_components(const World& world, std::vector<std::int32_t>& label, std::vector<Index>& parent);
 
 /// Pieces of the graph of the objects for which `member` holds, joined by the
 /// connections (both ends members) for which `joins` holds. piece[i]: its

@@ -46,21 +46,29 @@ RunOutputs::RunOutputs(const AnalysisCliOptions& o) : m_vtk_every_option(o.vtk_e
 
 RunOutputs::~RunOutputs() = default;
 
+WorkerPool* RunOutputs::frame_pool(const Stepper& stepper) {
+  // The observer is told between steps, on the thread that steps: the
+  // stepper's pool is idle then, and the frame's work may run on it.
+  m_pool = const_cast<WorkerPool*>(&stepper.pool());
+  return m_pool;
+}
+
 void RunOutputs::start(const World& world, const Stepper& stepper, double time_step) {
   m_vtk_every = m_vtk_every_option ? *m_vtk_every_option : default_frame_every(time_step);
+  m_pool = frame_pool(stepper);
   if (m_log) m_log->record(world, stepper);
-  if (m_vtk) m_vtk->write(world);
+  if (m_vtk) m_vtk->write(world, m_pool);
 }
 
 void RunOutputs::after_step(const World& world, const Stepper& stepper) {
   if (m_log && m_log->due(world)) m_log->record(world, stepper);
-  if (m_vtk && world.step_count % m_vtk_every == 0) m_vtk->write(world);
+  if (m_vtk && world.step_count % m_vtk_every == 0) m_vtk->write(world, frame_pool(stepper));
 }
 
 void RunOutputs::finish(const World& world, const Stepper& stepper) {
   if (m_log) m_log->finish(world, stepper);
   if (m_vtk) {
-    if (m_vtk->last_step() != world.step_count) m_vtk->write(world);
+    if (m_vtk->last_step() != world.step_count) m_vtk->write(world, frame_pool(stepper));
     m_vtk->finish();
   }
   if (m_key_vtk) m_key_vtk->finish();  // T's frames only: no last frame of its own
@@ -72,7 +80,7 @@ std::string RunOutputs::vtk_frame(const World& world) {
     if (!m_key_vtk) m_key_vtk = std::make_unique<VtkSeries>(kDefaultVtkDirectory);
     series = m_key_vtk.get();
   }
-  series->write(world);
+  series->write(world, m_pool);
   return series->frame_path(series->frames() - 1);
 }
 

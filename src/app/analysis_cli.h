@@ -65,6 +65,8 @@ class RunOutputs : public StepObserver {
   std::unique_ptr<VtkSeries> m_key_vtk;  // T's frames when there is no --vtk (made at the first T)
   std::optional<long long> m_vtk_every_option;
   long long m_vtk_every = 1;
+  WorkerPool* m_pool = nullptr;  // the stepper's, as last told (T's frames use it too)
+  WorkerPool* frame_pool(const Stepper& stepper);
 };
 
 /// The `plot` subcommand: draws a run log to PNG with gnuplot.

@@ -300,11 +300,16 @@ Vec3 total_momentum(const World& world) {
   return m;
 }
 
-Index label_pieces(const World& world, const std::function<bool(Index)>& member,
-                   const std::function<bool(Index)>& joins, std::vector<Index>& piece) {
+namespace {
+
+// The pieces of label_pieces, into `piece` (of Index or std::int32_t: `none`
+// for a non-member), with `parent` as the union-find's scratch.
+template <class Member, class Joins, class Label>
+Index label_pieces_into(const World& world, const Member& member, const Joins& joins, std::vector<Index>& parent,
+                        std::vector<Label>& piece, Label none) {
   const ObjectStore& obj = world.objects;
   const ConnectionStore& con = world.connections;
-  std::vector<Index> parent(obj.size());
+  parent.resize(obj.size());
   std::iota(parent.begin(), parent.end(), Index{0});
   const auto find = [&](Index x) {
     while (parent[x] != x) x = parent[x] = parent[parent[x]];
@@ -318,24 +323,36 @@ Index label_pieces(const World& world, const std::function<bool(Index)>& member,
   }
   // A root is its piece's smallest object, so it is numbered before the rest:
   // pieces are numbered in the order of their smallest objects.
-  piece.assign(obj.size(), kNoIndex);
+  piece.resize(obj.size());
   Index count = 0;
   for (Index i = 0; i < obj.size(); ++i) {
-    if (!member(i)) continue;
+    if (!member(i)) {
+      piece[i] = none;
+      continue;
+    }
     const Index r = find(i);
-    piece[i] = r == i ? count++ : piece[r];
+    piece[i] = r == i ? static_cast<Label>(count++) : piece[r];
   }
   return count;
 }
 
+}  // namespace
+
+Index label_pieces(const World& world, const std::function<bool(Index)>& member,
+                   const std::function<bool(Index)>& joins, std::vector<Index>& piece) {
+  std::vector<Index> parent;
+  return label_pieces_into(world, member, joins, parent, piece, kNoIndex);
+}
+
+Index label_components(const World& world, std::vector<std::int32_t>& label, std::vector<Index>& parent) {
+  const std::vector<std::uint8_t>& fixed = world.objects.fixed;
+  return label_pieces_into(
+      world, [&](Index i) { return fixed[i] == 0; }, [](Index) { return true; }, parent, label, std::int32_t{-1});
+}
+
 Index label_components(const World& world, std::vector<std::int32_t>& label) {
-  const ObjectStore& obj = world.objects;
-  std::vector<Index> piece;
-  const Index count = label_pieces(
-      world, [&](Index i) { return obj.fixed[i] == 0; }, [](Index) { return true; }, piece);
-  label.resize(piece.size());
-  for (std::size_t i = 0; i < piece.size(); ++i) label[i] = piece[i] == kNoIndex ? -1 : static_cast<std::int32_t>(piece[i]);
-  return count;
+  std::vector<Index> parent;
+  return label_components(world, label, parent);
 }
 
 Index count_components(const World& world) {

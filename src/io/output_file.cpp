@@ -44,7 +44,8 @@ std::atomic<unsigned> g_temp_counter{0};
 
 }  // namespace
 
-OutputFile::OutputFile(const std::string& path, std::string what) : m_path(path), m_target(path), m_what(std::move(what)) {
+OutputFile::OutputFile(const std::string& path, std::string what, OutputSync sync)
+    : m_path(path), m_target(path), m_what(std::move(what)), m_sync(sync == OutputSync::kSync) {
   if (path.empty()) fail("the file name is empty");
   struct stat st{};
   bool exists = ::lstat(path.c_str(), &st) == 0;
@@ -139,7 +140,7 @@ void OutputFile::commit() {
   errno = 0;
   if (m_error == 0 && std::fflush(m_file) != 0) m_error = errno != 0 ? errno : EIO;
   // fsync before the rename: the new name never points at unwritten data.
-  if (m_error == 0 && !m_direct && ::fsync(::fileno(m_file)) != 0) m_error = errno;
+  if (m_error == 0 && !m_direct && m_sync && ::fsync(::fileno(m_file)) != 0) m_error = errno;
   const int closed = std::fclose(m_file);
   m_file = nullptr;
   if (closed != 0 && m_error == 0) m_error = errno != 0 ? errno : EIO;
@@ -150,8 +151,8 @@ void OutputFile::commit() {
   }
 }
 
-void write_output_file(const std::string& path, std::string_view bytes, const std::string& what) {
-  OutputFile out(path, what);
+void write_output_file(const std::string& path, std::string_view bytes, const std::string& what, OutputSync sync) {
+  OutputFile out(path, what, sync);
   out.write(bytes);
   out.commit();
 }

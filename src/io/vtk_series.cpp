@@ -37,110 +37,58 @@ struct Base64Pairs {
 };
 constexpr Base64Pairs kBase64Pairs{};
 
-// The text of a frame on its way into its file, in pieces of about kPiece
-// bytes: what was just encoded is still in the cache when the kernel copies
-// it, and there is no buffer of the whole file.
-class FrameText {
- public:
-  static constexpr std::size_t kPiece = 256 * 1024;
-  static constexpr std::size_t kMaxReserve = 64 * 1024;  // the most room() gives at once
+// Base64 of `n` bytes (a multiple of 3) from `in` to `out` (4 n / 3 characters).
+void encode_groups(const unsigned char* in, std::size_t n, char* out) {
+  std::size_t i = 0;
+  // Six bytes (four 12-bit values) at a time, read as one 8-byte word.
+  for (; i + 8 <= n; i += 6, out += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, in + i, 8);
+    if constexpr (std::endian::native == std::endian::little) w = __builtin_bswap64(w);
+    std::memcpy(out, kBase64Pairs.c[(w >> 52) & 4095], 2);
+    std::memcpy(out + 2, kBase64Pairs.c[(w >> 40) & 4095], 2);
+    std::memcpy(out + 4, kBase64Pairs.c[(w >> 28) & 4095], 2);
+    std::memcpy(out + 6, kBase64Pairs.c[(w >> 16) & 4095], 2);
+  }
+  for (; i < n; i += 3, out += 4) {
+    const std::uint32_t v = (std::uint32_t(in[i]) << 16) | (std::uint32_t(in[i + 1]) << 8) | in[i + 2];
+    std::memcpy(out, kBase64Pairs.c[v >> 12], 2);
+    std::memcpy(out + 2, kBase64Pairs.c[v & 4095], 2);
+  }
+}
 
-  FrameText(OutputFile& file, std::vector<char>& buffer) : m_file(file), m_buffer(buffer) {
-    m_buffer.resize(kPiece + kMaxReserve);  // once: the scratch keeps it
-  }
-  /// Room for `n` <= kMaxReserve characters at the end; advance() by what was written.
-  char* room(std::size_t n) {
-    if (m_used + n > m_buffer.size()) flush();
-    return m_buffer.data() + m_used;
-  }
-  void advance(std::size_t n) {
-    m_used += n;
-    if (m_used >= kPiece) flush();
-  }
-  void append(const char* s, std::size_t n) {
-    if (n > kMaxReserve) {
-      flush();
-      m_file.write(std::string_view(s, n));
-      return;
-    }
-    std::memcpy(room(n), s, n);
-    advance(n);
-  }
-  void append(const char* s) { append(s, std::strlen(s)); }
-  void flush() {
-    m_file.write(std::string_view(m_buffer.data(), m_used));
-    m_used = 0;
-  }
+// Base64 (RFC 4648, with padding) of the last 1 or 2 bytes of a stream.
+void encode_tail(const unsigned char* in, std::size_t n, char* out) {
+  static constexpr char kDigits[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  const std::uint32_t v = (std::uint32_t(in[0]) << 16) | (n > 1 ? std::uint32_t(in[1]) << 8 : 0u);
+  out[0] = kDigits[v >> 18];
+  out[1] = kDigits[(v >> 12) & 63];
+  out[2] = n > 1 ? kDigits[(v >> 6) & 63] : '=';
+  out[3] = '=';
+}
 
- private:
-  OutputFile& m_file;
-  std::vector<char>& m_buffer;
-  std::size_t m_used = 0;
-};
+// A DataArray's encoded stream is its UInt64 byte count, then its bytes.
+constexpr std::size_t kCountBytes = sizeof(std::uint64_t);
+std::size_t base64_size(std::size_t bytes) { return (bytes + 2) / 3 * 4; }
 
-// Base64 (RFC 4648, with padding) of the bytes as they arrive, so that a
-// DataArray's byte count and its values are encoded as one stream without
-// first copying them together. Two output characters per 12 input bits come
-// from one table look-up.
-class Base64Stream {
- public:
-  explicit Base64Stream(FrameText& out) : m_out(out) {}
-  void add(const void* data, std::size_t n) {
-    const auto* in = static_cast<const unsigned char*>(data);
-    while (m_held > 0 && m_held < 3 && n > 0) {  // complete the group left from the last call
-      m_hold[m_held++] = *in++;
-      --n;
-    }
-    if (m_held == 3) {
-      encode(m_hold, 3);
-      m_held = 0;
-    }
-    const std::size_t whole = n / 3 * 3;
-    encode(in, whole);
-    for (std::size_t k = whole; k < n; ++k) m_hold[m_held++] = in[k];
+// Encodes bytes [from, to) of segment `s`'s stream (from a multiple of 3; to
+// the stream's end unless a multiple of 3) at `out`, where their characters go.
+void encode_piece(const VtuScratch::Segment& s, std::size_t from, std::size_t to, char* out) {
+  unsigned char count[kCountBytes];
+  std::memcpy(count, &s.bytes, kCountBytes);
+  const auto byte = [&](std::size_t k) { return k < kCountBytes ? count[k] : s.data[k - kCountBytes]; };
+  std::size_t k = from;
+  for (; k < to && k < kCountBytes; k += 3, out += 4) {  // the groups that hold count bytes
+    const unsigned char g[3] = {byte(k), k + 1 < to ? byte(k + 1) : std::uint8_t{0}, k + 2 < to ? byte(k + 2) : std::uint8_t{0}};
+    if (k + 3 <= to) encode_groups(g, 3, out); else encode_tail(g, to - k, out);
   }
-  /// Encodes what is held, with padding; the stream is then empty.
-  void finish() {
-    if (m_held == 0) return;
-    static constexpr char kDigits[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    const std::uint32_t v = (std::uint32_t(m_hold[0]) << 16) | (m_held > 1 ? std::uint32_t(m_hold[1]) << 8 : 0u);
-    const char tail[4] = {kDigits[v >> 18], kDigits[(v >> 12) & 63], m_held > 1 ? kDigits[(v >> 6) & 63] : '=', '='};
-    m_out.append(tail, 4);
-    m_held = 0;
-  }
-
- private:
-  void encode(const unsigned char* in, std::size_t n) {  // n a multiple of 3
-    constexpr std::size_t kSlice = FrameText::kMaxReserve / 4 * 3;  // a multiple of 6
-    while (n > 0) {
-      const std::size_t take = std::min(n, kSlice);
-      char* o = m_out.room(take / 3 * 4);
-      std::size_t i = 0;
-      // Six bytes (four 12-bit values) at a time, read as one 8-byte word.
-      for (; i + 8 <= take; i += 6, o += 8) {
-        std::uint64_t w;
-        std::memcpy(&w, in + i, 8);
-        if constexpr (std::endian::native == std::endian::little) w = __builtin_bswap64(w);
-        std::memcpy(o, kBase64Pairs.c[(w >> 52) & 4095], 2);
-        std::memcpy(o + 2, kBase64Pairs.c[(w >> 40) & 4095], 2);
-        std::memcpy(o + 4, kBase64Pairs.c[(w >> 28) & 4095], 2);
-        std::memcpy(o + 6, kBase64Pairs.c[(w >> 16) & 4095], 2);
-      }
-      for (; i < take; i += 3, o += 4) {
-        const std::uint32_t v = (std::uint32_t(in[i]) << 16) | (std::uint32_t(in[i + 1]) << 8) | in[i + 2];
-        std::memcpy(o, kBase64Pairs.c[v >> 12], 2);
-        std::memcpy(o + 2, kBase64Pairs.c[v & 4095], 2);
-      }
-      m_out.advance(take / 3 * 4);
-      in += take;
-      n -= take;
-    }
-  }
-
-  FrameText& m_out;
-  unsigned char m_hold[3] = {};
-  int m_held = 0;
-};
+  if (k >= to) return;
+  const std::size_t whole = (to - k) / 3 * 3;
+  encode_groups(s.data + (k - kCountBytes), whole, out);
+  k += whole;
+  out += whole / 3 * 4;
+  if (k < to) encode_tail(s.data + (k - kCountBytes), to - k, out);
+}
 
 template <typename T>
 constexpr const char* vtk_type() {
@@ -150,55 +98,57 @@ constexpr const char* vtk_type() {
   if constexpr (std::is_same_v<T, std::uint8_t>) return "UInt8";
 }
 
-// Writes the DataArrays of one frame: VTK's uncompressed inline binary
-// layout, the UInt64 byte count and then the values, base64-encoded together.
-class VtuBuilder {
+// The layout of a frame's text: the XML tags, each followed by an array of
+// VTK's uncompressed inline binary layout (the UInt64 byte count and the
+// values, base64-encoded together), recorded as segments, so that the
+// characters of every array have their place before any is encoded.
+class VtuLayout {
  public:
-  explicit VtuBuilder(FrameText& out) : m_out(out) {}
-
-  // A DataArray of `count` tuples of `components` values, from memory.
+  explicit VtuLayout(VtuScratch& s) : m_s(s) {
+    m_s.tags.clear();
+    m_s.segments.clear();
+  }
+  void text(const char* t) { m_s.tags += t; }
   template <typename T>
   void array(const char* name, const T* values, std::size_t count, int components = 1) {
-    Base64Stream b64 = begin<T>(name, count, components);
-    if (count) b64.add(values, count * components * sizeof(T));
-    end(b64);
-  }
-  // A DataArray of `count` values (count / components tuples), value(k) for
-  // k = 0 .. count - 1, encoded as they are made (in blocks on the stack, no
-  // array of them).
-  template <typename T, typename F>
-  void generated(const char* name, std::size_t count, int components, F value) {
-    Base64Stream b64 = begin<T>(name, count / components, components);
-    T block[3 * 1024];
-    for (std::size_t k = 0; k < count;) {
-      const std::size_t n = std::min<std::size_t>(std::size(block), count - k);
-      for (std::size_t q = 0; q < n; ++q) block[q] = value(k + q);
-      b64.add(block, n * sizeof(T));
-      k += n;
-    }
-    end(b64);
-  }
-  void text(const char* s) { m_out.append(s); }
-
- private:
-  template <typename T>
-  Base64Stream begin(const char* name, std::size_t count, int components) {
     char head[160];
     std::snprintf(head, sizeof head, "        <DataArray type=\"%s\" Name=\"%s\" NumberOfComponents=\"%d\" format=\"binary\">\n          ",
                   vtk_type<T>(), name, components);
-    m_out.append(head);
-    Base64Stream b64(m_out);
-    const std::uint64_t bytes = count * components * sizeof(T);
-    b64.add(&bytes, sizeof bytes);
-    return b64;
+    m_s.tags += head;
+    close_segment(reinterpret_cast<const unsigned char*>(values), count * components * sizeof(T), true);
+    m_s.tags += "\n        </DataArray>\n";
   }
-  void end(Base64Stream& b64) {
-    b64.finish();
-    m_out.append("\n        </DataArray>\n");
+  /// Ends the layout: the text's size.
+  std::size_t finish() {
+    close_segment(nullptr, 0, false);
+    return m_text_at;
   }
 
-  FrameText& m_out;
+ private:
+  void close_segment(const unsigned char* data, std::uint64_t bytes, bool array) {
+    const VtuScratch::Segment g{m_tags_at, m_s.tags.size() - m_tags_at, m_text_at, data, bytes, array};
+    m_s.segments.push_back(g);
+    m_text_at += g.tags_size + (array ? base64_size(kCountBytes + bytes) : 0);
+    m_tags_at = m_s.tags.size();
+  }
+
+  VtuScratch& m_s;
+  std::size_t m_tags_at = 0, m_text_at = 0;
 };
+
+// Calls task(t) for t in [0, count): on the pool's threads when it has two or
+// more, else here, one after another.
+template <class Task>
+void run_tasks(WorkerPool* pool, int count, const Task& task) {
+  if (pool != nullptr && pool->thread_count() > 1) {
+    pool->run(count, task);
+  } else {
+    for (int t = 0; t < count; ++t) task(t);
+  }
+}
+
+constexpr std::size_t kConnectionChunk = 8192;   // connections a task of the pass measures
+constexpr std::size_t kPieceBytes = 3 * 65536;   // stream bytes a task encodes (a multiple of 3)
 
 // Creates `dir` (with its parents) unless it is a directory already.
 void make_directory(const std::string& dir) {
@@ -227,6 +177,16 @@ void reserve_mapped(std::vector<T>& v, std::size_t n) {
   const std::uintptr_t to = (reinterpret_cast<std::uintptr_t>(v.data() + n)) & ~(page - 1);
   if (to > from) ::madvise(reinterpret_cast<void*>(from), to - from, MADV_POPULATE_WRITE);  // a failure only costs the faults
 #endif
+}
+
+// Grows `v` to at least `n` values, never shrinking, with 50% headroom when
+// it must grow (as the step's buffers: contacts come and go), so the frames
+// after warm-up allocate nothing.
+template <typename T>
+void grow(std::vector<T>& v, std::size_t n) {
+  if (v.size() >= n) return;
+  if (v.capacity() < n) reserve_mapped(v, n + n / 2);
+  v.resize(n);
 }
 
 // dst = src, into a buffer made with reserve_mapped.
@@ -259,36 +219,64 @@ void capture_vtk_snapshot(const World& world, VtkSnapshot& out) {
   out.world.step_count = world.step_count;
 }
 
-void write_vtu(const std::string& path, const VtkSnapshot& snapshot, VtuScratch& scratch) {
-  const World& w = snapshot.world;
+void make_vtu_text(const World& w, VtuScratch& s, WorkerPool* pool) {
   const ObjectStore& o = w.objects;
   const ConnectionStore& c = w.connections;
   const std::size_t n = o.size(), m = c.size();
+  grow(s.component, n);
+  grow(s.material, n);
+  grow(s.strain, n);
+  grow(s.load, n);
+  grow(s.fold_strain, n);
+  grow(s.fold_load, n);
+  grow(s.measure_strain, m);
+  grow(s.measure_load, m);
+  grow(s.tension, m);
+  grow(s.cell_strain, m);
+  grow(s.connectivity, 2 * m);
+  grow(s.offsets, m);
+  grow(s.types, m);
 
-  // One pass over the connections: each one's tension and strain, and the
-  // fields of its two objects.
-  reserve_mapped(scratch.component, n);
-  label_components(w, scratch.component);
-  reserve_mapped(scratch.strain, n);
-  reserve_mapped(scratch.load, n);
-  scratch.strain.assign(n, 0.0);
-  scratch.load.assign(n, 0.0);
-  reserve_mapped(scratch.tension, m);
-  reserve_mapped(scratch.cell_strain, m);
-  scratch.tension.resize(m);
-  scratch.cell_strain.resize(m);
-  for (std::size_t k = 0; k < m; ++k) {
-    const Index i = c.a[k], j = c.b[k];
-    const ConnectionMeasure f =
-        measure_connection((o.position[j] - o.position[i]).norm(), c.rest_length[k], c.stiffness[k], c.tolerance[k]);
-    scratch.tension[k] = static_cast<float>(f.tension);
-    scratch.cell_strain[k] = static_cast<float>(f.strain);
-    fold_object_fields(f, scratch.strain[i], scratch.load[i]);
-    fold_object_fields(f, scratch.strain[j], scratch.load[j]);
-  }
+  // The pass over the connections, in fixed chunks: each one's tension and
+  // strain, what its objects fold, its cell.
+  run_tasks(pool, static_cast<int>((m + kConnectionChunk - 1) / kConnectionChunk), [&](int t) {
+    const std::size_t from = static_cast<std::size_t>(t) * kConnectionChunk, to = std::min(m, from + kConnectionChunk);
+    for (std::size_t k = from; k < to; ++k) {
+      const Index i = c.a[k], j = c.b[k];
+      const ConnectionMeasure f =
+          measure_connection((o.position[j] - o.position[i]).norm(), c.rest_length[k], c.stiffness[k], c.tolerance[k]);
+      s.tension[k] = static_cast<float>(f.tension);
+      s.cell_strain[k] = static_cast<float>(f.strain);
+      s.measure_strain[k] = f.strain;
+      s.measure_load[k] = f.load;
+      s.connectivity[2 * k] = static_cast<std::int32_t>(i);
+      s.connectivity[2 * k + 1] = static_cast<std::int32_t>(j);
+      s.offsets[k] = static_cast<std::int32_t>(2 * k + 2);
+      s.types[k] = kVtkLine;
+    }
+  });
+  // Two tasks side by side: the pieces; the objects' fields, folded in
+  // connection order (as one thread would).
+  run_tasks(pool, 2, [&](int t) {
+    if (t == 0) {
+      label_components(w, s.component, s.parent);
+      return;
+    }
+    std::fill_n(s.fold_strain.begin(), n, 0.0);
+    std::fill_n(s.fold_load.begin(), n, 0.0);
+    for (std::size_t k = 0; k < m; ++k) {
+      const ConnectionMeasure f{s.measure_strain[k], 0.0, s.measure_load[k]};
+      fold_object_fields(f, s.fold_strain[c.a[k]], s.fold_load[c.a[k]]);
+      fold_object_fields(f, s.fold_strain[c.b[k]], s.fold_load[c.b[k]]);
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      s.strain[i] = static_cast<float>(s.fold_strain[i]);
+      s.load[i] = static_cast<float>(s.fold_load[i]);
+      s.material[i] = static_cast<std::int32_t>(o.material[i]);
+    }
+  });
 
-  OutputFile file(path, "VTK file");
-  FrameText out(file, scratch.piece);
+  VtuLayout b(s);
   char head[512];
   std::snprintf(head, sizeof head,
                 "<?xml version=\"1.0\"?>\n"
@@ -302,32 +290,58 @@ void write_vtu(const std::string& path, const VtkSnapshot& snapshot, VtuScratch&
                 "    <Piece NumberOfPoints=\"%zu\" NumberOfCells=\"%zu\">\n",
                 static_cast<unsigned long long>(w.step_count), w.time, kByteOrder, w.time,
                 static_cast<unsigned long long>(w.step_count), n, m);
-  out.append(head);
-  VtuBuilder b(out);
+  b.text(head);
   b.text("      <PointData Scalars=\"material\" Vectors=\"velocity\">\n");
   b.array("velocity", o.velocity.empty() ? nullptr : o.velocity[0].data(), n, 3);
   b.array("radius", o.radius.data(), n);
-  b.generated<std::int32_t>("material", n, 1, [&](std::size_t i) { return static_cast<std::int32_t>(o.material[i]); });
+  b.array("material", s.material.data(), n);
   b.array("fixed", o.fixed.data(), n);
-  b.array("component", scratch.component.data(), n);
-  b.generated<float>("strain", n, 1, [&](std::size_t i) { return static_cast<float>(scratch.strain[i]); });
-  b.generated<float>("load", n, 1, [&](std::size_t i) { return static_cast<float>(scratch.load[i]); });
+  b.array("component", s.component.data(), n);
+  b.array("strain", s.strain.data(), n);
+  b.array("load", s.load.data(), n);
   b.text("      </PointData>\n      <CellData Scalars=\"tension\">\n");
-  b.array("tension", scratch.tension.data(), m);
-  b.array("strain", scratch.cell_strain.data(), m);
+  b.array("tension", s.tension.data(), m);
+  b.array("strain", s.cell_strain.data(), m);
   static_assert(sizeof(ConnectionKind) == 1);
   b.array("kind", reinterpret_cast<const std::uint8_t*>(c.kind.data()), m);
   b.text("      </CellData>\n      <Points>\n");
   b.array("position", o.position.empty() ? nullptr : o.position[0].data(), n, 3);
   b.text("      </Points>\n      <Cells>\n");
-  b.generated<std::int32_t>("connectivity", 2 * m, 1, [&](std::size_t q) {
-    return static_cast<std::int32_t>(q & 1 ? c.b[q >> 1] : c.a[q >> 1]);
-  });
-  b.generated<std::int32_t>("offsets", m, 1, [](std::size_t k) { return static_cast<std::int32_t>(2 * k + 2); });
-  b.generated<std::uint8_t>("types", m, 1, [](std::size_t) { return kVtkLine; });
+  b.array("connectivity", s.connectivity.data(), 2 * m);
+  b.array("offsets", s.offsets.data(), m);
+  b.array("types", s.types.data(), m);
   b.text("      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
-  out.flush();
+  s.text_size = b.finish();
+  grow(s.text, s.text_size);
+
+  // The tags here; the arrays' characters in pieces of a multiple of 3
+  // stream bytes, each where its characters go.
+  s.pieces.clear();
+  for (std::size_t g = 0; g < s.segments.size(); ++g) {
+    const VtuScratch::Segment& seg = s.segments[g];
+    std::memcpy(s.text.data() + seg.text_at, s.tags.data() + seg.tags_at, seg.tags_size);
+    if (!seg.array) continue;  // the closing tags
+    const std::size_t stream = kCountBytes + seg.bytes;
+    for (std::size_t from = 0; from < stream; from += kPieceBytes) s.pieces.push_back({g, from, std::min(stream, from + kPieceBytes)});
+  }
+  run_tasks(pool, static_cast<int>(s.pieces.size()), [&](int t) {
+    const VtuScratch::Piece& p = s.pieces[t];
+    const VtuScratch::Segment& seg = s.segments[p.segment];
+    encode_piece(seg, p.from, p.to, s.text.data() + seg.text_at + seg.tags_size + p.from / 3 * 4);
+  });
+}
+
+namespace {
+void write_vtu_text(const std::string& path, const VtuScratch& scratch) {
+  OutputFile file(path, "VTK file", OutputSync::kNoSync);
+  file.write(std::string_view(scratch.text.data(), scratch.text_size));
   file.commit();
+}
+}  // namespace
+
+void write_vtu(const std::string& path, const World& world, VtuScratch& scratch, WorkerPool* pool) {
+  make_vtu_text(world, scratch, pool);
+  write_vtu_text(path, scratch);
 }
 
 VtkSeries::VtkSeries(const std::string& directory) : m_directory(directory) { make_directory(directory); }
@@ -351,19 +365,30 @@ void VtkSeries::write_collection() {
     text += line;
   }
   text += "  </Collection>\n</VTKFile>\n";
-  write_output_file(collection_path(), text, "VTK file");
+  write_output_file(collection_path(), text, "VTK file", OutputSync::kNoSync);
 }
 
-void VtkSeries::write(const World& world) {
+void VtkSeries::write(const World& world, WorkerPool* pool) {
+  if (const std::string error = m_writer.wait(); !error.empty()) throw IoError(error);
+  const long long number = m_frames++;
+  m_last_step = world.step_count;
+  if (pool != nullptr && pool->thread_count() > 1) {
+    // Every thread of the run makes the text; the writer only writes it.
+    make_vtu_text(world, m_scratch, pool);
+    m_pending.world.time = world.time;  // (the job's captures fit std::function's own room: no allocation)
+    m_writer.post([this, number] {
+      write_vtu_text(frame_path(number), m_scratch);
+      m_times.push_back(m_pending.world.time);
+      write_collection();
+    });
+    return;
+  }
   // One copy, not two taking turns: the writer has nearly always finished the
   // last frame before the next is due, and a second copy would cost its
   // memory and, in the first frames, its page faults (as long as the copy itself).
-  if (const std::string error = m_writer.wait(); !error.empty()) throw IoError(error);
   capture_vtk_snapshot(world, m_pending);
-  const long long number = m_frames++;
-  m_last_step = world.step_count;
   m_writer.post([this, number] {
-    write_vtu(frame_path(number), m_pending, m_scratch);
+    write_vtu(frame_path(number), m_pending.world, m_scratch);
     m_times.push_back(m_pending.world.time);
     write_collection();
   });
