@@ -18,6 +18,13 @@
    take the state. Bad LAMMPS files (truncated, a wrong atom count, a garbage
    or NaN number, an unknown atom or bond, a missing file) are refused with
    exit 1 and a message naming the file and line; this part needs no LAMMPS.
+4. The default scene's export run under MPI (`mpirun -np 2 lmp -in
+   in.sculpt`, as a user runs it on a cluster) ends as the serial run does:
+   the bar's tip at the same height, the same bonds left, and import-lammps
+   of both runs gives the same state; neither run warns that the deck's
+   communication cutoff is short. Skipped, with a message, when no mpirun is
+   on PATH (Debian's lammps depends on mpi-default-bin, which installs
+   openmpi-bin).
 
 Exits 77 (skipped) when no LAMMPS binary (lmp, lmp_serial) is on PATH.
 
@@ -427,6 +434,63 @@ def test_fractured(sculpt, lmp):
           'the %d bonds missing from bonds.sculpt are removed: atom %d is a piece of its own' % (len(gone), loner))
 
 
+def mpi_command(mpirun, n):
+    """mpirun -np N, with what Open MPI needs to run as root and on a machine of fewer cores."""
+    cmd = [mpirun, '-np', str(n)]
+    r = subprocess.run([mpirun, '--version'], capture_output=True, text=True)
+    if 'Open MPI' in r.stdout + r.stderr:
+        cmd += ['--oversubscribe'] + (['--allow-run-as-root'] if os.geteuid() == 0 else [])
+    return cmd
+
+
+def test_mpi(sculpt, lmp, steps=3000):
+    mpirun = shutil.which('mpirun')
+    if not mpirun:
+        print('skipped the MPI run: no mpirun on PATH; apt-get install openmpi-bin')
+        return
+    scene = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'assets', 'scenes', 'default.toml')
+    runs = {'serial': [lmp], 'mpi': mpi_command(mpirun, 2) + [lmp]}
+    for name, cmd in runs.items():
+        folder = 'default_' + name
+        shutil.rmtree(folder, ignore_errors=True)
+        r = run([sculpt, 'export-lammps', scene, folder])
+        check(r.returncode == 0, 'export-lammps writes the default scene (%s)' % name)
+        r = run(cmd + ['-in', 'in.sculpt', '-log', 'none', '-var', 'steps', str(steps)], cwd=folder)
+        check(r.returncode == 0, '%s runs the default scene\'s deck' % ' '.join(os.path.basename(c) for c in cmd))
+        procs = printed(r'^Loop time of \S+ on (\d+) procs', r.stdout)
+        check(procs == (2 if name == 'mpi' else 1), 'the %s run ran on %s processes' % (name, procs))
+        check('Communication cutoff' not in r.stdout + r.stderr,
+              'LAMMPS finds the deck\'s communication cutoff long enough for its bonds (%s)' % name)
+        r = run([sculpt, 'import-lammps', scene, folder, '--save', folder + '.state', '--state-out', folder + '.csv'])
+        check(r.returncode == 0, 'import-lammps reads the %s run back' % name)
+        runs[name] = {'atoms': read_dump(os.path.join(folder, 'final.sculpt')),
+                      'back': read_csv_state(folder + '.csv') if r.returncode == 0 else {},
+                      'kept': re.search(r'\d+ of \d+ connections kept, \d+ broken in LAMMPS', r.stdout)}
+        with open(os.path.join(folder, 'bonds.sculpt')) as f:
+            entries = f.read().split('ITEM: ENTRIES')[1].split('\n')[1:]
+        runs[name]['bonds'] = sorted(tuple(map(int, l.split())) for l in entries if l.strip())
+    serial, mpi = runs['serial'], runs['mpi']
+    tip = [i for i in range(1, 426) if (i - 1) % 17 == 16]  # the bar's free end (its first 425 objects)
+    height = {name: sum(r['atoms'][i]['z'] for i in tip) / len(tip) for name, r in runs.items()}
+    moved = abs(height['serial'] - 0.1)  # the bar's centre starts at z = 0.1 m
+    print('default scene, %d steps: tip at %.9f mm serial, %.9f mm on 2 MPI processes (moved %.3f mm)' % (
+        steps, 1e3 * height['serial'], 1e3 * height['mpi'], 1e3 * moved))
+    check(moved > 1e-4, 'the default bar\'s tip moves in LAMMPS (%.3g mm)' % (1e3 * moved))
+    check(abs(height['mpi'] - height['serial']) < 1e-6 * moved,
+          'the MPI run\'s tip is where the serial run\'s is (%.3g m apart)' % abs(height['mpi'] - height['serial']))
+    check(len(mpi['atoms']) == len(serial['atoms']) == 587 and
+          max(abs(mpi['atoms'][i][k] - serial['atoms'][i][k]) for i in serial['atoms'] for k in ('x', 'y', 'z')) < 1e-9,
+          'every atom of the MPI run ends within 1 nm of the serial run\'s')
+    check(mpi['bonds'] == serial['bonds'] and len(serial['bonds']) > 4000,
+          'the MPI run keeps the serial run\'s bonds (%d and %d)' % (len(mpi['bonds']), len(serial['bonds'])))
+    check(serial['kept'] is not None and mpi['kept'] is not None and serial['kept'].group(0) == mpi['kept'].group(0),
+          'import-lammps reports the same connections for both runs (%s)' % (mpi['kept'].group(0) if mpi['kept'] else None))
+    check(len(mpi['back']) == len(serial['back']) == 587 and
+          all(mpi['back'][i] == tuple(mpi['atoms'][i][k] for k in ('x', 'y', 'z', 'vx', 'vy', 'vz')) for i in mpi['atoms']) and
+          max(abs(mpi['back'][i][k] - serial['back'][i][k]) for i in serial['back'] for k in range(3)) < 1e-9,
+          'the MPI run imported is its final.sculpt exactly and within 1 nm of the serial run imported')
+
+
 def test_bad_input(sculpt):
     """Refusals need no LAMMPS: they are checked first."""
     with open('bar.toml', 'w') as f:
@@ -460,6 +524,7 @@ def main():
         return 1 if failures else 77
     test_cantilever(sculpt, lmp)
     test_fractured(sculpt, lmp)
+    test_mpi(sculpt, lmp)
     print('%d failure(s)' % len(failures))
     return 1 if failures else 0
 

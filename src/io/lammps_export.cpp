@@ -268,7 +268,9 @@ LammpsExport export_lammps(const World& world, const std::string& directory, con
                // once fix bond/break breaks a bond.
                "special_bonds lj/coul 0 0 0\n"
                "read_data ${dir}/data.sculpt\n",
-               out.steps, out.time_step, dump_every, longest + skin);
+               // A hair over: LAMMPS warns when the cutoff is below 1.5 r0 + skin of
+               // an unbreakable bond type, which the 9 digits would round down.
+               out.steps, out.time_step, dump_every, (longest + skin) * (1.0 + 1e-7));
   // Bonds: K = k / 2 (LAMMPS's harmonic energy has no 1/2).
   f.print( "bond_style harmonic\n");
   if (bond_types.empty()) f.print( "bond_coeff 1 0 0\n");
