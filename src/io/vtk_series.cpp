@@ -223,6 +223,13 @@ void make_vtu_text(const World& w, VtuScratch& s, WorkerPool* pool) {
   const ObjectStore& o = w.objects;
   const ConnectionStore& c = w.connections;
   const std::size_t n = o.size(), m = c.size();
+  // Connectivity and offsets are Int32: the offset of the last cell is 2 m.
+  constexpr std::size_t kInt32Max = 2147483647;
+  if (2 * m > kInt32Max || n > kInt32Max) {
+    throw InputError("--vtk: a frame holds at most " + std::to_string(kInt32Max / 2) + " connections and " +
+                     std::to_string(kInt32Max) + " objects (VTK's Int32 cells); this world has " + std::to_string(m) +
+                     " connections and " + std::to_string(n) + " objects");
+  }
   grow(s.component, n);
   grow(s.material, n);
   grow(s.strain, n);
