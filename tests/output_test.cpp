@@ -217,7 +217,46 @@ void a_full_disk_keeps_the_previous_file_and_no_partial_one() {
       }
     }
   }
+
+  // A VTK series on a full disk (its frames written in parts, at their
+  // offsets, from the run's threads): exit 1 with "disk is full", and no
+  // partial frame or temporary file is left.
+  fs::remove_all(disk + "/frames");
+  r = run_sculpt("run --steps 40 --threads 2 --vtk " + disk + "/vtk --vtk-every 10");
+  CHECK(r.status == 1);
+  CHECK_CONTAINS(r.out, "cannot write VTK file 'small-disk/vtk/frame_00000");
+  CHECK_CONTAINS(r.out, "the disk is full");
+  if (fs::exists(disk + "/vtk")) {
+    for (const auto& e : fs::directory_iterator(disk + "/vtk")) {
+      CHECK(e.path().filename().string().find(".tmp.") == std::string::npos);
+      CHECK(e.path().extension() != ".vtu" || fs::file_size(e.path()) > 1000);  // whole frames only
+    }
+  }
   CHECK(::umount(disk.c_str()) == 0);
+}
+
+// Parts written at their offsets from two threads at once, out of order,
+// make the file that one sequential write would.
+void parts_written_at_their_offsets() {
+  std::string whole(300000, ' ');
+  for (std::size_t k = 0; k < whole.size(); ++k) whole[k] = static_cast<char>('a' + (k * 7919) % 26);
+  {
+    OutputFile f("parts.txt", "test file", OutputSync::kNoSync);
+    const std::size_t part = 4096;
+    const auto write_every_other = [&](std::size_t first) {  // from the end backwards
+      for (std::size_t from = (whole.size() / part) * part; from + part > 0; from -= part) {
+        if ((from / part) % 2 == first) f.write_at(from, std::string_view(whole).substr(from, part));
+        if (from == 0) break;
+      }
+    };
+    std::thread other(write_every_other, 1);
+    write_every_other(0);
+    other.join();
+    CHECK(!f.failed());
+    f.commit();
+  }
+  CHECK(read_all("parts.txt") == whole);
+  CHECK(leftover_temporaries(".", "parts.txt") == 0);
 }
 
 void targets_of_other_kinds() {
@@ -284,6 +323,7 @@ int main() {
   RUN_TEST(a_full_device_says_the_disk_is_full);
   RUN_TEST(a_full_disk_keeps_the_previous_file_and_no_partial_one);
   RUN_TEST(targets_of_other_kinds);
+  RUN_TEST(parts_written_at_their_offsets);
   RUN_TEST(a_gltf_export_keeps_its_buffer_beside_it);
   return check_exit_code();
 }

@@ -12,6 +12,8 @@
 // followed: its target is replaced and the link kept.
 #pragma once
 
+#include <atomic>
+#include <cstdint>
 #include <cstdio>
 #include <string>
 #include <string_view>
@@ -42,10 +44,16 @@ class OutputFile {
 
   /// Appends `bytes`; the first failure is kept for commit()'s message.
   void write(std::string_view bytes);
+  /// Writes `bytes` at byte `offset` of the file (pwrite), for a file whose
+  /// parts are made in parallel: safe to call from several threads at once,
+  /// for parts that do not overlap; not to be mixed with write() or print(),
+  /// and not for a direct() output (a device or FIFO has no offsets: use
+  /// write()). The first failure is kept for commit()'s message.
+  void write_at(std::uint64_t offset, std::string_view bytes);
   /// Appends printf-formatted text, as write().
   void print(const char* format, ...) __attribute__((format(printf, 2, 3)));
   /// True once a write has failed.
-  bool failed() const { return m_error != 0; }
+  bool failed() const { return m_error != 0 || m_error_at.load() != 0; }
   /// True when the bytes go straight to the target (a character device or FIFO).
   bool direct() const { return m_direct; }
 
@@ -66,6 +74,7 @@ class OutputFile {
   bool m_direct = false;
   bool m_sync = true;
   int m_error = 0;        // errno of the first failed write
+  std::atomic<int> m_error_at{0};  // errno of the first failed write_at
 };
 
 /// Writes `bytes` to `path` through an OutputFile. Throws InputError.

@@ -8,11 +8,13 @@
 // Arrays are written in the XML format's inline binary encoding (base64 of
 // the little-endian bytes), so a file is well-formed XML that any XML parser
 // reads, while writing it costs a copy rather than printing millions of
-// numbers. With a pool of two or more threads, a frame's text is made at its
-// step on the run's worker pool, every thread of the run working on it (the
-// pass over the connections in fixed chunks, the pieces labelled beside the
+// numbers. With a pool of two or more threads, a frame is made at its step
+// on the run's worker pool, every thread of the run working on it (the pass
+// over the connections in fixed chunks, the pieces labelled beside the
 // objects' fields, each array base64-encoded in pieces of a multiple of 3
-// bytes), and a writer thread only writes the text while the run steps on.
+// bytes, each piece written to its place in the file as soon as it is made),
+// and a writer thread only renames the file into place, rewrites run.pvd and
+// opens the next frame's file while the run steps on.
 // With one thread, the frame is captured (a copy of the arrays it reports)
 // and the writer thread makes and writes it, on a core the run does not use.
 // Both give the same bytes.
@@ -20,10 +22,12 @@
 
 #include <sculpt/world.h>
 
+#include <sculpt/output_file.h>
 #include <sculpt/worker_pool.h>
 #include <sculpt/writer_thread.h>
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -71,8 +75,11 @@ struct VtuScratch {
 
 /// Makes the text of the frame file of `world` in scratch.text (the
 /// first scratch.text_size characters), on `pool` when it has two threads or
-/// more (null: on this thread). The text is the same for any pool.
-void make_vtu_text(const World& world, VtuScratch& scratch, WorkerPool* pool);
+/// more (null: on this thread). The text is the same for any pool. With a
+/// `file` (opened, nothing written yet), the text goes to it too: each part
+/// by OutputFile::write_at as soon as it is made, or all at the end for a
+/// device or FIFO; the caller commits it.
+void make_vtu_text(const World& world, VtuScratch& scratch, WorkerPool* pool, OutputFile* file = nullptr);
 
 /// Writes one frame file of `world` to `path` (a .vtu). Throws InputError
 /// naming the file when it cannot be written.
@@ -109,6 +116,7 @@ class VtkSeries {
 
  private:
   void write_collection();
+  void finish_frame(long long number);  // the writer's: frame `number` renamed into place, run.pvd, the next file
 
   std::string m_directory;
   long long m_frames = 0;
@@ -116,6 +124,7 @@ class VtkSeries {
   std::vector<double> m_times;   // (frames written) simulated time of each, s; the writer's
   VtuScratch m_scratch;          // the frame's text; the writer's until m_writer.wait()
   VtkSnapshot m_pending;         // the captured frame (one thread); the writer's until m_writer.wait()
+  std::optional<OutputFile> m_file;  // the next frame's file, opened ahead by the writer; the writer's until m_writer.wait()
   WriterThread m_writer;         // last: it stops (finishing its job) before the buffers go
 };
 

@@ -126,6 +126,22 @@ void OutputFile::write(std::string_view bytes) {
   if (std::fwrite(bytes.data(), 1, bytes.size(), m_file) != bytes.size()) m_error = errno != 0 ? errno : EIO;
 }
 
+void OutputFile::write_at(std::uint64_t offset, std::string_view bytes) {
+  if (m_file == nullptr || m_direct || m_error_at.load(std::memory_order_relaxed) != 0) return;
+  const int fd = ::fileno(m_file);
+  while (!bytes.empty()) {
+    const ssize_t n = ::pwrite(fd, bytes.data(), bytes.size(), static_cast<off_t>(offset));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      int expected = 0;
+      m_error_at.compare_exchange_strong(expected, n < 0 && errno != 0 ? errno : EIO);
+      return;
+    }
+    bytes.remove_prefix(static_cast<std::size_t>(n));
+    offset += static_cast<std::uint64_t>(n);
+  }
+}
+
 void OutputFile::print(const char* format, ...) {
   if (m_error != 0 || m_file == nullptr) return;
   std::va_list args;
@@ -138,6 +154,7 @@ void OutputFile::print(const char* format, ...) {
 void OutputFile::commit() {
   if (m_file == nullptr) fail("the file was already closed");
   errno = 0;
+  if (m_error == 0) m_error = m_error_at.load();
   if (m_error == 0 && std::fflush(m_file) != 0) m_error = errno != 0 ? errno : EIO;
   // fsync before the rename: the new name never points at unwritten data.
   if (m_error == 0 && !m_direct && m_sync && ::fsync(::fileno(m_file)) != 0) m_error = errno;

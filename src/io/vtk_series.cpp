@@ -219,7 +219,7 @@ void capture_vtk_snapshot(const World& world, VtkSnapshot& out) {
   out.world.step_count = world.step_count;
 }
 
-void make_vtu_text(const World& w, VtuScratch& s, WorkerPool* pool) {
+void make_vtu_text(const World& w, VtuScratch& s, WorkerPool* pool, OutputFile* file) {
   const ObjectStore& o = w.objects;
   const ConnectionStore& c = w.connections;
   const std::size_t n = o.size(), m = c.size();
@@ -323,10 +323,14 @@ void make_vtu_text(const World& w, VtuScratch& s, WorkerPool* pool) {
 
   // The tags here; the arrays' characters in pieces of a multiple of 3
   // stream bytes, each where its characters go.
+  // With a file that has offsets, each part goes to it as soon as it is
+  // made, while it is still in the cache of the core that made it.
+  OutputFile* const at = file != nullptr && !file->direct() ? file : nullptr;
   s.pieces.clear();
   for (std::size_t g = 0; g < s.segments.size(); ++g) {
     const VtuScratch::Segment& seg = s.segments[g];
     std::memcpy(s.text.data() + seg.text_at, s.tags.data() + seg.tags_at, seg.tags_size);
+    if (at) at->write_at(seg.text_at, std::string_view(s.tags.data() + seg.tags_at, seg.tags_size));
     if (!seg.array) continue;  // the closing tags
     const std::size_t stream = kCountBytes + seg.bytes;
     for (std::size_t from = 0; from < stream; from += kPieceBytes) s.pieces.push_back({g, from, std::min(stream, from + kPieceBytes)});
@@ -334,21 +338,17 @@ void make_vtu_text(const World& w, VtuScratch& s, WorkerPool* pool) {
   run_tasks(pool, static_cast<int>(s.pieces.size()), [&](int t) {
     const VtuScratch::Piece& p = s.pieces[t];
     const VtuScratch::Segment& seg = s.segments[p.segment];
-    encode_piece(seg, p.from, p.to, s.text.data() + seg.text_at + seg.tags_size + p.from / 3 * 4);
+    const std::size_t to = seg.text_at + seg.tags_size + p.from / 3 * 4;
+    encode_piece(seg, p.from, p.to, s.text.data() + to);
+    if (at) at->write_at(to, std::string_view(s.text.data() + to, base64_size(p.to - p.from)));
   });
+  if (file != nullptr && !at) file->write(std::string_view(s.text.data(), s.text_size));
 }
-
-namespace {
-void write_vtu_text(const std::string& path, const VtuScratch& scratch) {
-  OutputFile file(path, "VTK file", OutputSync::kNoSync);
-  file.write(std::string_view(scratch.text.data(), scratch.text_size));
-  file.commit();
-}
-}  // namespace
 
 void write_vtu(const std::string& path, const World& world, VtuScratch& scratch, WorkerPool* pool) {
-  make_vtu_text(world, scratch, pool);
-  write_vtu_text(path, scratch);
+  OutputFile file(path, "VTK file", OutputSync::kNoSync);
+  make_vtu_text(world, scratch, pool, &file);
+  file.commit();
 }
 
 VtkSeries::VtkSeries(const std::string& directory) : m_directory(directory) { make_directory(directory); }
@@ -377,17 +377,17 @@ void VtkSeries::write_collection() {
 
 void VtkSeries::write(const World& world, WorkerPool* pool) {
   if (const std::string error = m_writer.wait(); !error.empty()) throw IoError(error);
-  const long long number = m_frames++;
+  const long long number = m_frames;
+  // The first frame's file; the writer opens each next one ahead of its frame.
+  if (!m_file) m_file.emplace(frame_path(number), "VTK file", OutputSync::kNoSync);
+  ++m_frames;
   m_last_step = world.step_count;
   if (pool != nullptr && pool->thread_count() > 1) {
-    // Every thread of the run makes the text; the writer only writes it.
-    make_vtu_text(world, m_scratch, pool);
+    // Every thread of the run makes the frame and puts it in its file; the
+    // writer only closes and renames it.
+    make_vtu_text(world, m_scratch, pool, &*m_file);
     m_pending.world.time = world.time;  // (the job's captures fit std::function's own room: no allocation)
-    m_writer.post([this, number] {
-      write_vtu_text(frame_path(number), m_scratch);
-      m_times.push_back(m_pending.world.time);
-      write_collection();
-    });
+    m_writer.post([this, number] { finish_frame(number); });
     return;
   }
   // One copy, not two taking turns: the writer has nearly always finished the
@@ -395,14 +395,27 @@ void VtkSeries::write(const World& world, WorkerPool* pool) {
   // memory and, in the first frames, its page faults (as long as the copy itself).
   capture_vtk_snapshot(world, m_pending);
   m_writer.post([this, number] {
-    write_vtu(frame_path(number), m_pending.world, m_scratch);
-    m_times.push_back(m_pending.world.time);
-    write_collection();
+    make_vtu_text(m_pending.world, m_scratch, nullptr, &*m_file);
+    finish_frame(number);
   });
 }
 
+void VtkSeries::finish_frame(long long number) {
+  m_file->commit();
+  m_file.reset();
+  m_times.push_back(m_pending.world.time);
+  write_collection();
+  try {
+    m_file.emplace(frame_path(number + 1), "VTK file", OutputSync::kNoSync);
+  } catch (const InputError&) {
+    m_file.reset();  // write() opens it and reports why, if a next frame comes
+  }
+}
+
 void VtkSeries::finish() {
-  if (const std::string error = m_writer.wait(); !error.empty()) throw IoError(error);
+  const std::string error = m_writer.wait();
+  m_file.reset();  // the next frame's file, opened ahead: none comes now
+  if (!error.empty()) throw IoError(error);
 }
 
 }  // namespace sculpt
