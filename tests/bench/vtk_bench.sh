@@ -10,6 +10,9 @@
 # EVERY: --vtk-every, default 30. With OTHER_BUILD_DIR, every round runs the
 # pair of that build too (plain, vtk, other plain, other vtk), for old
 # against new; the medians of both are printed.
+# The last line of each build is the median of the rounds' own ratios (a vtk
+# run over the plain run just before it), steadier than the ratio of the
+# medians when the machine's load changes from round to round.
 # The runs happen in a temporary folder, never in the source tree.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -19,7 +22,7 @@ scene=$PWD/assets/scenes/bench-64-bars.toml
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 cd "$out"
-declare -A pw vw pc vc
+declare -A pw vw pc vc pr
 one() {  # one run of build $1: prints "WALL CPU"
   local b=$1; shift
   /usr/bin/time -f "cpu %U %S" -o "$out/time" "$b/sculpt" run "$scene" --steps "$steps" --threads "$threads" "$@" \
@@ -37,6 +40,7 @@ for r in $(seq "$rounds"); do
     frames=$(ls "$out/vtk" | grep -c '\.vtu$')
     echo "round $r, $b: plain wall $a s cpu $x s; vtk wall $c s cpu $d s ($frames frames, $(du -sm "$out/vtk" | cut -f1) MB)"
     pw[$b]+=" $a"; pc[$b]+=" $x"; vw[$b]+=" $c"; vc[$b]+=" $d"
+    pr[$b]+=" $(awk -v a="$c" -v b="$a" 'BEGIN{print a/b}')"
   done
 done
 median() { printf '%s\n' "$@" | sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
@@ -47,4 +51,6 @@ for b in "${builds[@]}"; do
   echo "$b:"
   echo "  median wall: plain $a s, --vtk-every $every: $v s (ratio $(ratio "$v" "$a"))"
   echo "  median cpu:  plain $c s, --vtk-every $every: $d s (ratio $(ratio "$d" "$c"))"
+  # shellcheck disable=SC2086
+  echo "  median of the rounds' wall ratios (each vtk run over the plain run just before it): $(median ${pr[$b]})"
 done
