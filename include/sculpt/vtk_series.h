@@ -60,6 +60,7 @@ struct VtuScratch {
   std::vector<float> tension, cell_strain;       ///< (connections) as written
   std::vector<std::int32_t> connectivity, offsets;  ///< (2 per connection, 1 per connection)
   std::vector<std::uint8_t> types;               ///< (connections) VTK_LINE
+  std::size_t cells_made = 0;                    ///< offsets and types hold this many (they only grow)
   struct Segment {                               ///< tags, then an array's encoded bytes
     std::size_t tags_at, tags_size, text_at;     ///< the tags in `tags`, where they go in `text`
     const unsigned char* data;                   ///< the array's bytes (after its UInt64 byte count)

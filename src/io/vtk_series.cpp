@@ -244,6 +244,12 @@ void make_vtu_text(const World& w, VtuScratch& s, WorkerPool* pool, OutputFile* 
   grow(s.offsets, m);
   grow(s.types, m);
 
+  // The cells' offsets and types depend only on their count: made once.
+  for (std::size_t k = s.cells_made; k < m; ++k) {
+    s.offsets[k] = static_cast<std::int32_t>(2 * k + 2);
+    s.types[k] = kVtkLine;
+  }
+  s.cells_made = std::max(s.cells_made, m);
   // The pass over the connections, in fixed chunks: each one's tension and
   // strain, what its objects fold, its cell.
   run_tasks(pool, static_cast<int>((m + kConnectionChunk - 1) / kConnectionChunk), [&](int t) {
@@ -258,8 +264,6 @@ void make_vtu_text(const World& w, VtuScratch& s, WorkerPool* pool, OutputFile* 
       s.measure_load[k] = f.load;
       s.connectivity[2 * k] = static_cast<std::int32_t>(i);
       s.connectivity[2 * k + 1] = static_cast<std::int32_t>(j);
-      s.offsets[k] = static_cast<std::int32_t>(2 * k + 2);
-      s.types[k] = kVtkLine;
     }
   });
   // Two tasks side by side: the pieces; the objects' fields, folded in
