@@ -205,6 +205,15 @@ void test_real_x_events(const World& start) {
   World replay;
   CHECK(run_session(start, r, &replay) == 0);
   CHECK(state_hash(replay) == state_hash(live));
+  // The tool's pacing records few speed commands: at most one each 50 ms of
+  // real time while the key is held and one each 250 ms otherwise, plus the
+  // ones a big change forces (the move's start); not one every few
+  // milliseconds (the session's loop wakes every 2 ms).
+  int speed_lines = 0;
+  for (const KeyEvent& e : r.script->events) speed_lines += e.key == Key::kSpeed ? 1 : 0;
+  const double session_wall = live.time;  // at ratio 1, at most the wall time
+  std::printf("the record holds %d speed commands over %.2f s\n", speed_lines, session_wall);
+  CHECK(speed_lines <= 1.0 / 0.05 * held + session_wall / 0.25 + 10);
 
   // Ctrl+Z after a move: the tool is back where it was.
   o.record_path.clear();

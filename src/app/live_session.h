@@ -150,6 +150,9 @@ class LiveSession {
   double m_asked = 0.0, m_moved = 0.0;
   Vec3 m_move_from = Vec3::Zero();
   RateMeter m_recent_ratio;
+  // When pace_tools last sent a speed command, in wall seconds.
+  static constexpr double kSpeedPeriodMoving = 0.05, kSpeedPeriodResting = 0.25;
+  double m_speed_sent_wall = -1e9;
 };
 
 }  // namespace sculpt

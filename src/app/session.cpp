@@ -287,10 +287,18 @@ void LiveSession::pace_tools(double now) {
   const double sim_speed = real / ratio;
   const double current = m_core.base_speed();
   const double change = std::abs(sim_speed - current) / std::max(current, 1e-12);
-  if (change > (m_moving ? 0.01 : 0.1)) {
+  // Every command is recorded (--record), so they are few: while a tool
+  // moves, one at most every kSpeedPeriodMoving of real time unless the
+  // speed is far off (a move starting, the ratio falling); at rest, one at
+  // most every kSpeedPeriodResting, for the next move's first steps.
+  const bool far_off = change > 0.25;
+  const double period = m_moving ? kSpeedPeriodMoving : kSpeedPeriodResting;
+  const bool due = now - m_speed_sent_wall >= period;
+  if (change > (m_moving ? 0.01 : 0.1) && (far_off || due)) {
     KeyEvent e{0.0, Key::kSpeed, true};
     e.values[0] = sim_speed;
     deliver(e);
+    m_speed_sent_wall = now;
   }
 }
 
