@@ -43,6 +43,12 @@ struct StepCounters {
   std::uint64_t flowed = 0;         ///< connection updates by plastic flow
 };
 
+/// The summary lines of a run's stepping, as `run` and sessions print them:
+/// each phase's milliseconds a step, and on the implicit step the substeps,
+/// CG iterations a substep, capped substeps and coarse-level builds. Empty
+/// before the first step.
+std::string step_report(const StepProfile& profile, const StepCounters& counters, bool implicit);
+
 /// Outcome of a step.
 enum class StepStatus : std::uint8_t {
   kOk,

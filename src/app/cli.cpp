@@ -362,15 +362,7 @@ int command_run(const RunOptions& opt, const SessionCli* session = nullptr, bool
               static_cast<unsigned long long>(c.created), static_cast<unsigned long long>(c.broken),
               world.connections.size());
   say("components: %u\n", count_components(world));
-  say("phase ms/step: vicinity %.4f  forces %.4f  solve %.4f  integrate %.4f  total %.4f\n",
-              1e3 * p.vicinity / steps, 1e3 * p.forces / steps, 1e3 * p.solve / steps,
-              1e3 * p.integrate / steps, 1e3 * p.total / steps);
-  if (implicit) {
-    say("substeps: %llu (%.3g a step)  CG iterations: %.3g a substep  capped: %llu substeps  coarse builds: %llu\n",
-                static_cast<unsigned long long>(c.substeps), static_cast<double>(c.substeps) / steps,
-                c.substeps ? static_cast<double>(c.cg_iterations) / c.substeps : 0.0,
-                static_cast<unsigned long long>(c.unconverged), static_cast<unsigned long long>(c.coarse_builds));
-  }
+  say("%s", step_report(p, c, implicit).c_str());
   if (c.flowed) say("plastic flow: %llu connection updates\n", static_cast<unsigned long long>(c.flowed));
   outputs.finish(world, stepper);
   if (!quiet) outputs.print_summary(stdout);

@@ -418,6 +418,9 @@ void LiveSession::print_summary() const {
                 fs.z());
   }
   std::printf("connections: %u  components: %u\n", w.connections.size(), count_components(w));
+  const Stepper& stepper = m_core.stepper();
+  std::printf("%s", step_report(stepper.profile(), stepper.counters(),
+                                w.settings.integrator == Integrator::kImplicitEuler).c_str());
   std::printf("state hash: %016llx\n", static_cast<unsigned long long>(state_hash(w)));
 }
 

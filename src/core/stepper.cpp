@@ -1160,4 +1160,23 @@ StepStatus Stepper::step(World& world) {
   return ok ? StepStatus::kOk : StepStatus::kDiverged;
 }
 
+std::string step_report(const StepProfile& p, const StepCounters& c, bool implicit) {
+  if (c.steps == 0) return {};
+  const double steps = static_cast<double>(c.steps);
+  char line[320];
+  std::snprintf(line, sizeof line, "phase ms/step: vicinity %.4f  forces %.4f  solve %.4f  integrate %.4f  total %.4f\n",
+                1e3 * p.vicinity / steps, 1e3 * p.forces / steps, 1e3 * p.solve / steps, 1e3 * p.integrate / steps,
+                1e3 * p.total / steps);
+  std::string out = line;
+  if (implicit) {
+    std::snprintf(line, sizeof line,
+                  "substeps: %llu (%.3g a step)  CG iterations: %.3g a substep  capped: %llu substeps  coarse builds: %llu\n",
+                  static_cast<unsigned long long>(c.substeps), static_cast<double>(c.substeps) / steps,
+                  c.substeps ? static_cast<double>(c.cg_iterations) / static_cast<double>(c.substeps) : 0.0,
+                  static_cast<unsigned long long>(c.unconverged), static_cast<unsigned long long>(c.coarse_builds));
+    out += line;
+  }
+  return out;
+}
+
 }  // namespace sculpt
