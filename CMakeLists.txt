@@ -84,6 +84,7 @@ sculpt_module(core
   src/core/stepper.cpp
   src/core/block_cg.cpp
   src/core/coarse_space.cpp
+  src/core/block_cholesky.cpp
   src/core/manipulator.cpp
   src/core/solids.cpp
 )

@@ -42,6 +42,7 @@ sculpt_add_test(sphere_tree_test LABEL unit)
 sculpt_add_test(pair_search_test LABEL unit)
 sculpt_add_test(dynamics_test LABEL unit)
 sculpt_add_test(implicit_test LABEL unit)
+sculpt_add_test(block_cholesky_test LABEL unit)
 sculpt_add_test(fracture_test LABEL unit)
 sculpt_add_test(determinism_test LABEL unit)
 # The same, briefly, on the default scene: short enough for ThreadSanitizer (.ci/run).

@@ -11,8 +11,8 @@
 // and rotate as one body, six unknowns: an object at offset o from its
 // aggregate's centre moves by v = t + theta x o (P, the prolongation). The
 // coarse operator is the Galerkin product A_c = P^T A P, assembled from the
-// same 3x3 blocks the CG multiplies with, and factored exactly (Eigen's
-// sparse LDL^T). The preconditioner is additive:
+// same 3x3 blocks the CG multiplies with, and factored exactly (a sparse
+// Cholesky factor of 6x6 blocks, block_cholesky.h). The preconditioner is additive:
 //   z = J^{-1} r + P A_c^{-1} P^T r,   J the block diagonal of A.
 //
 // Rotations are what a coarse level of translations alone lacks (tried, and
@@ -31,9 +31,7 @@
 #include <sculpt/types.h>
 #include <sculpt/world.h>
 
-#include <Eigen/Geometry>
-#include <Eigen/SparseCholesky>
-#include <Eigen/SparseCore>
+#include <sculpt/block_cholesky.h>
 
 #include <cstdint>
 #include <vector>
@@ -54,17 +52,13 @@ class CoarseSpace {
   void add_correction(const BlockSystem& s, const CoarseLevel& level, const Vec3* r, Vec3* z);
 
  private:
-  using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
-
-  SparseMatrix m_matrix;
-  std::vector<Eigen::Triplet<double, int>> m_triplets;
-  Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower> m_factor;
+  BlockCholesky m_factor;
   bool m_analysed = false;
   bool m_factored = false;
   // What the factor was computed from (compared on every prepare).
   std::vector<Index> m_row_offset, m_column;
   std::vector<double> m_block;
-  Eigen::VectorXd m_rc, m_xc, m_yc;  // coarse right-hand side, solution, work
+  std::vector<double> m_rc, m_xc;  // coarse right-hand side and solution, 6 an aggregate
 };
 
 }  // namespace sculpt

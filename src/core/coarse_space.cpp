@@ -1,6 +1,8 @@
 // Rigid-body coarse level of the implicit solve (coarse_space.h explains it).
 #include <sculpt/coarse_space.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 
@@ -195,58 +197,40 @@ bool CoarseSpace::prepare(const BlockSystem& s, const CoarseLevel& level) {
   }
   if (m_factored && level.row_offset == m_row_offset && level.column == m_column && level.block == m_block) return true;
   m_factored = false;
-  const int dofs = static_cast<int>(6 * count);
-  m_triplets.clear();
-  for (Index row = 0; row < count; ++row) {
-    for (Index k = level.row_offset[row]; k < level.row_offset[row + 1]; ++k) {
-      const Index col = level.column[k];
-      const double* b = level.block.data() + 36 * static_cast<std::size_t>(k);
-      for (int r = 0; r < 6; ++r) {
-        for (int q = 0; q < (col == row ? r + 1 : 6); ++q) {
-          m_triplets.emplace_back(static_cast<int>(6 * row) + r, static_cast<int>(6 * col) + q, b[6 * r + q]);
-        }
-      }
-    }
-  }
-  m_matrix.resize(dofs, dofs);
-  m_matrix.setFromTriplets(m_triplets.begin(), m_triplets.end());
   const bool same_pattern = level.row_offset == m_row_offset && level.column == m_column;
-  if (!same_pattern || !m_analysed) m_factor.analyzePattern(m_matrix);
+  if (!same_pattern || !m_analysed) m_factor.analyze(level.row_offset, level.column);
   m_analysed = true;
-  m_factor.factorize(m_matrix);
   m_row_offset = level.row_offset;
   m_column = level.column;
   m_block = level.block;
-  m_rc.resize(dofs);
-  m_xc.resize(dofs);
-  m_yc.resize(dofs);
+  m_rc.assign(6 * static_cast<std::size_t>(count), 0.0);
+  m_xc.assign(6 * static_cast<std::size_t>(count), 0.0);
   // A level from a file holds finite numbers but perhaps not a definite
   // operator: refused here, and rebuilt.
-  m_factored = m_factor.info() == Eigen::Success && m_factor.vectorD().minCoeff() > 0.0;
+  m_factored = m_factor.factorize(level.block);
   return m_factored;
 }
 
 void CoarseSpace::add_correction(const BlockSystem& s, const CoarseLevel& level, const Vec3* r, Vec3* z) {
   const Index object_count = s.object_count;
-  m_rc.setZero();
+  std::fill(m_rc.begin(), m_rc.end(), 0.0);
   for (Index i = 0; i < object_count; ++i) {
     const std::int32_t g = level.aggregate[i];
     if (g < 0 || !active(s, i)) continue;
-    m_rc.segment<3>(6 * g) += r[i];
-    m_rc.segment<3>(6 * g + 3) += level.offset[i].cross(r[i]);
+    double* rc = m_rc.data() + 6 * static_cast<std::size_t>(g);
+    const Vec3 moment = level.offset[i].cross(r[i]);
+    for (int d = 0; d < 3; ++d) {
+      rc[d] += r[i][d];
+      rc[3 + d] += moment[d];
+    }
   }
-  // The factor's solve, step by step into our own vectors: Eigen's solve()
-  // permutes its result in place, which allocates a mask every call.
-  m_yc = m_factor.permutationP() * m_rc;
-  m_factor.matrixL().solveInPlace(m_yc);
-  m_yc.array() /= m_factor.vectorD().array();
-  m_factor.matrixU().solveInPlace(m_yc);
-  m_xc = m_factor.permutationPinv() * m_yc;
+  m_factor.solve(m_rc.data(), m_xc.data());
   for (Index i = 0; i < object_count; ++i) {
     const std::int32_t g = level.aggregate[i];
     if (g < 0 || !active(s, i)) continue;
-    const Vec3 t = m_xc.segment<3>(6 * g);
-    const Vec3 theta = m_xc.segment<3>(6 * g + 3);
+    const double* xc = m_xc.data() + 6 * static_cast<std::size_t>(g);
+    const Vec3 t(xc[0], xc[1], xc[2]);
+    const Vec3 theta(xc[3], xc[4], xc[5]);
     z[i] += t + theta.cross(level.offset[i]);
   }
 }

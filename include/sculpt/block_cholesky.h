@@ -1,0 +1,72 @@
+// A sparse Cholesky factor A = L L^T of a symmetric positive definite matrix
+// of dense 6x6 blocks: the implicit solve's coarse operator (coarse_space.h),
+// whose unknowns come six to an aggregate (a translation and a rotation).
+//
+// Why not a scalar sparse factor (Eigen's SimplicialLDLT, used until
+// December 2026): the coarse operator of a lattice fills in to dense-ish
+// columns (about 290 nonzeros in each of 3,072 columns for a cube of 10,648
+// objects), and a scalar triangular solve walks them one entry, one index and
+// one dependent update at a time. Here an entry is a 6x6 block: one index per
+// 36 numbers, and each update is a fixed-size matrix-vector product the
+// compiler vectorizes, so the two solves of every CG iteration are several
+// times faster on the same factor. The ordering is Eigen's (approximate
+// minimum degree over the block pattern).
+//
+// Everything runs on the calling thread in a fixed order, so the factor and
+// the solves do not depend on the number of workers. Analysis and
+// factorization reuse their arrays, so a refactorization of a pattern of the
+// same size allocates nothing; the solve never allocates.
+#pragma once
+
+#include <sculpt/types.h>
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <vector>
+
+namespace sculpt {
+
+class BlockCholesky {
+ public:
+  using Mat6 = Eigen::Matrix<double, 6, 6, Eigen::RowMajor>;
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+  /// The lower triangle of A in block CSR: block row r holds the blocks
+  /// (r, column[k]) for k in [row_offset[r], row_offset[r + 1]), columns
+  /// ascending, the diagonal (full, symmetric) last; blocks are 36 doubles,
+  /// row-major. Computes the ordering and the pattern of L.
+  void analyze(const std::vector<Index>& row_offset, const std::vector<Index>& column);
+
+  /// Factors the matrix of analyze()'s pattern with these block values.
+  /// False if it is not positive definite (then solve() must not be called).
+  bool factorize(const std::vector<double>& block);
+
+  /// x = A^-1 b, both of 6 x blocks() numbers (x may be b).
+  void solve(const double* b, double* x);
+
+  /// Block rows (aggregates) and the blocks of L below its diagonal.
+  Index blocks() const { return m_n; }
+  std::size_t factor_blocks() const { return m_row.size(); }
+
+ private:
+  Index m_n = 0;
+  std::vector<Index> m_new_of_old, m_old_of_new;  // the ordering
+  // A in the new order, column by column (lower part): row, the block's slot
+  // in the caller's array, and whether it is stored transposed there.
+  std::vector<Index> m_a_start, m_a_row, m_a_slot;
+  std::vector<std::uint8_t> m_a_transposed;
+  std::vector<Index> m_a_diagonal_slot;
+  // L below the diagonal, column by column, rows ascending; the inverses of
+  // the diagonal blocks' Cholesky factors.
+  std::vector<Index> m_start, m_row;
+  std::vector<Mat6> m_l;
+  std::vector<Mat6> m_inverse_diagonal;
+  // Factorization work: a dense column of blocks, and per column the cursor
+  // of the next row to use (left-looking), and per row the columns that have it.
+  std::vector<Mat6> m_work;
+  std::vector<Index> m_cursor, m_row_start, m_row_column, m_row_fill;
+  std::vector<Vec6> m_y;
+};
+
+}  // namespace sculpt

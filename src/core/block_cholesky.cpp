@@ -1,0 +1,172 @@
+// Sparse Cholesky of 6x6 blocks (block_cholesky.h explains why).
+#include <sculpt/block_cholesky.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/OrderingMethods>
+#include <Eigen/SparseCore>
+
+#include <algorithm>
+
+namespace sculpt {
+
+void BlockCholesky::analyze(const std::vector<Index>& row_offset, const std::vector<Index>& column) {
+  const Index n = row_offset.empty() ? 0 : static_cast<Index>(row_offset.size() - 1);
+  m_n = n;
+
+  // The ordering: minimum degree over the block pattern (one entry a block).
+  {
+    std::vector<Eigen::Triplet<double, int>> entries;
+    entries.reserve(column.size());
+    for (Index r = 0; r < n; ++r) {
+      for (Index k = row_offset[r]; k < row_offset[r + 1]; ++k) {
+        entries.emplace_back(static_cast<int>(r), static_cast<int>(column[k]), 1.0);
+      }
+    }
+    Eigen::SparseMatrix<double, Eigen::ColMajor, int> pattern(static_cast<int>(n), static_cast<int>(n));
+    pattern.setFromTriplets(entries.begin(), entries.end());
+    Eigen::AMDOrdering<int>::PermutationType order;
+    Eigen::AMDOrdering<int>()(pattern.selfadjointView<Eigen::Lower>(), order);
+    m_old_of_new.assign(n, 0);
+    m_new_of_old.assign(n, 0);
+    for (Index k = 0; k < n; ++k) {
+      const Index old = static_cast<Index>(order.indices()[static_cast<int>(k)]);
+      m_old_of_new[k] = old;
+      m_new_of_old[old] = k;
+    }
+  }
+
+  // A's lower part in the new order, by column.
+  m_a_start.assign(static_cast<std::size_t>(n) + 1, 0);
+  m_a_diagonal_slot.assign(n, 0);
+  for (Index r = 0; r < n; ++r) {
+    for (Index k = row_offset[r]; k < row_offset[r + 1]; ++k) {
+      const Index c = column[k];
+      if (c == r) {
+        m_a_diagonal_slot[m_new_of_old[r]] = k;
+        continue;
+      }
+      ++m_a_start[std::min(m_new_of_old[r], m_new_of_old[c]) + 1];
+    }
+  }
+  for (Index j = 0; j < n; ++j) m_a_start[j + 1] += m_a_start[j];
+  const std::size_t a_count = m_a_start[n];
+  m_a_row.assign(a_count, 0);
+  m_a_slot.assign(a_count, 0);
+  m_a_transposed.assign(a_count, 0);
+  m_cursor.assign(m_a_start.begin(), m_a_start.end() - 1);
+  for (Index r = 0; r < n; ++r) {
+    for (Index k = row_offset[r]; k < row_offset[r + 1]; ++k) {
+      const Index c = column[k];
+      if (c == r) continue;
+      const Index i = m_new_of_old[r], j = m_new_of_old[c];
+      // Block (r, c) of A is A'(i, j); below the diagonal as is, else transposed.
+      const Index col = std::min(i, j);
+      const Index at = m_cursor[col]++;
+      m_a_row[at] = std::max(i, j);
+      m_a_slot[at] = k;
+      m_a_transposed[at] = i < j ? 1 : 0;
+    }
+  }
+
+  // L's pattern, column by column: A's rows below the diagonal and the rows
+  // of the children (in the elimination tree) below it; a column's parent is
+  // its first row.
+  std::vector<Index> mark(n, kNoIndex);
+  m_start.assign(static_cast<std::size_t>(n) + 1, 0);
+  m_row.clear();
+  std::vector<std::vector<Index>> kids(n);
+  for (Index j = 0; j < n; ++j) {
+    const std::size_t first = m_row.size();
+    mark[j] = j;
+    for (Index at = m_a_start[j]; at < m_a_start[j + 1]; ++at) {
+      const Index i = m_a_row[at];
+      if (mark[i] != j) {
+        mark[i] = j;
+        m_row.push_back(i);
+      }
+    }
+    for (const Index c : kids[j]) {
+      for (Index at = m_start[c]; at < m_start[c + 1]; ++at) {
+        const Index i = m_row[at];
+        if (mark[i] != j) {
+          mark[i] = j;
+          m_row.push_back(i);
+        }
+      }
+    }
+    std::sort(m_row.begin() + static_cast<std::ptrdiff_t>(first), m_row.end());
+    m_start[j + 1] = static_cast<Index>(m_row.size());
+    if (m_row.size() > first) kids[m_row[first]].push_back(j);  // its parent
+  }
+
+  // Per row, the columns that hold it (the left-looking updates of that
+  // column), in ascending column order.
+  m_row_start.assign(static_cast<std::size_t>(n) + 1, 0);
+  for (const Index i : m_row) ++m_row_start[i + 1];
+  for (Index i = 0; i < n; ++i) m_row_start[i + 1] += m_row_start[i];
+  m_row_column.assign(m_row.size(), 0);
+  m_row_fill.assign(m_row_start.begin(), m_row_start.end() - 1);
+  for (Index j = 0; j < n; ++j) {
+    for (Index at = m_start[j]; at < m_start[j + 1]; ++at) m_row_column[m_row_fill[m_row[at]]++] = j;
+  }
+
+  m_l.resize(m_row.size());
+  m_inverse_diagonal.resize(n);
+  m_work.resize(n);
+  m_y.resize(n);
+}
+
+bool BlockCholesky::factorize(const std::vector<double>& block) {
+  const Index n = m_n;
+  const auto a_block = [&](Index slot) { return Eigen::Map<const Mat6>(block.data() + 36 * static_cast<std::size_t>(slot)); };
+  // m_cursor[k]: the position in column k of its first row not yet reached.
+  m_cursor.assign(m_start.begin(), m_start.end() - 1);
+  for (Index j = 0; j < n; ++j) {
+    // The column's A blocks into the work column (rows j and below).
+    m_work[j] = a_block(m_a_diagonal_slot[j]);
+    for (Index at = m_start[j]; at < m_start[j + 1]; ++at) m_work[m_row[at]].setZero();
+    for (Index at = m_a_start[j]; at < m_a_start[j + 1]; ++at) {
+      if (m_a_transposed[at]) {
+        m_work[m_a_row[at]] += a_block(m_a_slot[at]).transpose();
+      } else {
+        m_work[m_a_row[at]] += a_block(m_a_slot[at]);
+      }
+    }
+    // Less L_ik L_jk^T of every earlier column k with row j, rows i >= j.
+    for (Index r = m_row_start[j]; r < m_row_start[j + 1]; ++r) {
+      const Index k = m_row_column[r];
+      const Index at_j = m_cursor[k]++;  // row j in column k
+      const Mat6 l_jk_t = m_l[at_j].transpose();
+      m_work[j].noalias() -= m_l[at_j] * l_jk_t;
+      for (Index at = at_j + 1; at < m_start[k + 1]; ++at) m_work[m_row[at]].noalias() -= m_l[at] * l_jk_t;
+    }
+    Eigen::LLT<Mat6> llt(m_work[j]);
+    if (llt.info() != Eigen::Success) return false;
+    const Mat6 lower = llt.matrixL();
+    if (!(lower.diagonal().array() > 0.0).all()) return false;
+    m_inverse_diagonal[j] = lower.triangularView<Eigen::Lower>().solve(Mat6::Identity());
+    const Mat6 inverse_t = m_inverse_diagonal[j].transpose();
+    for (Index at = m_start[j]; at < m_start[j + 1]; ++at) m_l[at].noalias() = m_work[m_row[at]] * inverse_t;
+  }
+  return true;
+}
+
+void BlockCholesky::solve(const double* b, double* x) {
+  const Index n = m_n;
+  for (Index i = 0; i < n; ++i) m_y[m_new_of_old[i]] = Eigen::Map<const Vec6>(b + 6 * static_cast<std::size_t>(i));
+  // L u = y, column by column.
+  for (Index j = 0; j < n; ++j) {
+    const Vec6 u = m_inverse_diagonal[j] * m_y[j];
+    m_y[j] = u;
+    for (Index at = m_start[j]; at < m_start[j + 1]; ++at) m_y[m_row[at]].noalias() -= m_l[at] * u;
+  }
+  // L^T x = u, from the last column back.
+  for (Index j = n; j-- > 0;) {
+    Vec6 s = m_y[j];
+    for (Index at = m_start[j]; at < m_start[j + 1]; ++at) s.noalias() -= m_l[at].transpose() * m_y[m_row[at]];
+    m_y[j] = m_inverse_diagonal[j].transpose() * s;
+  }
+  for (Index i = 0; i < n; ++i) Eigen::Map<Vec6>(x + 6 * static_cast<std::size_t>(i)) = m_y[m_new_of_old[i]];
+}
+
+}  // namespace sculpt
