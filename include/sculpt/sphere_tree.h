@@ -43,7 +43,7 @@ enum class SplitRule : std::uint8_t {
 /// Tree parameters.
 struct SphereTreeParams {
   SplitRule split = SplitRule::kHalf;  ///< split plane rule
-  int leaf_size = 4;                   ///< at most this many spheres in a leaf, >= 1
+  int leaf_size = 32;                  ///< at most this many spheres in a leaf, >= 1
   int max_depth = 64;                  ///< deeper nodes become leaves (degenerate input), 1..128
 };
 

@@ -85,7 +85,7 @@ struct WorldSettings {
   double duration = 1.0;         ///< default simulated time of `sculpt run`, s
   double slip_velocity = 1e-4;   ///< friction direction is smoothed below this slip, m/s, > 0
   VicinityMethod vicinity = VicinityMethod::kHalf;
-  int leaf_size = 4;             ///< spheres per tree leaf, >= 1
+  int leaf_size = 32;            ///< spheres per tree leaf, >= 1
   Floor floor;                   ///< the ground plane (off unless enabled)
   int substeps = 1;              ///< implicit: each step is split into this many, >= 1
   double solver_tolerance = 1e-3;  ///< implicit: CG stops at this relative residual, (0, 1)

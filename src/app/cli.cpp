@@ -79,7 +79,7 @@ struct RunOptions {
 struct PairsOptions {
   std::string file;
   std::string vicinity = "half";
-  int leaf_size = 4;
+  int leaf_size = 32;
   int repeat = 5;
   int threads = WorkerPool::hardware_threads();
   std::string schedule = "partitioned";

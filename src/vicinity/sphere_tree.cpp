@@ -23,7 +23,12 @@
 // the highest node holding one of its spheres, and only there. Large own sets
 // are sorted along one axis so that a query scans a window. Every loop that
 // tests spheres is branch-free: the hit is written to a buffer on the stack
-// and the count advances by the test's result.
+// and the count advances by the test's result; with SSE2 the tests go two
+// at a time, one per lane, bit for bit the scalar test.
+//
+// Leaves hold up to 32 spheres by default (SphereTreeParams): a leaf's
+// all-pairs loop costs less than the two or three levels of partition and
+// group filtering below it (docs/benchmarks.md, "Issue 14").
 #include <sculpt/sphere_tree.h>
 
 #include <algorithm>
@@ -48,8 +53,9 @@ constexpr int kMaxDepth = 128;
 constexpr Index kSortThreshold = 64;
 // A subtree of at most this many spheres is tested flat (its spheres
 // filtered by the group's box, no descent): cheaper than filtering the group
-// at each of its nodes (measured: 16 beats 0, 4, 8 and 32).
-constexpr Index kFlatSize = 16;
+// at each of its nodes (measured with leaves of 4: 16 beats 0, 4, 8 and 32;
+// with the leaves of 32 of issue 14, 32 and 64 beat 16 by 4 %).
+constexpr Index kFlatSize = 32;
 // Relative rounding allowance: a sphere within this fraction of the scene's
 // coordinate scale of a split plane counts as spanning it, and boxes are grown
 // by as much, so that no filter drops a pair that the exact test
@@ -107,6 +113,30 @@ inline bool intersect(const double* ca, double ra, const double* cb, double rb) 
   const double s = ra + rb;
   return dx * dx + dy * dy + dz * dz < s * s;
 }
+
+#if defined(__SSE2__)
+// intersect() of one sphere against two at once, one in each lane of the
+// SSE2 registers: per lane the same operations in the same order, so the
+// same result bit for bit. Bit 0 of hits() is the first sphere, bit 1 the
+// second.
+struct PairTest2 {
+  template <class SphereT>
+  explicit PairTest2(const SphereT& s)
+      : x(_mm_set1_pd(s.c[0])), y(_mm_set1_pd(s.c[1])), z(_mm_set1_pd(s.c[2])), r(_mm_set1_pd(s.r)) {}
+  template <class SphereT>
+  int hits(const SphereT& t0, const SphereT& t1) const {
+    const __m128d xy0 = _mm_loadu_pd(t0.c), zr0 = _mm_loadu_pd(t0.c + 2);
+    const __m128d xy1 = _mm_loadu_pd(t1.c), zr1 = _mm_loadu_pd(t1.c + 2);
+    const __m128d dx = _mm_sub_pd(x, _mm_unpacklo_pd(xy0, xy1));
+    const __m128d dy = _mm_sub_pd(y, _mm_unpackhi_pd(xy0, xy1));
+    const __m128d dz = _mm_sub_pd(z, _mm_unpacklo_pd(zr0, zr1));
+    const __m128d sr = _mm_add_pd(r, _mm_unpackhi_pd(zr0, zr1));
+    const __m128d d2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
+    return _mm_movemask_pd(_mm_cmplt_pd(d2, _mm_mul_pd(sr, sr)));
+  }
+  __m128d x, y, z, r;
+};
+#endif
 
 // Does a sphere reach the box |c - mid| < half (on every axis)? With SSE2,
 // x and y in one register and z in another (whose second lane, the radius
@@ -452,7 +482,19 @@ struct SphereTree::Search {
     out.room(count);
     PairBuffer::Hit* buf = out.buf + out.n;
     unsigned n = 0;
-    for (Index q = 0; q < count; ++q) {
+    Index q = 0;
+#if defined(__SSE2__)
+    const PairTest2 test(s);
+    for (; q + 1 < count; q += 2) {
+      const Index j0 = list[q], j1 = list[q + 1];
+      const int m = test.hits(spheres[j0], spheres[j1]);
+      buf[n] = {k, j0};
+      n += m & 1;
+      buf[n] = {k, j1};
+      n += m >> 1;
+    }
+#endif
+    for (; q < count; ++q) {
       const Index j = list[q];
       const Sphere& t = spheres[j];
       buf[n] = {k, j};
@@ -464,12 +506,25 @@ struct SphereTree::Search {
   // Group sphere k against the spheres [first, last).
   void test_range(Index k, Index first, Index last) {
     const Sphere s = group[k];
+#if defined(__SSE2__)
+    const PairTest2 test(s);
+#endif
     while (first < last) {
       const Index stop = std::min(last, first + kBlock);
       out.room(stop - first);
       PairBuffer::Hit* buf = out.buf + out.n;
       unsigned n = 0;
-      for (Index j = first; j < stop; ++j) {
+      Index j = first;
+#if defined(__SSE2__)
+      for (; j + 1 < stop; j += 2) {
+        const int m = test.hits(spheres[j], spheres[j + 1]);
+        buf[n] = {k, j};
+        n += m & 1;
+        buf[n] = {k, j + 1};
+        n += m >> 1;
+      }
+#endif
+      for (; j < stop; ++j) {
         const Sphere& t = spheres[j];
         buf[n] = {k, j};
         n += intersect(s.c, s.r, t.c, t.r);
