@@ -11,7 +11,11 @@ baseline=${2:?a baseline sculpt binary}
 rounds=${3:-5}
 root=$(cd "$(dirname "$0")/../.." && pwd)
 sculpt=$(cd "$build" && pwd)/sculpt
-gen=$root/../shared/bench/gen_spheres.py
+# The shared generator: ../shared beside the checkout (or beside a worktree's
+# folder), or SCULPT_SHARED.
+shared=${SCULPT_SHARED:-$root/../shared}
+[ -d "$shared" ] || shared=$root/../../shared
+gen=$shared/bench/gen_spheres.py
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 python3 "$gen" aggregates 64 --seed 1 -o "$out/agg_k64.txt"
