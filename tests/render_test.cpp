@@ -8,6 +8,7 @@
 // Skipped (exit 77) only when no OSMesa context can be made at all.
 #include <sculpt/camera.h>
 #include <sculpt/draw_scene.h>
+#include <sculpt/draw_surface.h>
 #include <sculpt/png_file.h>
 #include <sculpt/renderer.h>
 #include <sculpt/scene_loader.h>
@@ -17,6 +18,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -24,6 +26,7 @@
 #include <memory>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "check.h"
@@ -1177,6 +1180,156 @@ void test_tool_shadow_on_triangles() {
   CHECK(open > 5 && open_same == open);
 }
 
+// What the renderer keeps between frames (the meshes' buffers, the blob
+// shadows, the tools' shadow map, the picture under the overlay) must give
+// the image a fresh renderer draws, pixel for pixel, whatever changed from
+// one frame to the next: only the overlay, a tool, the camera, the skin, the
+// look, the image size; and the kept work must be used when nothing changed.
+int pixels_differ(const Image& a, const Image& b) {
+  if (a.width != b.width || a.height != b.height) return -1;
+  int n = 0;
+  for (std::size_t i = 0; i < a.rgba.size(); i += 4) {
+    n += a.rgba[i] != b.rgba[i] || a.rgba[i + 1] != b.rgba[i + 1] || a.rgba[i + 2] != b.rgba[i + 2] ||
+         a.rgba[i + 3] != b.rgba[i + 3];
+  }
+  return n;
+}
+
+bool ran(const Renderer& r, const std::string& pass) {
+  for (const RenderPassTime& p : r.pass_times()) {
+    if (pass == p.pass) return true;
+  }
+  return false;
+}
+
+void test_kept_work_is_a_fresh_render() {
+  World world = load_default_scene();
+  SceneOptions options;  // the window's: the skin, the edge filter, the shadows
+  options.material_spheres = false;
+  options.supersample = 1;
+  options.edge_filter = true;
+  SceneBuilder builder;
+  DrawScene scene;
+  builder.build(world, options, nullptr, scene);
+  skin_draw_meshes(world, build_skin(world, SkinOptions{}), scene.meshes);
+  for (DrawMesh& m : scene.meshes) m.version = next_mesh_version();
+  Camera camera = fit_camera(scene.bounds, static_cast<double>(kWidth) / kHeight);
+  Renderer kept(kWidth, kHeight);
+  kept.set_pass_timing(true);  // to see which work was kept; the picture is the same
+  int step = 0;
+  const auto same_as_fresh = [&](const char* what) {
+    const Image got = kept.render(scene, camera);
+    Renderer fresh(got.width, got.height);
+    const int differ = pixels_differ(got, fresh.render(scene, camera));
+    std::printf("  %d. %s: %d pixels differ from a fresh renderer's\n", ++step, what, differ);
+    if (differ != 0) {
+      write_png("kept_got.png", got, 1);
+      write_png("kept_fresh.png", fresh.render(scene, camera), 1);
+      std::string names;
+      for (const RenderPassTime& p : kept.pass_times()) names += std::string(p.pass) + "; ";
+      std::printf("  passes: %s\n", names.c_str());
+    }
+    CHECK(differ == 0);
+  };
+  same_as_fresh("the skin, first frame");
+  same_as_fresh("the same scene again");
+  CHECK(ran(kept, "keep picture") && ran(kept, "blob shadows kept") && ran(kept, "tool map kept"));
+  scene.text = {"another overlay", "of three lines,", "longer than the first frame's text was"};
+  scene.labels.push_back(DrawLabel{Eigen::Vector2f(500.0f, 300.0f), "a label"});
+  same_as_fresh("the same scene, another overlay");
+  CHECK(ran(kept, "kept picture") && ran(kept, "blob shadows kept") && ran(kept, "tool map kept") &&
+        !ran(kept, "scene") && !ran(kept, "prepare, meshes anew"));
+  scene.text = {"t"};
+  scene.labels.clear();
+  same_as_fresh("the same scene, the overlay shrunk");
+  CHECK(ran(kept, "kept picture"));
+  // A tool moves: its shadows and the picture are drawn again, the skin's buffer kept.
+  CHECK(!scene.boxes.empty());
+  scene.boxes[0].center += Eigen::Vector3f(0.004f, 0.002f, -0.003f);
+  same_as_fresh("a tool moved");
+  CHECK(ran(kept, "blob shadows, boxes' only") && ran(kept, "tool map") && ran(kept, "scene") &&
+        !ran(kept, "prepare, meshes anew"));
+  same_as_fresh("a tool moved, drawn again");
+  camera.orbit(0.2, 0.05);
+  same_as_fresh("the camera turned");
+  CHECK(ran(kept, "blob shadows kept") && ran(kept, "scene"));
+  same_as_fresh("the camera turned, again");
+  // The material moves: a new skin (a new version).
+  for (Index i = 0; i < world.objects.size(); ++i) {
+    if (world.objects.group[i] == kNoGroup) world.objects.position[i].z() += 0.002 * std::sin(0.3 * i);
+  }
+  const std::vector<DrawMesh> first_skin = scene.meshes;
+  skin_draw_meshes(world, build_skin(world, SkinOptions{}), scene.meshes);
+  for (DrawMesh& m : scene.meshes) m.version = next_mesh_version();
+  same_as_fresh("a new skin");
+  CHECK(ran(kept, "prepare, meshes anew") && ran(kept, "blob shadows"));
+  scene.meshes = first_skin;  // an older version again
+  same_as_fresh("the first skin again");
+  same_as_fresh("the first skin again, twice");
+  // The same version with other content is the caller's error; version 0 is always taken anew.
+  scene.meshes[0].version = 0;
+  for (Eigen::Vector3f& p : scene.meshes[0].positions) p.z() += 0.003f;
+  same_as_fresh("a mesh of version 0");
+  for (Eigen::Vector3f& p : scene.meshes[0].positions) p.z() -= 0.006f;
+  same_as_fresh("a mesh of version 0, changed");
+  CHECK(ran(kept, "prepare, meshes anew") && !ran(kept, "kept picture"));
+  // The spheres (no meshes), then one of them moved.
+  options.material_spheres = true;
+  builder.build(world, options, nullptr, scene);
+  scene.meshes.clear();
+  same_as_fresh("the spheres");
+  same_as_fresh("the spheres again");
+  CHECK(ran(kept, "keep picture"));  // the same scene twice in a row: kept from now on
+  same_as_fresh("the spheres a third time");
+  CHECK(ran(kept, "kept picture") && ran(kept, "blob shadows kept"));
+  CHECK(!scene.spheres.empty());
+  scene.spheres[scene.spheres.size() / 2].center.x() += 0.01f;
+  same_as_fresh("a sphere moved");
+  CHECK(ran(kept, "blob shadows") && ran(kept, "scene"));
+  // Another size, and back.
+  kept.resize(kWidth / 2, kHeight / 2);
+  same_as_fresh("half the size");
+  kept.resize(kWidth, kHeight);
+  same_as_fresh("the size again");
+  same_as_fresh("the size again, twice");
+  // A box's colour alone (a tool selected) changes the picture, not the shadows.
+  scene.boxes[0].color = Eigen::Vector3f(0.95f, 0.72f, 0.1f);
+  same_as_fresh("a tool's colour");
+  CHECK(ran(kept, "scene") && ran(kept, "tool map kept"));
+}
+
+// The window's skin thread builds again only when the material moved, and
+// each build's meshes carry a new version (so the renderer keeps its work
+// between two builds and only then).
+void test_skin_worker_skips_a_still_material() {
+  World world = load_default_scene();
+  SkinWorker worker;
+  std::vector<DrawMesh> meshes;
+  const auto rest = [&] { std::this_thread::sleep_for(std::chrono::milliseconds(300)); };
+  CHECK(worker.submit(world, SkinOptions{}));
+  worker.wait();
+  CHECK(worker.take(meshes));
+  CHECK(!meshes.empty() && meshes[0].version != 0);
+  const std::uint64_t first = meshes.empty() ? 0 : meshes[0].version;
+  rest();
+  const bool again = worker.submit(world, SkinOptions{});
+  std::printf("  the same state handed over again: %s\n", again ? "built again" : "not built");
+  CHECK(!again);
+  CHECK(!worker.take(meshes));
+  world.time += 1.0;  // not what the skin shows
+  world.objects.velocity[0] = Vec3(1.0, 0.0, 0.0);
+  rest();
+  CHECK(!worker.submit(world, SkinOptions{}));
+  Index free = 0;
+  while (free < world.objects.size() && world.objects.group[free] != kNoGroup) ++free;
+  world.objects.position[free].x() += 1e-4;
+  rest();
+  CHECK(worker.submit(world, SkinOptions{}));
+  worker.wait();
+  CHECK(worker.take(meshes));
+  CHECK(!meshes.empty() && meshes[0].version != first && meshes[0].version != 0);
+}
+
 }  // namespace
 
 int main() {
@@ -1206,5 +1359,7 @@ int main() {
   RUN_TEST(test_hidden_selected_tool_shows);
   RUN_TEST(test_tool_shadow_on_clay);
   RUN_TEST(test_tool_shadow_on_triangles);
+  RUN_TEST(test_kept_work_is_a_fresh_render);
+  RUN_TEST(test_skin_worker_skips_a_still_material);
   return check_exit_code();
 }

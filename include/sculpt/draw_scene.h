@@ -83,7 +83,17 @@ struct DrawMesh {
   std::vector<Eigen::Vector3f> normals;    ///< unit, one per position
   std::vector<std::uint32_t> indices;      ///< three per triangle, counter-clockwise outside
   Eigen::Vector3f color{0.8f, 0.8f, 0.8f}; ///< linear albedo, 0..1
+  /// 0: unknown, the renderer takes the mesh anew every frame. Otherwise a
+  /// number that names this content: a mesh drawn again with the same
+  /// version must have the same positions, normals, indices and colour, and
+  /// the renderer then reuses what it built from it (its vertex buffer, the
+  /// blob shadows, the whole picture when nothing else changed). Give a new
+  /// one (next_mesh_version) whenever the content changes.
+  std::uint64_t version = 0;
 };
+
+/// A version (DrawMesh::version) no mesh has had before in this process (any thread).
+std::uint64_t next_mesh_version();
 
 /// The ground: a square grid under the scene that fades out at its edge.
 struct DrawGround {

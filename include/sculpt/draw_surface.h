@@ -79,6 +79,11 @@ void skin_draw_meshes(const World& world, const Skin& skin, std::vector<DrawMesh
 void material_draw_meshes(const World& world, const std::vector<Surface>& surfaces, const MaterialDrawOptions& options,
                           std::vector<DrawMesh>& out);
 
+/// True when `a` and `b` have the same skin (build_skin): the same objects at
+/// the same places (bit for bit), the same radii, groups and materials (and
+/// materials' colours), the same connections of the same kinds and tolerances.
+bool same_skin_inputs(const World& a, const World& b);
+
 /// Builds the skin's meshes on a thread of its own, so that a window's frame
 /// never waits for a rebuild: the frame shows the latest finished skin while
 /// the next one is built from a newer state.
@@ -92,7 +97,10 @@ class SkinWorker {
 
   /// Hands a copy of `world` to the thread when it is idle; returns false (and
   /// copies nothing) while it is still building the previous one, or resting
-  /// after it for as long as it took (at most half a core goes to the skin).
+  /// after it for as long as it took (at most half a core goes to the skin),
+  /// or when `world` has the skin of the last one handed over
+  /// (same_skin_inputs): the material has not moved. Each finished build's
+  /// meshes get a new DrawMesh::version.
   bool submit(const World& world, const SkinOptions& options);
   /// Moves the latest finished meshes into `out` when there are new ones since
   /// the last call; returns whether it did.
@@ -110,6 +118,7 @@ class SkinWorker {
   World m_world;                 // the state being built (owned by the thread while busy)
   SkinOptions m_options;
   bool m_busy = false, m_stop = false, m_fresh = false;
+  bool m_built = false;          // m_world holds the last state handed over
   std::vector<DrawMesh> m_done;  // the latest finished meshes
   double m_seconds = 0.0;
   std::chrono::steady_clock::time_point m_ready_at{};  // no new build before this

@@ -13,6 +13,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace sculpt {
 
@@ -23,7 +24,21 @@ inline constexpr int kMaxImageSize = 8192;
 /// width and height, or returns what is wrong.
 std::string parse_image_size(const std::string& text, int& width, int& height);
 
+/// How long one pass of a frame took (Renderer::set_pass_timing).
+struct RenderPassTime {
+  const char* pass;   ///< "prepare", "blob shadows", "tool map", "scene", "edge filter", ...
+  double ms;          ///< wall milliseconds, the pass's GL work finished
+};
+
 /// An OSMesa context and the GL programs that draw a DrawScene.
+///
+/// What does not change from one frame to the next is not done again
+/// (docs/rendering.md, "What is kept between frames"): meshes with the same
+/// DrawMesh::version keep their vertex buffer, the blob shadows and the
+/// tools' shadow map are kept while what casts them stays put, and a scene
+/// drawn again with the same camera reuses its picture (only the overlay is
+/// drawn anew). The image is the same, pixel for pixel, as a fresh
+/// Renderer's (render_test).
 class Renderer {
  public:
   /// Makes the context for width x height images (1..kMaxImageSize). Throws
@@ -42,6 +57,11 @@ class Renderer {
   int height() const;
   /// Draws `scene` through `camera` and returns the image (valid until the next call).
   const Image& render(const DrawScene& scene, const Camera& camera);
+  /// With `on`, each frame finishes the GL work after every pass and times
+  /// it (pass_times); slower, for measuring only.
+  void set_pass_timing(bool on);
+  /// The passes of the last frame and their times (empty unless timing is on).
+  const std::vector<RenderPassTime>& pass_times() const;
   /// "GL_RENDERER, GL_VERSION" of the context, e.g. "llvmpipe (LLVM 15...), 4.5 (Core Profile) Mesa 22.3.6".
   std::string description() const;
 

@@ -107,6 +107,9 @@ struct RenderCommandOptions {
   std::string out;
   std::string size = "1280x720";
   int repeat = 1;
+  bool pass_times = false;  // print each pass's median time (glFinish after each)
+  bool reuse = false;       // build the surface once, as the window does while the material stays put
+  double orbit = 0.0;       // degrees the camera turns about +z each repeat
   std::string color_by = "material";
   bool connections = false;
   double azimuth = kDefaultAzimuth * 180.0 / std::numbers::pi;
@@ -131,13 +134,22 @@ int command_render(const RenderCommandOptions& opt) {
   DrawScene scene;
   Camera camera;
   std::vector<double> build_ms, skin_ms, draw_ms, total_ms;
+  std::vector<std::string> pass_names;
+  std::vector<std::vector<double>> pass_ms;
+  renderer.set_pass_timing(opt.pass_times);
   const Image* image = nullptr;
   for (int r = 0; r < opt.repeat; ++r) {
     const Clock::time_point t0 = Clock::now();
     builder.build(world, scene_options, nullptr, scene);
     const Clock::time_point ts = Clock::now();
-    scene.meshes = surface_meshes(world, surfaces, opt.mesh);  // the skin or the imported surfaces
+    if (!opt.reuse || r == 0) {
+      scene.meshes = surface_meshes(world, surfaces, opt.mesh);  // the skin or the imported surfaces
+      if (opt.reuse) {
+        for (DrawMesh& m : scene.meshes) m.version = next_mesh_version();
+      }
+    }
     const Clock::time_point t1 = Clock::now();
+    if (r > 0 && opt.orbit != 0.0) camera.orbit(opt.orbit * std::numbers::pi / 180.0, 0.0);
     skin_ms.push_back(1e3 * std::chrono::duration<double>(t1 - ts).count());
     if (r == 0) {
       const double deg = std::numbers::pi / 180.0;
@@ -147,6 +159,15 @@ int command_render(const RenderCommandOptions& opt) {
     }
     image = &renderer.render(scene, camera);
     const Clock::time_point t2 = Clock::now();
+    for (const RenderPassTime& p : renderer.pass_times()) {
+      const auto at = std::find(pass_names.begin(), pass_names.end(), p.pass);
+      if (at == pass_names.end()) {
+        pass_names.emplace_back(p.pass);
+        pass_ms.emplace_back();
+      }
+      pass_ms[static_cast<std::size_t>(std::find(pass_names.begin(), pass_names.end(), p.pass) - pass_names.begin())]
+          .push_back(p.ms);
+    }
     build_ms.push_back(1e3 * std::chrono::duration<double>(ts - t0).count());
     draw_ms.push_back(1e3 * std::chrono::duration<double>(t2 - t1).count());
     total_ms.push_back(1e3 * std::chrono::duration<double>(t2 - t0).count());
@@ -166,6 +187,13 @@ int command_render(const RenderCommandOptions& opt) {
   std::printf("image: %s (%dx%d)\n", opt.out.c_str(), width, height);
   std::printf("frame ms (median of %d): build %.2f  surface %.2f  draw %.2f  total %.2f\n", opt.repeat,
               median(build_ms), median(skin_ms), median(draw_ms), median(total_ms));
+  if (opt.pass_times) {
+    std::printf("pass ms (median over the frames that ran it; GL finished after each):");
+    for (std::size_t k = 0; k < pass_names.size(); ++k) {
+      std::printf("  %s %.2f (%zu)", pass_names[k].c_str(), median(pass_ms[k]), pass_ms[k].size());
+    }
+    std::printf("\n");
+  }
   std::printf("png write ms (level 6): %.1f\n", png_ms);
   return 0;
 }
@@ -465,6 +493,13 @@ int run_cli(int argc, char** argv) {
       ->check(ImageSizeValidator());
   render_cmd->add_option("--repeat", render.repeat, "Render this many times and print the median frame time")
       ->check(CLI::Range(1, 100000));
+  render_cmd->add_flag("--pass-times", render.pass_times,
+                       "With --repeat: print each pass's median time (the GL work finished after each pass)");
+  render_cmd->add_flag("--reuse", render.reuse,
+                       "With --repeat: build the surface once and draw the same scene each time, as the window "
+                       "does while nothing moves (the renderer keeps what did not change)");
+  render_cmd->add_option("--orbit", render.orbit, "With --repeat: turn the camera this many degrees about +z each time")
+      ->check(finite_range(-360.0, 360.0));
   render_cmd->add_option("--color-by", render.color_by, "material (default), strain or load (tension/tolerance)")
       ->check(CLI::IsMember({"material", "strain", "load"}));
   render_cmd->add_flag("--connections", render.connections, "Draw the connections as lines (smaller spheres)");

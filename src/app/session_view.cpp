@@ -269,7 +269,12 @@ const Image& View::render(const SessionFrame& f, double update_hz) {
     if (!m_skin) m_skin = std::make_unique<SkinWorker>();
     m_skin->take(m_skin_meshes);
     m_skin->submit(f.world, draw.skin);
-    m_scene.meshes = m_skin_meshes;
+    // Copied only when it is another skin than the scene holds (the versions).
+    const auto same_version = [](const DrawMesh& a, const DrawMesh& b) { return a.version == b.version; };
+    if (m_scene.meshes.size() != m_skin_meshes.size() ||
+        !std::equal(m_skin_meshes.begin(), m_skin_meshes.end(), m_scene.meshes.begin(), same_version)) {
+      m_scene.meshes = m_skin_meshes;
+    }
     if (m_skin_meshes.empty()) options.material_spheres = true;
   }
   m_builder.build(f.world, options, &info, m_scene, m_fitted);

@@ -15,6 +15,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -74,6 +75,11 @@ double nice_step(double approx) {
 }
 
 }  // namespace
+
+std::uint64_t next_mesh_version() {
+  static std::atomic<std::uint64_t> last{0};
+  return ++last;
+}
 
 std::array<std::uint8_t, 3> material_color8(const Material& m) {
   return {to8(m.color.x()), to8(m.color.y()), to8(m.color.z())};
@@ -256,12 +262,19 @@ void SceneBuilder::build(const World& world, const SceneOptions& options, const 
   out.supersample = std::clamp(options.supersample, 1, kMaxSupersample);
   out.edge_filter = options.edge_filter && out.supersample == 1;
 
-  const bool cull = options.cull_hidden && !options.connections;
-  if (cull) cull_hidden(world);
-  const bool by_value = options.color_mode != ColorMode::kMaterial;
-  if (by_value) compute_values(world, options.color_mode);
   const float scale = options.connections ? options.ball_scale : 1.0f;
   const auto drawn_as_box = [&](Index i) { return options.rigid_boxes && o.group[i] != kNoGroup; };
+  // Whether any object is drawn as a sphere: with the skin and the tools as
+  // boxes none is, and the culling and the colours (a pass over every
+  // connection each) would be thrown away.
+  bool any_sphere = false;
+  for (Index i = 0; i < o.size() && !any_sphere; ++i) {
+    any_sphere = !drawn_as_box(i) && (options.material_spheres || o.group[i] != kNoGroup);
+  }
+  const bool cull = options.cull_hidden && !options.connections && any_sphere;
+  if (cull) cull_hidden(world);
+  const bool by_value = options.color_mode != ColorMode::kMaterial && any_sphere;
+  if (by_value) compute_values(world, options.color_mode);
 
   out.spheres.reserve(o.size());
   for (Index i = 0; i < o.size(); ++i) {

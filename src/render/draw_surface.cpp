@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <map>
 
 namespace sculpt {
@@ -45,12 +46,32 @@ void to_draw_mesh(const std::vector<Vec3>& p, const std::vector<Vec3>& n, const 
   }
 }
 
+template <class T>
+bool same_array(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
+
 }  // namespace
+
+bool same_skin_inputs(const World& a, const World& b) {
+  if (a.materials.size() != b.materials.size()) return false;
+  for (std::size_t m = 0; m < a.materials.size(); ++m) {
+    if (a.materials[m].color != b.materials[m].color) return false;
+  }
+  const ObjectStore& oa = a.objects;
+  const ObjectStore& ob = b.objects;
+  const ConnectionStore& ca = a.connections;
+  const ConnectionStore& cb = b.connections;
+  return same_array(oa.position, ob.position) && same_array(oa.radius, ob.radius) &&
+         same_array(oa.group, ob.group) && same_array(oa.material, ob.material) && same_array(ca.a, cb.a) &&
+         same_array(ca.b, cb.b) && same_array(ca.kind, cb.kind) && same_array(ca.tolerance, cb.tolerance);
+}
 
 void surface_draw_mesh(const World& world, const Surface& surface, SurfaceDeformer& deformer, DrawMesh& out) {
   deformer.update(world, surface);
   to_draw_mesh(deformer.positions(), deformer.normals(), surface.rest.triangles, out);
   out.color = surface.color;
+  out.version = 0;  // deformed anew each time
 }
 
 void skin_draw_meshes(const World& world, const Skin& skin, std::vector<DrawMesh>& out) {
@@ -112,6 +133,12 @@ bool SkinWorker::submit(const World& world, const SkinOptions& options) {
   {
     std::lock_guard<std::mutex> lock(m_mutex);
     if (m_busy || std::chrono::steady_clock::now() < m_ready_at) return false;
+    // The same objects where they were, the same bonds: the last skin stands.
+    if (m_built && m_options.voxel == options.voxel && m_options.blend == options.blend &&
+        m_options.smooth == options.smooth && same_skin_inputs(world, m_world)) {
+      return false;
+    }
+    m_built = true;
     m_world = world;
     m_options = options;
     m_busy = true;
@@ -149,6 +176,7 @@ void SkinWorker::loop() {
     // m_world and m_options belong to this thread until m_busy is cleared.
     const auto t0 = std::chrono::steady_clock::now();
     skin_draw_meshes(m_world, build_skin(m_world, m_options), meshes);
+    for (DrawMesh& m : meshes) m.version = next_mesh_version();
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     {
       std::lock_guard<std::mutex> lock(m_mutex);

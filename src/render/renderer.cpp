@@ -23,6 +23,8 @@
 #include <stb_easy_font.h>
 
 #include <algorithm>
+#include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -38,6 +40,8 @@ namespace {
 constexpr int kShadowSize = 512;
 // Texels along each side of the tools' shadow map (also over the ground square).
 constexpr int kToolShadowSize = 512;
+// Pixels along each side of the tiles a kept picture is restored in under the overlay.
+constexpr int kOverlayTile = 32;
 
 // Vertex of boxes and meshes: 28 bytes.
 struct TriVertex {
@@ -147,6 +151,48 @@ GLuint make_shadow_texture(int size) {
   return texture;
 }
 
+// Appends the bytes of `v` to a cache key.
+template <class T>
+void put(std::vector<unsigned char>& key, const T& v) {
+  const unsigned char* p = reinterpret_cast<const unsigned char*>(&v);
+  key.insert(key.end(), p, p + sizeof(T));
+}
+void put_bytes(std::vector<unsigned char>& key, const void* data, std::size_t bytes) {
+  const unsigned char* p = static_cast<const unsigned char*>(data);
+  key.insert(key.end(), p, p + bytes);
+}
+void put_box_shape(std::vector<unsigned char>& key, const DrawBox& b) {
+  put_bytes(key, b.center.data(), sizeof(float) * 3);
+  put_bytes(key, b.axes.data(), sizeof(float) * 9);
+  put_bytes(key, b.half_extent.data(), sizeof(float) * 3);
+}
+void put_ground(std::vector<unsigned char>& key, const DrawGround& g) {
+  put(key, g.enabled);
+  put(key, g.z);
+  put(key, g.center.x());
+  put(key, g.center.y());
+  put(key, g.half_size);
+  put(key, g.grid_step);
+  put(key, g.shadows);
+}
+// The meshes' versions; false when one is 0 (not reusable).
+bool put_mesh_versions(std::vector<unsigned char>& key, const std::vector<DrawMesh>& meshes) {
+  put(key, meshes.size());
+  for (const DrawMesh& m : meshes) {
+    if (m.version == 0) return false;
+    put(key, m.version);
+  }
+  return true;
+}
+
+// Copies the colour of framebuffer `from` into `to` (same size: texel for texel).
+void copy_framebuffer(GLuint from, GLuint to, int w, int h) {
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, from);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, to);
+  glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+}
+
 }  // namespace
 
 std::string parse_image_size(const std::string& text, int& width, int& height) {
@@ -199,12 +245,61 @@ struct Renderer::Impl {
   std::vector<OverlayVertex> overlay;
   std::vector<char> glyphs;  // stb_easy_font output
 
+  // The meshes, indexed: their vertices are built and uploaded once per set
+  // of versions (DrawMesh::version, all nonzero), and the triangles' order
+  // (those that may be under a tool first) again only when the tools'
+  // footprints change.
+  GLuint mesh_vbo = 0, mesh_ibo = 0;
+  std::size_t mesh_vbo_capacity = 0, mesh_ibo_capacity = 0;
+  std::vector<std::uint64_t> mesh_versions;  // of what mesh_vbo holds; empty: nothing reusable
+  std::vector<TriVertex> mesh_vertices;
+  std::vector<std::uint32_t> mesh_triangles;  // three indices a triangle, into mesh_vertices
+  std::vector<float> mesh_boxes;              // six floats a triangle: its bounding box, lo then hi
+  std::vector<std::uint32_t> mesh_order;      // mesh_triangles, those that may be under a tool first
+  std::vector<Footprint> order_footprints;    // what mesh_order was sorted for
+  bool order_valid = false;
+  GLsizei mesh_shaded = 0, mesh_indices = 0;  // indices of triangles under a tool, of all
+
+  // Work kept from the last frames when its inputs are the same (byte keys
+  // of everything each depends on):
+  // - the blob shadows of the material (spheres and meshes) in their own
+  //   texture, copied into shadow_texture before the boxes' are added;
+  // - the tools' shadow map;
+  // - the picture before the overlay (scene_texture): drawn again only
+  //   when the scene or the camera changed, kept once the same scene came
+  //   twice in a row (so a scene that changes every frame pays no copy).
+  GLuint material_shadow_texture = 0, material_shadow_fbo = 0;
+  std::vector<unsigned char> key, material_key, boxes_key, tool_key, scene_key, last_scene_key;
+  bool material_valid = false, blobs_valid = false, tool_valid = false, scene_valid = false;
+  GLuint scene_fbo = 0, scene_texture = 0;
+  int scene_w = 0, scene_h = 0;
+  // The default framebuffer holds the kept picture but for the rectangles
+  // the last overlay was drawn in (GL's rows, x0 y0 x1 y1): a kept picture
+  // is then restored in those only.
+  bool image_holds_kept = false;
+  std::vector<std::array<int, 4>> overlay_rects;
+  std::vector<std::uint8_t> overlay_tiles;
+
+  // Pass timing (Renderer::set_pass_timing): glFinish after each pass.
+  bool timing = false;
+  std::vector<RenderPassTime> times;
+  std::chrono::steady_clock::time_point mark_at;
+  void mark(const char* pass) {
+    if (!timing) return;
+    glFinish();
+    const auto now = std::chrono::steady_clock::now();
+    times.push_back({pass, 1e3 * std::chrono::duration<double>(now - mark_at).count()});
+    mark_at = now;
+  }
+  void invalidate() { material_valid = blobs_valid = tool_valid = scene_valid = false; mesh_versions.clear(); order_valid = false; }
+
   void make_current() {
     if (!OSMesaMakeCurrent(context, image.rgba.data(), GL_UNSIGNED_BYTE, image.width, image.height)) {
       throw RenderError("OSMesaMakeCurrent failed for a " + std::to_string(image.width) + "x" +
                         std::to_string(image.height) + " image");
     }
     OSMesaPixelStore(OSMESA_Y_UP, 0);  // row 0 at the top, as PNG wants
+    image_holds_kept = false;
   }
 
   void build_programs() {
@@ -300,6 +395,31 @@ struct Renderer::Impl {
     glDisable(GL_DEPTH_TEST);
   }
 
+  // Copies the image (the default framebuffer, before the overlay) into
+  // scene_texture, made or resized to the image's size.
+  void keep_scene_picture() {
+    const int w = image.width, h = image.height;
+    if (scene_fbo == 0 || scene_w != w || scene_h != h) {
+      if (scene_fbo == 0) {
+        glGenFramebuffers(1, &scene_fbo);
+        glGenTextures(1, &scene_texture);
+      }
+      glBindTexture(GL_TEXTURE_2D, scene_texture);
+      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+      glBindFramebuffer(GL_FRAMEBUFFER, scene_fbo);
+      glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, scene_texture, 0);
+      if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+        glBindFramebuffer(GL_FRAMEBUFFER, 0);
+        throw RenderError("the kept picture's framebuffer is not complete");
+      }
+      scene_w = w;
+      scene_h = h;
+    }
+    copy_framebuffer(0, scene_fbo, w, h);
+  }
+
   // Text as glyph quads at (ox, oy), `scale` pixels per font pixel.
   void append_text(const std::string& line, float ox, float oy, float scale, const std::uint8_t ink[4]) {
     std::vector<char> text(line.begin(), line.end());
@@ -319,6 +439,7 @@ struct Renderer::Impl {
   }
 
   void draw_overlay(const DrawScene& scene) {
+    overlay_rects.clear();
     if (scene.text.empty() && scene.overlay.empty() && scene.labels.empty()) return;
     const int scale = std::clamp(static_cast<int>(std::lround(image.height / 400.0)), 1, 6);
     const float line_h = 10.0f * scale, margin = 6.0f * scale;
@@ -345,6 +466,44 @@ struct Renderer::Impl {
       const std::uint8_t ink[4] = {235, 235, 230, 255};
       for (std::size_t l = 0; l < scene.text.size(); ++l) {
         append_text(scene.text[l], margin, margin + line_h * static_cast<float>(l), static_cast<float>(scale), ink);
+      }
+    }
+    // The tiles it covers (kOverlayTile pixels a side, whole rows of them
+    // merged), so that a kept picture is restored under them only.
+    const int tiles_x = (image.width + kOverlayTile - 1) / kOverlayTile;
+    const int tiles_y = (image.height + kOverlayTile - 1) / kOverlayTile;
+    overlay_tiles.assign(static_cast<std::size_t>(tiles_x) * static_cast<std::size_t>(tiles_y), 0);
+    for (std::size_t v = 0; v + 2 < overlay.size(); v += 3) {
+      float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+      for (std::size_t k = v; k < v + 3; ++k) {
+        x0 = std::min(x0, overlay[k].pos[0]);
+        x1 = std::max(x1, overlay[k].pos[0]);
+        y0 = std::min(y0, overlay[k].pos[1]);
+        y1 = std::max(y1, overlay[k].pos[1]);
+      }
+      // A pixel is drawn when its centre is inside; one pixel of margin.
+      const int tx0 = std::clamp(static_cast<int>(std::floor(x0)) - 1, 0, image.width - 1) / kOverlayTile;
+      const int tx1 = std::clamp(static_cast<int>(std::ceil(x1)) + 1, 0, image.width - 1) / kOverlayTile;
+      const int ty0 = std::clamp(static_cast<int>(std::floor(y0)) - 1, 0, image.height - 1) / kOverlayTile;
+      const int ty1 = std::clamp(static_cast<int>(std::ceil(y1)) + 1, 0, image.height - 1) / kOverlayTile;
+      if (!(x1 >= 0.0f && y1 >= 0.0f && x0 < image.width && y0 < image.height)) continue;
+      for (int ty = ty0; ty <= ty1; ++ty) {
+        for (int tx = tx0; tx <= tx1; ++tx) overlay_tiles[static_cast<std::size_t>(ty * tiles_x + tx)] = 1;
+      }
+    }
+    for (int ty = 0; ty < tiles_y; ++ty) {
+      for (int tx = 0; tx < tiles_x;) {
+        if (!overlay_tiles[static_cast<std::size_t>(ty * tiles_x + tx)]) {
+          ++tx;
+          continue;
+        }
+        int end = tx;
+        while (end < tiles_x && overlay_tiles[static_cast<std::size_t>(ty * tiles_x + end)]) ++end;
+        // GL's rows count from the bottom; the overlay's pixels from the top.
+        const int x0 = tx * kOverlayTile, x1 = std::min(end * kOverlayTile, image.width);
+        const int top = ty * kOverlayTile, bottom = std::min((ty + 1) * kOverlayTile, image.height);
+        overlay_rects.push_back({x0, image.height - bottom, x1, image.height - top});
+        tx = end;
       }
     }
     glDisable(GL_DEPTH_TEST);
@@ -428,9 +587,23 @@ Renderer::Renderer(int width, int height) : m_impl(std::make_unique<Impl>()) {
     throw RenderError("the tools' shadow framebuffer is not complete");
   }
   glGenBuffers(1, &m_impl->tool_vbo);
+  glGenBuffers(1, &m_impl->mesh_vbo);
+  glGenBuffers(1, &m_impl->mesh_ibo);
+  // The material's blob shadows, kept between frames (shadow_texture gets them and the boxes').
+  m_impl->material_shadow_texture = make_shadow_texture(kShadowSize);
+  glGenFramebuffers(1, &m_impl->material_shadow_fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, m_impl->material_shadow_fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, m_impl->material_shadow_texture, 0);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    throw RenderError("the material's shadow framebuffer is not complete");
+  }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   m_impl->build_programs();
 }
+
+void Renderer::set_pass_timing(bool on) { m_impl->timing = on; }
+
+const std::vector<RenderPassTime>& Renderer::pass_times() const { return m_impl->times; }
 
 Renderer::~Renderer() {
   if (m_impl && m_impl->context) OSMesaDestroyContext(m_impl->context);
@@ -443,6 +616,7 @@ void Renderer::resize(int width, int height) {
   }
   m_impl->image.resize(width, height);
   m_impl->make_current();
+  m_impl->invalidate();
 }
 
 int Renderer::width() const { return m_impl->image.width; }
@@ -459,6 +633,8 @@ std::string Renderer::description() const {
 const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   Impl& r = *m_impl;
   if (OSMesaGetCurrentContext() != r.context) r.make_current();
+  r.times.clear();
+  r.mark_at = std::chrono::steady_clock::now();
   const int w = r.image.width, h = r.image.height;
   glBindVertexArray(r.vao);
   // Anti-aliasing by supersampling: the scene at factor x the size, each
@@ -545,8 +721,8 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   };
   constexpr std::size_t kNoSkip = static_cast<std::size_t>(-1);
 
-  // Upload: boxes and meshes as triangles (those that may be under a tool
-  // first), spheres as quads (likewise).
+  // Upload: boxes as triangles (those that may be under a tool first),
+  // meshes as indexed triangles (likewise), spheres as quads (likewise).
   r.tris.clear();
   r.plain_tris.clear();
   for (std::size_t k = 0; k < scene.boxes.size(); ++k) {
@@ -554,19 +730,84 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
     const Eigen::Vector3f reach = box.axes.cwiseAbs() * box.half_extent;
     append_box(box, under_tool(box.center - reach, box.center + reach, k) ? r.tris : r.plain_tris);
   }
-  for (const DrawMesh& mesh : scene.meshes) {
-    append_mesh(mesh, r.plain_tris, r.tris,
-                [&](const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) { return under_tool(lo, hi, kNoSkip); });
-  }
   const GLsizei tri_shaded = static_cast<GLsizei>(r.tris.size());
   r.tris.insert(r.tris.end(), r.plain_tris.begin(), r.plain_tris.end());
   const GLsizei tri_count = static_cast<GLsizei>(r.tris.size());
-  const GLsizei sphere_count = static_cast<GLsizei>(scene.spheres.size());
-  GLsizei sphere_shaded = 0;
   if (tri_count > 0) {
     glBindBuffer(GL_ARRAY_BUFFER, r.tri_vbo);
     upload(GL_ARRAY_BUFFER, r.tri_capacity, r.tris.data(), r.tris.size() * sizeof(TriVertex));
   }
+  // The meshes: their vertices anew only when their versions changed.
+  r.key.clear();
+  const bool meshes_kept = put_mesh_versions(r.key, scene.meshes);
+  std::vector<std::uint64_t> versions;
+  if (meshes_kept) {
+    for (const DrawMesh& mesh : scene.meshes) versions.push_back(mesh.version);
+  }
+  const bool meshes_anew = !meshes_kept || versions != r.mesh_versions || r.mesh_versions.empty();
+  if (meshes_anew) {
+    r.mesh_vertices.clear();
+    r.mesh_triangles.clear();
+    r.mesh_boxes.clear();
+    for (const DrawMesh& mesh : scene.meshes) {
+      const std::uint8_t c[4] = {to8(mesh.color.x()), to8(mesh.color.y()), to8(mesh.color.z()), 255};
+      const std::uint32_t base = static_cast<std::uint32_t>(r.mesh_vertices.size());
+      for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
+        TriVertex v;
+        std::memcpy(v.pos, mesh.positions[i].data(), sizeof v.pos);
+        const Eigen::Vector3f n = i < mesh.normals.size() ? mesh.normals[i] : Eigen::Vector3f::UnitZ();
+        std::memcpy(v.normal, n.data(), sizeof v.normal);
+        std::memcpy(v.color, c, sizeof v.color);
+        r.mesh_vertices.push_back(v);
+      }
+      for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
+        const std::uint32_t i[3] = {mesh.indices[t], mesh.indices[t + 1], mesh.indices[t + 2]};
+        if (i[0] >= mesh.positions.size() || i[1] >= mesh.positions.size() || i[2] >= mesh.positions.size()) continue;
+        Eigen::Vector3f lo = mesh.positions[i[0]], hi = lo;
+        for (int k = 1; k < 3; ++k) {
+          lo = lo.cwiseMin(mesh.positions[i[k]]);
+          hi = hi.cwiseMax(mesh.positions[i[k]]);
+        }
+        for (int k = 0; k < 3; ++k) r.mesh_triangles.push_back(base + i[k]);
+        r.mesh_boxes.insert(r.mesh_boxes.end(), {lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z()});
+      }
+    }
+    if (!r.mesh_vertices.empty()) {
+      glBindBuffer(GL_ARRAY_BUFFER, r.mesh_vbo);
+      upload(GL_ARRAY_BUFFER, r.mesh_vbo_capacity, r.mesh_vertices.data(), r.mesh_vertices.size() * sizeof(TriVertex));
+    }
+    r.mesh_versions = meshes_kept ? versions : std::vector<std::uint64_t>{};
+    r.order_valid = false;
+  }
+  const auto same_footprints = [](const std::vector<Impl::Footprint>& a, const std::vector<Impl::Footprint>& b) {
+    return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(Impl::Footprint)) == 0);
+  };
+  if (!r.order_valid || !same_footprints(r.footprints, r.order_footprints)) {
+    r.mesh_order.resize(r.mesh_triangles.size());
+    std::size_t front = 0;
+    for (int pass = 0; pass < 2; ++pass) {  // those that may be under a tool, then the others
+      for (std::size_t t = 0; 3 * t < r.mesh_triangles.size(); ++t) {
+        const float* b = r.mesh_boxes.data() + 6 * t;
+        if (under_tool(Eigen::Vector3f(b[0], b[1], b[2]), Eigen::Vector3f(b[3], b[4], b[5]), kNoSkip) != (pass == 0)) {
+          continue;
+        }
+        std::copy(r.mesh_triangles.begin() + static_cast<std::ptrdiff_t>(3 * t),
+                  r.mesh_triangles.begin() + static_cast<std::ptrdiff_t>(3 * t + 3), r.mesh_order.begin() +
+                  static_cast<std::ptrdiff_t>(front));
+        front += 3;
+      }
+      if (pass == 0) r.mesh_shaded = static_cast<GLsizei>(front);
+    }
+    r.mesh_indices = static_cast<GLsizei>(front);
+    if (!r.mesh_order.empty()) {
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, r.mesh_ibo);
+      upload(GL_ELEMENT_ARRAY_BUFFER, r.mesh_ibo_capacity, r.mesh_order.data(), r.mesh_order.size() * sizeof(std::uint32_t));
+    }
+    r.order_footprints = r.footprints;
+    r.order_valid = true;
+  }
+  const GLsizei sphere_count = static_cast<GLsizei>(scene.spheres.size());
+  GLsizei sphere_shaded = 0;
   if (sphere_count > 0) {
     // Not instanced: llvmpipe runs its vertex pipeline once per instance,
     // which for thousands of four-vertex instances costs more than the
@@ -610,8 +851,8 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
     glDrawElements(GL_TRIANGLES, 6 * count, GL_UNSIGNED_INT,
                    reinterpret_cast<void*>(static_cast<std::size_t>(first) * 6 * sizeof(std::uint32_t)));
   };
-  const auto bind_tris = [&]() {
-    glBindBuffer(GL_ARRAY_BUFFER, r.tri_vbo);
+  const auto bind_tri_buffer = [&](GLuint vbo) {
+    glBindBuffer(GL_ARRAY_BUFFER, vbo);
     glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(TriVertex), nullptr);
     glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(TriVertex),
                           reinterpret_cast<void*>(offsetof(TriVertex, normal)));
@@ -621,6 +862,15 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
       glEnableVertexAttribArray(a);
       glVertexAttribDivisor(a, 0);
     }
+  };
+  const auto bind_tris = [&]() { bind_tri_buffer(r.tri_vbo); };
+  const auto bind_mesh = [&]() { bind_tri_buffer(r.mesh_vbo); };
+  // Mesh indices first .. first + count - 1 of the sorted triangles.
+  const auto draw_mesh = [&](GLsizei first, GLsizei count) {
+    if (count <= 0) return;
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, r.mesh_ibo);
+    glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT,
+                   reinterpret_cast<void*>(static_cast<std::size_t>(first) * sizeof(std::uint32_t)));
   };
   const auto bind_spheres = [&]() {
     glBindBuffer(GL_ARRAY_BUFFER, r.sphere_vbo);
@@ -637,125 +887,235 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
       glDisableVertexAttribArray(a);
     }
   };
+  r.mark(meshes_anew && !scene.meshes.empty() ? "prepare, meshes anew" : "prepare");
 
-  // Shadows: seen from straight above into the shadow texture.
+  // Shadows: seen from straight above into the shadow texture; the
+  // material's (spheres and meshes) into a texture of their own, kept while
+  // they and the ground stay put, then copied and the boxes' added.
   const bool draw_ground = g.enabled && camera.eye().z() > g.z;
   if (draw_ground) {
-    glBindFramebuffer(GL_FRAMEBUFFER, r.shadow_fbo);
-    glViewport(0, 0, kShadowSize, kShadowSize);
-    glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
-    glClear(GL_COLOR_BUFFER_BIT);
-    if (g.shadows) {
-      glDisable(GL_DEPTH_TEST);
-      glEnable(GL_BLEND);
-      glBlendEquation(GL_FUNC_ADD);
-      glBlendFunc(GL_ONE, GL_ONE);
-      if (sphere_count > 0) {
-        common(r.sphere_shadow_prog);
-        bind_spheres();
-        glDisableVertexAttribArray(1);
-        draw_quads(0, sphere_count);
-        unbind();
+    r.key.clear();
+    put_ground(r.key, g);
+    put_bytes(r.key, scene.spheres.data(), scene.spheres.size() * sizeof(DrawSphere));
+    const bool material_keyable = put_mesh_versions(r.key, scene.meshes);
+    const bool material_same = material_keyable && r.material_valid && r.key == r.material_key;
+    if (!material_same) {
+      r.material_key.swap(r.key);
+      r.material_valid = material_keyable;
+      glBindFramebuffer(GL_FRAMEBUFFER, r.material_shadow_fbo);
+      glViewport(0, 0, kShadowSize, kShadowSize);
+      glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+      glClear(GL_COLOR_BUFFER_BIT);
+      if (g.shadows) {
+        glDisable(GL_DEPTH_TEST);
+        glEnable(GL_BLEND);
+        glBlendEquation(GL_FUNC_ADD);
+        glBlendFunc(GL_ONE, GL_ONE);
+        if (sphere_count > 0) {
+          common(r.sphere_shadow_prog);
+          bind_spheres();
+          glDisableVertexAttribArray(1);
+          draw_quads(0, sphere_count);
+          unbind();
+        }
+        if (r.mesh_indices > 0) {
+          common(r.tri_shadow_prog);
+          bind_mesh();
+          glDisableVertexAttribArray(1);
+          glDisableVertexAttribArray(2);
+          draw_mesh(0, r.mesh_indices);
+          unbind();
+        }
+        glDisable(GL_BLEND);
       }
-      if (tri_count > 0) {
+    }
+    r.key.clear();
+    for (const DrawBox& box : scene.boxes) put_box_shape(r.key, box);
+    const bool boxes_drawn = !material_same || !r.blobs_valid || r.key != r.boxes_key;
+    if (boxes_drawn) {
+      r.boxes_key.swap(r.key);
+      r.blobs_valid = true;
+      copy_framebuffer(r.material_shadow_fbo, r.shadow_fbo, kShadowSize, kShadowSize);
+      if (g.shadows && tri_count > 0) {
+        glBindFramebuffer(GL_FRAMEBUFFER, r.shadow_fbo);
+        glViewport(0, 0, kShadowSize, kShadowSize);
+        glDisable(GL_DEPTH_TEST);
+        glEnable(GL_BLEND);
+        glBlendEquation(GL_FUNC_ADD);
+        glBlendFunc(GL_ONE, GL_ONE);
         common(r.tri_shadow_prog);
         bind_tris();
         glDisableVertexAttribArray(1);
         glDisableVertexAttribArray(2);
         glDrawArrays(GL_TRIANGLES, 0, tri_count);
         unbind();
+        glDisable(GL_BLEND);
       }
-      glBlendEquation(GL_FUNC_ADD);
-      glDisable(GL_BLEND);
     }
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    r.mark(!material_same ? "blob shadows" : boxes_drawn ? "blob shadows, boxes' only" : "blob shadows kept");
   }
 
-  // The tools' shadow map: the boxes' undersides seen from straight above.
+  // The tools' shadow map: the boxes' undersides seen from straight above,
+  // drawn again only when a box or the ground moved.
   if (tool_shadows) {
-    r.tool_tris.clear();
-    for (const DrawBox& box : scene.boxes) append_box(box, r.tool_tris, true);
-    glBindFramebuffer(GL_FRAMEBUFFER, r.tool_fbo);
-    glViewport(0, 0, kToolShadowSize, kToolShadowSize);
-    clear_for_opaque(Eigen::Vector4f::Zero());
-    glDisable(GL_CULL_FACE);
-    common(r.tool_map_prog);
-    glBindBuffer(GL_ARRAY_BUFFER, r.tool_vbo);
-    upload(GL_ARRAY_BUFFER, r.tool_capacity, r.tool_tris.data(), r.tool_tris.size() * sizeof(TriVertex));
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(TriVertex), nullptr);
-    glEnableVertexAttribArray(0);
-    glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(r.tool_tris.size()));
-    unbind();
-    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    r.key.clear();
+    put_ground(r.key, g);
+    for (const DrawBox& box : scene.boxes) put_box_shape(r.key, box);
+    const bool map_drawn = !r.tool_valid || r.key != r.tool_key;
+    if (map_drawn) {
+      r.tool_key.swap(r.key);
+      r.tool_valid = true;
+      r.tool_tris.clear();
+      for (const DrawBox& box : scene.boxes) append_box(box, r.tool_tris, true);
+      glBindFramebuffer(GL_FRAMEBUFFER, r.tool_fbo);
+      glViewport(0, 0, kToolShadowSize, kToolShadowSize);
+      clear_for_opaque(Eigen::Vector4f::Zero());
+      glDisable(GL_CULL_FACE);
+      common(r.tool_map_prog);
+      glBindBuffer(GL_ARRAY_BUFFER, r.tool_vbo);
+      upload(GL_ARRAY_BUFFER, r.tool_capacity, r.tool_tris.data(), r.tool_tris.size() * sizeof(TriVertex));
+      glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(TriVertex), nullptr);
+      glEnableVertexAttribArray(0);
+      glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(r.tool_tris.size()));
+      unbind();
+      glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    }
     glActiveTexture(GL_TEXTURE1);
     glBindTexture(GL_TEXTURE_2D, r.tool_texture);
     glActiveTexture(GL_TEXTURE0);
+    r.mark(map_drawn ? "tool map" : "tool map kept");
   }
 
-  while (factor > 1 && !r.bind_samples(factor)) --factor;  // too large for GL: fewer samples
-  if (filter && !r.bind_samples(1)) filter = false;
-  glViewport(0, 0, w * factor, h * factor);
-  clear_for_opaque(Eigen::Vector4f(scene.background.x(), scene.background.y(), scene.background.z(), 1.0f));
+  // The picture before the overlay: kept when everything it shows and the
+  // camera are as in the last frame drawn (the overlay changes every frame).
+  r.key.clear();
+  put(r.key, w);
+  put(r.key, h);
+  put(r.key, factor);
+  put(r.key, filter);
+  put(r.key, tool_shadows);
+  put(r.key, draw_ground);
+  put_ground(r.key, g);
+  put_bytes(r.key, scene.background.data(), sizeof(float) * 3);
+  put_bytes(r.key, view.data(), sizeof(float) * 16);
+  put_bytes(r.key, proj.data(), sizeof(float) * 16);
+  for (const DrawBox& box : scene.boxes) {
+    put_box_shape(r.key, box);
+    put_bytes(r.key, box.color.data(), sizeof(float) * 3);
+  }
+  put_bytes(r.key, scene.spheres.data(), scene.spheres.size() * sizeof(DrawSphere));
+  put_bytes(r.key, scene.lines.data(), scene.lines.size() * sizeof(DrawLineVertex));
+  const bool scene_keyable = put_mesh_versions(r.key, scene.meshes);
+  const bool scene_same = scene_keyable && r.scene_valid && r.key == r.scene_key && r.scene_w == w && r.scene_h == h;
+  // Kept for the next frames once the same scene came twice in a row.
+  const bool keep_scene = !scene_same && scene_keyable && r.key == r.last_scene_key;
+  if (scene_same) {
+    if (r.image_holds_kept) {
+      glBindFramebuffer(GL_READ_FRAMEBUFFER, r.scene_fbo);
+      glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+      for (const std::array<int, 4>& q : r.overlay_rects) {
+        glBlitFramebuffer(q[0], q[1], q[2], q[3], q[0], q[1], q[2], q[3], GL_COLOR_BUFFER_BIT, GL_NEAREST);
+      }
+      glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    } else {
+      copy_framebuffer(r.scene_fbo, 0, w, h);
+    }
+  } else {
+    while (factor > 1 && !r.bind_samples(factor)) --factor;  // too large for GL: fewer samples
+    if (filter && !r.bind_samples(1)) filter = false;
+    glViewport(0, 0, w * factor, h * factor);
+    clear_for_opaque(Eigen::Vector4f(scene.background.x(), scene.background.y(), scene.background.z(), 1.0f));
 
-  // Boxes and meshes.
-  if (tri_count > 0) {
-    bind_tris();
+    // Boxes and meshes.
     glEnable(GL_CULL_FACE);
     glCullFace(GL_BACK);
-    if (tri_shaded > 0) {
-      common(r.tri_tool_prog);
-      glDrawArrays(GL_TRIANGLES, 0, tri_shaded);
+    if (tri_count > 0) {
+      bind_tris();
+      if (tri_shaded > 0) {
+        common(r.tri_tool_prog);
+        glDrawArrays(GL_TRIANGLES, 0, tri_shaded);
+      }
+      if (tri_count > tri_shaded) {
+        common(r.tri_prog);
+        glDrawArrays(GL_TRIANGLES, tri_shaded, tri_count - tri_shaded);
+      }
+      unbind();
     }
-    if (tri_count > tri_shaded) {
-      common(r.tri_prog);
-      glDrawArrays(GL_TRIANGLES, tri_shaded, tri_count - tri_shaded);
+    if (r.mesh_indices > 0) {
+      bind_mesh();
+      if (r.mesh_shaded > 0) {
+        common(r.tri_tool_prog);
+        draw_mesh(0, r.mesh_shaded);
+      }
+      if (r.mesh_indices > r.mesh_shaded) {
+        common(r.tri_prog);
+        draw_mesh(r.mesh_shaded, r.mesh_indices - r.mesh_shaded);
+      }
+      unbind();
     }
     glDisable(GL_CULL_FACE);
-    unbind();
-  }
 
-  // Spheres (impostors), instanced: four corners each.
-  if (sphere_count > 0) {
-    bind_spheres();
-    if (sphere_shaded > 0) {
-      common(r.sphere_tool_prog);
-      draw_quads(0, sphere_shaded);
+    // Spheres (impostors): four corners each.
+    if (sphere_count > 0) {
+      bind_spheres();
+      if (sphere_shaded > 0) {
+        common(r.sphere_tool_prog);
+        draw_quads(0, sphere_shaded);
+      }
+      common(r.sphere_prog);
+      draw_quads(sphere_shaded, sphere_count - sphere_shaded);
+      unbind();
     }
-    common(r.sphere_prog);
-    draw_quads(sphere_shaded, sphere_count - sphere_shaded);
-    unbind();
+
+    // The ground after the opaque objects, so its hidden fragments are rejected
+    // before shading; not drawn from below.
+    if (draw_ground) {
+      common(r.ground_prog);
+      glActiveTexture(GL_TEXTURE0);
+      glBindTexture(GL_TEXTURE_2D, r.shadow_texture);
+      glDrawArrays(GL_TRIANGLE_STRIP, 0, 4);
+    }
+
+    // Connections.
+    if (!scene.lines.empty()) {
+      glBindBuffer(GL_ARRAY_BUFFER, r.line_vbo);
+      upload(GL_ARRAY_BUFFER, r.line_capacity, scene.lines.data(),
+             scene.lines.size() * sizeof(DrawLineVertex));
+      common(r.line_prog);
+      glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(DrawLineVertex), nullptr);
+      glVertexAttribPointer(1, 4, GL_UNSIGNED_BYTE, GL_TRUE, sizeof(DrawLineVertex),
+                            reinterpret_cast<void*>(offsetof(DrawLineVertex, color)));
+      glEnableVertexAttribArray(0);
+      glEnableVertexAttribArray(1);
+      glDrawArrays(GL_LINES, 0, static_cast<GLsizei>(scene.lines.size()));
+      unbind();
+    }
+    r.mark("scene");
+
+    if (factor > 1) r.resolve(factor);
+    if (filter) r.edge_filter();
+    if (factor > 1) r.mark("resolve");
+    if (filter) r.mark("edge filter");
+    if (keep_scene) {
+      r.keep_scene_picture();
+      r.scene_key = r.key;
+      r.scene_valid = true;
+      r.mark("keep picture");
+    } else if (!scene_keyable) {
+      r.scene_valid = false;
+    }
   }
+  if (scene_same) r.mark("kept picture");
+  r.image_holds_kept = scene_same || keep_scene;
+  r.last_scene_key.swap(r.key);
 
-  // The ground after the opaque objects, so its hidden fragments are rejected
-  // before shading; not drawn from below.
-  if (draw_ground) {
-    common(r.ground_prog);
-    glActiveTexture(GL_TEXTURE0);
-    glBindTexture(GL_TEXTURE_2D, r.shadow_texture);
-    glDrawArrays(GL_TRIANGLE_STRIP, 0, 4);
-  }
-
-  // Connections.
-  if (!scene.lines.empty()) {
-    glBindBuffer(GL_ARRAY_BUFFER, r.line_vbo);
-    upload(GL_ARRAY_BUFFER, r.line_capacity, scene.lines.data(),
-           scene.lines.size() * sizeof(DrawLineVertex));
-    common(r.line_prog);
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(DrawLineVertex), nullptr);
-    glVertexAttribPointer(1, 4, GL_UNSIGNED_BYTE, GL_TRUE, sizeof(DrawLineVertex),
-                          reinterpret_cast<void*>(offsetof(DrawLineVertex, color)));
-    glEnableVertexAttribArray(0);
-    glEnableVertexAttribArray(1);
-    glDrawArrays(GL_LINES, 0, static_cast<GLsizei>(scene.lines.size()));
-    unbind();
-  }
-
-  if (factor > 1) r.resolve(factor);
-  if (filter) r.edge_filter();
-
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  glViewport(0, 0, w, h);  // the shadow passes leave theirs when the picture is kept
   r.draw_overlay(scene);
   unbind();
   glFinish();
+  r.mark("overlay, finish");
   const GLenum err = glGetError();
   if (err != GL_NO_ERROR) {
     char code[16];
