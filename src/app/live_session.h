@@ -129,6 +129,10 @@ class LiveSession {
   double m_frame_seconds = 0.0;
   double m_window_start = 0.0, m_window_end = 0.0;
   std::vector<double> m_frame_times;
+  // SCULPT_PASS_TIMES set: each phase and pass of the frames (View::last_phases), ms.
+  bool m_pass_times = false;
+  std::vector<std::string> m_phase_names;
+  std::vector<std::vector<double>> m_phase_ms;
   // The render thread's snapshot and view, and the image it hands the window.
   std::mutex m_view_mutex;
   SessionFrame m_front;

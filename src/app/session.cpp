@@ -407,6 +407,15 @@ void LiveSession::print_summary() const {
     std::printf("frames drawn: %lld (%.1f a second; median frame %.1f ms)  updates shown: %.1f a second\n",
                 m_frames_drawn, span > 0 ? m_frames_drawn / span : 0.0, 1e3 * median(m_frame_times),
                 span > 0 ? m_updates_shown / span : 0.0);
+    if (m_pass_times) {
+      // The frames' phases: the median over the frames that had each, and how many had it.
+      std::printf("frame phases ms (median; frames):");
+      for (std::size_t k = 0; k < m_phase_names.size(); ++k) {
+        std::printf("%s %s %.2f (%zu)", k ? "," : "", m_phase_names[k].c_str(), median(m_phase_ms[k]),
+                    m_phase_ms[k].size());
+      }
+      std::printf("\n");
+    }
   }
   for (std::size_t m = 0; m < m_core.manipulators().size(); ++m) {
     const Manipulator& man = m_core.manipulators()[m];

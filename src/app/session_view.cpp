@@ -237,7 +237,15 @@ void View::draw_tools(const SessionFrame& f) {
 
 const Image& View::render(const SessionFrame& f, double update_hz) {
   const auto t0 = std::chrono::steady_clock::now();
+  m_phases.clear();
+  auto phase_at = t0;
+  const auto phase = [&](const char* name) {
+    const auto now = std::chrono::steady_clock::now();
+    m_phases.push_back({name, 1e3 * std::chrono::duration<double>(now - phase_at).count()});
+    phase_at = now;
+  };
   if (!m_renderer) m_renderer = std::make_unique<Renderer>(m_width, m_height);
+  m_renderer->set_pass_timing(m_pass_timing);
   // Strain and load colour the objects, and the skin has one colour per
   // material: coloured so, the skin is drawn as spheres (M back to material
   // brings it back).
@@ -277,7 +285,9 @@ const Image& View::render(const SessionFrame& f, double update_hz) {
     }
     if (m_skin_meshes.empty()) options.material_spheres = true;
   }
+  phase("view: surface");
   m_builder.build(f.world, options, &info, m_scene, m_fitted);
+  phase("view: scene build");
   if (!m_fitted) {
     m_camera = fit_camera(m_scene.bounds, static_cast<double>(m_width) / m_height);
     m_fitted = true;
@@ -330,7 +340,10 @@ const Image& View::render(const SessionFrame& f, double update_hz) {
   }
   m_scene.text.insert(m_scene.text.end(), lines.begin(), lines.end());
   draw_tools(f);
+  phase("view: overlay, cues");
   const Image& image = m_renderer->render(m_scene, m_camera);
+  phase("view: render");
+  for (const RenderPassTime& p : m_renderer->pass_times()) m_phases.push_back(p);
   m_frame_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return image;
 }

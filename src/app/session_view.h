@@ -95,6 +95,12 @@ class View {
   const Camera& camera() const { return m_camera; }
   /// Time to build and draw the last frame, s.
   double last_frame_seconds() const { return m_frame_seconds; }
+  /// The last frame's phases (the skin's hand-over, the scene's build, the
+  /// overlay and the tools' cues, then the renderer's passes when
+  /// set_pass_timing is on), ms.
+  const std::vector<RenderPassTime>& last_phases() const { return m_phases; }
+  /// Times the renderer's passes too (Renderer::set_pass_timing: slower).
+  void set_pass_timing(bool on) { m_pass_timing = on; }
 
  private:
   int m_width, m_height;
@@ -113,6 +119,8 @@ class View {
   std::unique_ptr<SkinWorker> m_skin;  // the skin's own thread (async)
   std::vector<DrawMesh> m_skin_meshes; // the latest finished skin
   double m_frame_seconds = 0.0;
+  std::vector<RenderPassTime> m_phases;
+  bool m_pass_timing = false;
 };
 
 }  // namespace sculpt

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <thread>
 
@@ -83,6 +84,15 @@ void LiveSession::render_loop(View& view) {
           m_present_wake.notify_one();
           note_camera(view);
           m_frame_times.push_back(wall() - f0);
+          for (const RenderPassTime& p : view.last_phases()) {
+            auto at = std::find(m_phase_names.begin(), m_phase_names.end(), p.pass);
+            if (at == m_phase_names.end()) {
+              m_phase_names.emplace_back(p.pass);
+              m_phase_ms.emplace_back();
+              at = m_phase_names.end() - 1;
+            }
+            m_phase_ms[static_cast<std::size_t>(at - m_phase_names.begin())].push_back(p.ms);
+          }
           ++m_frames_drawn;
           if (shot_pending) m_outputs.save_shot(image, m_front.world.time);
           shot_pending = false;
@@ -103,6 +113,9 @@ void LiveSession::note_camera(const View& view) {
 void LiveSession::window_loop(Window& window) {
   View view(m_options.width, m_options.height);
   set_up(view, true);
+  const char* pass_times = std::getenv("SCULPT_PASS_TIMES");
+  m_pass_times = pass_times && *pass_times && std::string(pass_times) != "0";
+  view.set_pass_timing(m_pass_times);
   note_camera(view);
   std::vector<WindowEvent> events;
   const auto send = [this](const KeyEvent& e, bool keyboard = false) {

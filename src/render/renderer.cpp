@@ -185,12 +185,11 @@ bool put_mesh_versions(std::vector<unsigned char>& key, const std::vector<DrawMe
   return true;
 }
 
-// Copies the colour of framebuffer `from` into `to` (same size: texel for texel).
-void copy_framebuffer(GLuint from, GLuint to, int w, int h) {
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, from);
-  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, to);
-  glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
-  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+// Copies texels x0..x1-1, y0..y1-1 of texture `from` into the same texels of
+// `to` (same format): llvmpipe copies the memory, where a blit between
+// framebuffers would draw a textured quad.
+void copy_texels(GLuint from, GLuint to, int x0, int y0, int x1, int y1) {
+  glCopyImageSubData(from, GL_TEXTURE_2D, 0, x0, y0, 0, to, GL_TEXTURE_2D, 0, x0, y0, 0, x1 - x0, y1 - y0, 1);
 }
 
 }  // namespace
@@ -273,6 +272,15 @@ struct Renderer::Impl {
   bool material_valid = false, blobs_valid = false, tool_valid = false, scene_valid = false;
   GLuint scene_fbo = 0, scene_texture = 0;
   int scene_w = 0, scene_h = 0;
+  // The image is drawn into out_fbo (a texture and a depth buffer) and read
+  // back with glReadPixels: OSMesa's own buffer (1x1, unused) would be
+  // copied out at every glFinish, and copies between it and a texture are
+  // drawn quads, between textures memory copies.
+  GLuint out_fbo = 0, out_color = 0, out_depth = 0;
+  int out_w = 0, out_h = 0;
+  std::uint8_t osmesa_pixel[4] = {0, 0, 0, 0};
+  bool pack_invert = false;       // GL_MESA_pack_invert: glReadPixels gives the top row first
+  std::vector<std::uint8_t> flip;  // without it: the rows read, bottom first
   // The default framebuffer holds the kept picture but for the rectangles
   // the last overlay was drawn in (GL's rows, x0 y0 x1 y1): a kept picture
   // is then restored in those only.
@@ -294,12 +302,61 @@ struct Renderer::Impl {
   void invalidate() { material_valid = blobs_valid = tool_valid = scene_valid = false; mesh_versions.clear(); order_valid = false; }
 
   void make_current() {
-    if (!OSMesaMakeCurrent(context, image.rgba.data(), GL_UNSIGNED_BYTE, image.width, image.height)) {
-      throw RenderError("OSMesaMakeCurrent failed for a " + std::to_string(image.width) + "x" +
-                        std::to_string(image.height) + " image");
+    if (!OSMesaMakeCurrent(context, osmesa_pixel, GL_UNSIGNED_BYTE, 1, 1)) {
+      throw RenderError("OSMesaMakeCurrent failed");
     }
-    OSMesaPixelStore(OSMESA_Y_UP, 0);  // row 0 at the top, as PNG wants
     image_holds_kept = false;
+  }
+
+  // out_fbo at the image's size (made or resized when needed), bound.
+  void bind_out() {
+    const int w = image.width, h = image.height;
+    if (out_fbo == 0 || out_w != w || out_h != h) {
+      if (out_fbo == 0) {
+        glGenFramebuffers(1, &out_fbo);
+        glGenTextures(1, &out_color);
+        glGenRenderbuffers(1, &out_depth);
+      }
+      glBindTexture(GL_TEXTURE_2D, out_color);
+      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+      glBindRenderbuffer(GL_RENDERBUFFER, out_depth);
+      glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, w, h);
+      glBindFramebuffer(GL_FRAMEBUFFER, out_fbo);
+      glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, out_color, 0);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, out_depth);
+      if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+        glBindFramebuffer(GL_FRAMEBUFFER, 0);
+        throw RenderError("the image's framebuffer (" + std::to_string(w) + "x" + std::to_string(h) +
+                          ") is not complete");
+      }
+      out_w = w;
+      out_h = h;
+      image_holds_kept = false;
+    }
+    glBindFramebuffer(GL_FRAMEBUFFER, out_fbo);
+  }
+
+  // The image from out_fbo into image.rgba, row 0 at the top (GL's last).
+  void read_back() {
+    const int w = image.width, h = image.height;
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, out_fbo);
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    if (pack_invert) {
+      glPixelStorei(GL_PACK_INVERT_MESA, GL_TRUE);
+      glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, image.rgba.data());
+      glPixelStorei(GL_PACK_INVERT_MESA, GL_FALSE);
+    } else {
+      flip.resize(image.rgba.size());
+      glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, flip.data());
+      const std::size_t row = static_cast<std::size_t>(w) * 4;
+      for (int y = 0; y < h; ++y) {
+        std::memcpy(image.rgba.data() + static_cast<std::size_t>(y) * row,
+                    flip.data() + static_cast<std::size_t>(h - 1 - y) * row, row);
+      }
+    }
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
   }
 
   void build_programs() {
@@ -357,7 +414,7 @@ struct Renderer::Impl {
   // A full-screen pass of `prog` over the samples' texture into the image
   // (the default framebuffer).
   void full_screen_pass(GLuint prog) {
-    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    bind_out();
     glViewport(0, 0, image.width, image.height);
     glDisable(GL_DEPTH_TEST);
     glDisable(GL_BLEND);
@@ -417,7 +474,7 @@ struct Renderer::Impl {
       scene_w = w;
       scene_h = h;
     }
-    copy_framebuffer(0, scene_fbo, w, h);
+    copy_texels(out_color, scene_texture, 0, 0, w, h);
   }
 
   // Text as glyph quads at (ox, oy), `scale` pixels per font pixel.
@@ -598,6 +655,12 @@ Renderer::Renderer(int width, int height) : m_impl(std::make_unique<Impl>()) {
     throw RenderError("the material's shadow framebuffer is not complete");
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  GLint extensions = 0;
+  glGetIntegerv(GL_NUM_EXTENSIONS, &extensions);
+  for (GLint e = 0; e < extensions; ++e) {
+    const GLubyte* name = glGetStringi(GL_EXTENSIONS, static_cast<GLuint>(e));
+    if (name && std::strcmp(reinterpret_cast<const char*>(name), "GL_MESA_pack_invert") == 0) m_impl->pack_invert = true;
+  }
   m_impl->build_programs();
 }
 
@@ -635,6 +698,7 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   if (OSMesaGetCurrentContext() != r.context) r.make_current();
   r.times.clear();
   r.mark_at = std::chrono::steady_clock::now();
+  r.bind_out();
   const int w = r.image.width, h = r.image.height;
   glBindVertexArray(r.vao);
   // Anti-aliasing by supersampling: the scene at factor x the size, each
@@ -935,7 +999,7 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
     if (boxes_drawn) {
       r.boxes_key.swap(r.key);
       r.blobs_valid = true;
-      copy_framebuffer(r.material_shadow_fbo, r.shadow_fbo, kShadowSize, kShadowSize);
+      copy_texels(r.material_shadow_texture, r.shadow_texture, 0, 0, kShadowSize, kShadowSize);
       if (g.shadows && tri_count > 0) {
         glBindFramebuffer(GL_FRAMEBUFFER, r.shadow_fbo);
         glViewport(0, 0, kShadowSize, kShadowSize);
@@ -1012,16 +1076,12 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   const bool keep_scene = !scene_same && scene_keyable && r.key == r.last_scene_key;
   if (scene_same) {
     if (r.image_holds_kept) {
-      glBindFramebuffer(GL_READ_FRAMEBUFFER, r.scene_fbo);
-      glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
-      for (const std::array<int, 4>& q : r.overlay_rects) {
-        glBlitFramebuffer(q[0], q[1], q[2], q[3], q[0], q[1], q[2], q[3], GL_COLOR_BUFFER_BIT, GL_NEAREST);
-      }
-      glBindFramebuffer(GL_FRAMEBUFFER, 0);
+      for (const std::array<int, 4>& q : r.overlay_rects) copy_texels(r.scene_texture, r.out_color, q[0], q[1], q[2], q[3]);
     } else {
-      copy_framebuffer(r.scene_fbo, 0, w, h);
+      copy_texels(r.scene_texture, r.out_color, 0, 0, w, h);
     }
   } else {
+    r.bind_out();  // the image's framebuffer, unless the samples' is bound next
     while (factor > 1 && !r.bind_samples(factor)) --factor;  // too large for GL: fewer samples
     if (filter && !r.bind_samples(1)) filter = false;
     glViewport(0, 0, w * factor, h * factor);
@@ -1110,12 +1170,13 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   r.image_holds_kept = scene_same || keep_scene;
   r.last_scene_key.swap(r.key);
 
-  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  r.bind_out();
   glViewport(0, 0, w, h);  // the shadow passes leave theirs when the picture is kept
   r.draw_overlay(scene);
   unbind();
-  glFinish();
-  r.mark("overlay, finish");
+  r.mark("overlay");
+  r.read_back();
+  r.mark("read back");
   const GLenum err = glGetError();
   if (err != GL_NO_ERROR) {
     char code[16];
