@@ -8,6 +8,10 @@
 #   tests/bench/session_bench.sh [BUILD_DIR] [WALL]
 # Needs a display: run it under Xvfb (xvfb-run -s "-screen 0 1280x800x24"
 # tests/bench/session_bench.sh) or with SDL_VIDEODRIVER=offscreen.
+#   tests/bench/session_bench.sh BUILD_DIR WALL CUBE_N   # one cube only (22: the issue's 10,729 objects)
+# With SCULPT_PASS_TIMES=1 in the environment each run's log also has the
+# median of every phase of the frames (docs/rendering.md, "Where a frame's
+# time goes"); they are printed after its row.
 set -euo pipefail
 build=${1:-build}
 wall=${2:-8}
@@ -61,15 +65,28 @@ report() {  # report LABEL OBJECTS RATIO_ASKED LOG
   printf "%-14s %8s %6s %9s %8s %9s\n" "$1" "$2" "$3" "$ratio" "$fps" "$upd"
 }
 
+phases() {  # phases LOG: the frame phases' line, when SCULPT_PASS_TIMES asked for it
+  grep '^frame phases' "$1" | sed 's/^/    /' || true
+}
+
 printf "%-14s %8s %6s %9s %8s %9s\n" scene objects asked achieved frames/s updates/s
+if [ -n "${3:-}" ]; then
+  cube_scene "$3" > "$out/cube.toml"
+  "$sculpt" run "$out/cube.toml" --window --ratio 1 --wall-limit "$wall" --duration 1000 --threads 1 > "$out/cube.log"
+  report "cube $3^3" $(($3 * $3 * $3 + 81)) 1 "$out/cube.log"
+  phases "$out/cube.log"
+  exit 0
+fi
 "$sculpt" run --window --ratio 1 --wall-limit "$wall" --duration 1000 --threads 1 > "$out/default.log"
 report default 587 1 "$out/default.log"
-for n in 4 5 6 8 12 16 20 24; do
+phases "$out/default.log"
+for n in 4 5 6 8 12 16 20 22 24; do  # 22: 10,729 objects, issue 10's 10,000 at ratio 1 and 30 frames a second
   cube_scene "$n" > "$out/cube$n.toml"
   objects=$((n * n * n + 81))
   for r in 1 0.1; do
     "$sculpt" run "$out/cube$n.toml" --window --ratio "$r" --wall-limit "$wall" --duration 1000 \
       --threads 1 > "$out/cube$n-$r.log"
     report "cube $n^3" "$objects" "$r" "$out/cube$n-$r.log"
+    phases "$out/cube$n-$r.log"
   done
 done
