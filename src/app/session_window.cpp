@@ -118,6 +118,7 @@ void LiveSession::window_loop(Window& window) {
   view.set_pass_timing(m_pass_times);
   note_camera(view);
   std::vector<WindowEvent> events;
+  Image shown;  // the image on screen (m_present's other buffer)
   const auto send = [this](const KeyEvent& e, bool keyboard = false) {
     std::lock_guard<std::mutex> lock(m_in_mutex);
     m_in.push_back(LiveInput{e, keyboard});
@@ -237,13 +238,18 @@ void LiveSession::window_loop(Window& window) {
     }
     {
       // Input is polled every 2 ms; a frame drawn meanwhile is shown at once.
+      // The image is taken (swapped) under the lock and shown after it, so
+      // the render thread never waits for SDL's upload to hand over the next.
       std::unique_lock<std::mutex> lock(m_present_mutex);
       m_present_wake.wait_for(lock, std::chrono::milliseconds(2), [&] { return m_present_fresh || m_quit; });
       if (m_present_fresh) {
-        m_trace.event("present", m_present_serial, m_present_keys);
-        window.present(m_present);
-        m_trace.event("shown", m_present_serial, m_present_keys);
+        std::swap(shown, m_present);
+        const std::uint64_t serial = m_present_serial, keys = m_present_keys;
         m_present_fresh = false;
+        lock.unlock();
+        m_trace.event("present", serial, keys);
+        window.present(shown);
+        m_trace.event("shown", serial, keys);
       }
     }
   }
