@@ -1247,9 +1247,37 @@ void test_kept_work_is_a_fresh_render() {
   CHECK(!scene.boxes.empty());
   scene.boxes[0].center += Eigen::Vector3f(0.004f, 0.002f, -0.003f);
   same_as_fresh("a tool moved");
-  CHECK(ran(kept, "blob shadows, boxes' only") && ran(kept, "tool map") && ran(kept, "scene") &&
+  CHECK(ran(kept, "blob shadows, boxes' only") && ran(kept, "tool map") && ran(kept, "scene, part") &&
         !ran(kept, "prepare, meshes anew"));
   same_as_fresh("a tool moved, drawn again");
+  CHECK(ran(kept, "kept picture"));
+  // Moving on, frame after frame, in part: sideways, down (the tools'
+  // height range changes, so every tool's column is drawn again), a turn.
+  for (int k = 0; k < 4; ++k) {
+    scene.boxes[0].center += Eigen::Vector3f(-0.003f, 0.001f, 0.0f);
+    same_as_fresh("a tool moving");
+    CHECK(ran(kept, "scene, part"));
+  }
+  scene.boxes[0].center.z() -= 0.006f;
+  same_as_fresh("a tool down");
+  CHECK(ran(kept, "scene, part"));
+  scene.boxes[1].center += Eigen::Vector3f(0.002f, -0.004f, 0.001f);
+  scene.boxes[2].center += Eigen::Vector3f(-0.002f, 0.003f, 0.0f);
+  same_as_fresh("two other tools moved");
+  CHECK(ran(kept, "scene, part"));
+  scene.boxes[0].axes = Eigen::AngleAxisf(0.3f, Eigen::Vector3f::UnitZ()).toRotationMatrix() * scene.boxes[0].axes;
+  same_as_fresh("a tool turned");
+  // Without the edge filter the part is drawn straight into the image.
+  scene.edge_filter = false;
+  same_as_fresh("no edge filter");
+  same_as_fresh("no edge filter, again");
+  scene.boxes[1].center.x() += 0.005f;
+  same_as_fresh("no edge filter, a tool moved");
+  CHECK(ran(kept, "scene, part"));
+  scene.edge_filter = true;
+  same_as_fresh("the edge filter again");
+  CHECK(ran(kept, "scene") && !ran(kept, "scene, part"));
+  same_as_fresh("the edge filter again, twice");
   camera.orbit(0.2, 0.05);
   same_as_fresh("the camera turned");
   CHECK(ran(kept, "blob shadows kept") && ran(kept, "scene"));

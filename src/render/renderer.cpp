@@ -285,6 +285,11 @@ struct Renderer::Impl {
   // the last overlay was drawn in (GL's rows, x0 y0 x1 y1): a kept picture
   // is then restored in those only.
   bool image_holds_kept = false;
+  std::vector<DrawBox> part_boxes;  // the boxes of the kept picture
+  // The kept picture is the last frame drawn, so the samples' texture holds
+  // its scene too (what the edge filter reads beyond a part drawn again).
+  bool kept_is_last = false;
+  float part_tool_z[2] = {0.0f, 0.0f};  // and its tools' height range (tool_z0, tool_span)
   std::vector<std::array<int, 4>> overlay_rects;
   std::vector<std::uint8_t> overlay_tiles;
 
@@ -299,7 +304,7 @@ struct Renderer::Impl {
     times.push_back({pass, 1e3 * std::chrono::duration<double>(now - mark_at).count()});
     mark_at = now;
   }
-  void invalidate() { material_valid = blobs_valid = tool_valid = scene_valid = false; mesh_versions.clear(); order_valid = false; }
+  void invalidate() { material_valid = blobs_valid = tool_valid = scene_valid = kept_is_last = false; mesh_versions.clear(); order_valid = false; }
 
   void make_current() {
     if (!OSMesaMakeCurrent(context, osmesa_pixel, GL_UNSIGNED_BYTE, 1, 1)) {
@@ -1064,16 +1069,70 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   put_bytes(r.key, scene.background.data(), sizeof(float) * 3);
   put_bytes(r.key, view.data(), sizeof(float) * 16);
   put_bytes(r.key, proj.data(), sizeof(float) * 16);
+  put_bytes(r.key, scene.spheres.data(), scene.spheres.size() * sizeof(DrawSphere));
+  put_bytes(r.key, scene.lines.data(), scene.lines.size() * sizeof(DrawLineVertex));
+  const bool scene_keyable = put_mesh_versions(r.key, scene.meshes);
+  const std::size_t static_bytes = r.key.size();  // all but the boxes
   for (const DrawBox& box : scene.boxes) {
     put_box_shape(r.key, box);
     put_bytes(r.key, box.color.data(), sizeof(float) * 3);
   }
-  put_bytes(r.key, scene.spheres.data(), scene.spheres.size() * sizeof(DrawSphere));
-  put_bytes(r.key, scene.lines.data(), scene.lines.size() * sizeof(DrawLineVertex));
-  const bool scene_keyable = put_mesh_versions(r.key, scene.meshes);
   const bool scene_same = scene_keyable && r.scene_valid && r.key == r.scene_key && r.scene_w == w && r.scene_h == h;
-  // Kept for the next frames once the same scene came twice in a row.
-  const bool keep_scene = !scene_same && scene_keyable && r.key == r.last_scene_key;
+  // Kept for the next frames once the same scene came twice in a row, or
+  // every frame while only tools move (drawn in part, below).
+  bool keep_scene = !scene_same && scene_keyable && r.key == r.last_scene_key;
+  // Only boxes changed since the last frame drawn, which is kept: only the
+  // screen rectangle of the changed boxes' columns (from their tops down to
+  // the ground, their shadows' soft edge included), old and new places, is
+  // drawn again (no spheres: their order under the tools could change).
+  bool part = false;
+  int px0 = 0, py0 = 0, px1 = 0, py1 = 0;  // GL's pixels, x0 y0 inclusive, x1 y1 exclusive
+  if (!scene_same && scene_keyable && r.scene_valid && r.kept_is_last && r.scene_w == w && r.scene_h == h && factor == 1 &&
+      sphere_count == 0 && !scene.boxes.empty() && r.scene_key.size() == r.key.size() &&
+      std::memcmp(r.scene_key.data(), r.key.data(), static_bytes) == 0 && r.part_boxes.size() == scene.boxes.size()) {
+    const bool all = r.part_tool_z[0] != tool_z0 || r.part_tool_z[1] != tool_span;
+    const Eigen::Matrix4f clip = proj * view;
+    float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+    bool ok = true;
+    const float grow = 4.0f * g.half_size / kToolShadowSize;
+    const auto column = [&](const DrawBox& box) {
+      const Eigen::Vector3f reach = box.axes.cwiseAbs() * box.half_extent;
+      const float lo_z = std::min(g.z, box.center.z() - reach.z());
+      for (int k = 0; k < 8; ++k) {
+        const Eigen::Vector4f p((k & 1) ? box.center.x() + reach.x() + grow : box.center.x() - reach.x() - grow,
+                                (k & 2) ? box.center.y() + reach.y() + grow : box.center.y() - reach.y() - grow,
+                                (k & 4) ? box.center.z() + reach.z() : lo_z, 1.0f);
+        const Eigen::Vector4f c = clip * p;
+        if (!(c.w() > 1e-6f)) {
+          ok = false;
+          return;
+        }
+        const float sx = (0.5f * c.x() / c.w() + 0.5f) * w, sy = (0.5f * c.y() / c.w() + 0.5f) * h;
+        x0 = std::min(x0, sx);
+        x1 = std::max(x1, sx);
+        y0 = std::min(y0, sy);
+        y1 = std::max(y1, sy);
+      }
+    };
+    for (std::size_t k = 0; k < scene.boxes.size() && ok; ++k) {
+      const DrawBox& now = scene.boxes[k];
+      const DrawBox& was = r.part_boxes[k];
+      const bool same = now.center == was.center && now.axes == was.axes && now.half_extent == was.half_extent &&
+                        now.color == was.color;
+      if (same && !all) continue;
+      column(now);
+      column(was);
+    }
+    // Two pixels more for rounding; the whole frame when it is most of it.
+    px0 = std::max(0, static_cast<int>(std::floor(x0)) - 2);
+    py0 = std::max(0, static_cast<int>(std::floor(y0)) - 2);
+    px1 = std::min(w, static_cast<int>(std::ceil(x1)) + 2);
+    py1 = std::min(h, static_cast<int>(std::ceil(y1)) + 2);
+    part = ok && px1 > px0 && py1 > py0 &&
+           static_cast<double>(px1 - px0) * (py1 - py0) < 0.6 * static_cast<double>(w) * h;
+    if (ok && !(px1 > px0 && py1 > py0)) part = false;
+  }
+  if (part) keep_scene = true;
   if (scene_same) {
     if (r.image_holds_kept) {
       for (const std::array<int, 4>& q : r.overlay_rects) copy_texels(r.scene_texture, r.out_color, q[0], q[1], q[2], q[3]);
@@ -1082,9 +1141,25 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
     }
   } else {
     r.bind_out();  // the image's framebuffer, unless the samples' is bound next
+    // The filter's reach: what it writes depends on the scene up to 13 pixels away.
+    constexpr int kFilterReach = 14;
+    const int fx0 = std::max(0, px0 - kFilterReach), fy0 = std::max(0, py0 - kFilterReach);
+    const int fx1 = std::min(w, px1 + kFilterReach), fy1 = std::min(h, py1 + kFilterReach);
+    if (part) {
+      // The image holds the last picture but for the last overlay's tiles.
+      if (r.image_holds_kept) {
+        for (const std::array<int, 4>& q : r.overlay_rects) copy_texels(r.scene_texture, r.out_color, q[0], q[1], q[2], q[3]);
+      } else {
+        copy_texels(r.scene_texture, r.out_color, 0, 0, w, h);
+      }
+    }
     while (factor > 1 && !r.bind_samples(factor)) --factor;  // too large for GL: fewer samples
     if (filter && !r.bind_samples(1)) filter = false;
     glViewport(0, 0, w * factor, h * factor);
+    if (part) {
+      glEnable(GL_SCISSOR_TEST);
+      glScissor(px0, py0, px1 - px0, py1 - py0);
+    }
     clear_for_opaque(Eigen::Vector4f(scene.background.x(), scene.background.y(), scene.background.z(), 1.0f));
 
     // Boxes and meshes.
@@ -1151,16 +1226,25 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
       glDrawArrays(GL_LINES, 0, static_cast<GLsizei>(scene.lines.size()));
       unbind();
     }
-    r.mark("scene");
+    r.mark(part ? "scene, part" : "scene");
 
+    if (part) glScissor(fx0, fy0, fx1 - fx0, fy1 - fy0);
     if (factor > 1) r.resolve(factor);
     if (filter) r.edge_filter();
+    glDisable(GL_SCISSOR_TEST);
     if (factor > 1) r.mark("resolve");
     if (filter) r.mark("edge filter");
     if (keep_scene) {
-      r.keep_scene_picture();
+      if (part) {
+        copy_texels(r.out_color, r.scene_texture, fx0, fy0, fx1, fy1);
+      } else {
+        r.keep_scene_picture();
+      }
       r.scene_key = r.key;
       r.scene_valid = true;
+      r.part_boxes = scene.boxes;
+      r.part_tool_z[0] = tool_z0;
+      r.part_tool_z[1] = tool_span;
       r.mark("keep picture");
     } else if (!scene_keyable) {
       r.scene_valid = false;
@@ -1168,6 +1252,7 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   }
   if (scene_same) r.mark("kept picture");
   r.image_holds_kept = scene_same || keep_scene;
+  r.kept_is_last = keep_scene || (scene_same && r.kept_is_last);
   r.last_scene_key.swap(r.key);
 
   r.bind_out();
