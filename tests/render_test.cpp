@@ -1348,6 +1348,14 @@ void test_skin_worker_skips_a_still_material() {
   world.objects.velocity[0] = Vec3(1.0, 0.0, 0.0);
   rest();
   CHECK(!worker.submit(world, SkinOptions{}));
+  Index tool = 0;  // a tool's object moved: tools have no skin
+  while (tool < world.objects.size() && world.objects.group[tool] == kNoGroup) ++tool;
+  CHECK(tool < world.objects.size());
+  if (tool < world.objects.size()) world.objects.position[tool].x() += 0.01;
+  rest();
+  const bool for_a_tool = worker.submit(world, SkinOptions{});
+  std::printf("  a tool moved: %s\n", for_a_tool ? "built again" : "not built");
+  CHECK(!for_a_tool);
   Index free = 0;
   while (free < world.objects.size() && world.objects.group[free] != kNoGroup) ++free;
   world.objects.position[free].x() += 1e-4;

@@ -79,8 +79,9 @@ void skin_draw_meshes(const World& world, const Skin& skin, std::vector<DrawMesh
 void material_draw_meshes(const World& world, const std::vector<Surface>& surfaces, const MaterialDrawOptions& options,
                           std::vector<DrawMesh>& out);
 
-/// True when `a` and `b` have the same skin (build_skin): the same objects at
-/// the same places (bit for bit), the same radii, groups and materials (and
+/// True when `a` and `b` have the same skin (build_skin): the same objects
+/// outside rigid groups at the same places (bit for bit; the groups, which
+/// have no skin, may have moved), the same radii, groups and materials (and
 /// materials' colours), the same connections of the same kinds and tolerances.
 bool same_skin_inputs(const World& a, const World& b);
 

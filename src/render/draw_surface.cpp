@@ -62,9 +62,16 @@ bool same_skin_inputs(const World& a, const World& b) {
   const ObjectStore& ob = b.objects;
   const ConnectionStore& ca = a.connections;
   const ConnectionStore& cb = b.connections;
-  return same_array(oa.position, ob.position) && same_array(oa.radius, ob.radius) &&
-         same_array(oa.group, ob.group) && same_array(oa.material, ob.material) && same_array(ca.a, cb.a) &&
-         same_array(ca.b, cb.b) && same_array(ca.kind, cb.kind) && same_array(ca.tolerance, cb.tolerance);
+  if (!(same_array(oa.radius, ob.radius) && same_array(oa.group, ob.group) && same_array(oa.material, ob.material) &&
+        same_array(ca.a, cb.a) && same_array(ca.b, cb.b) && same_array(ca.kind, cb.kind) &&
+        same_array(ca.tolerance, cb.tolerance))) {
+    return false;
+  }
+  // The rigid groups (the tools) have no skin: where they are does not count.
+  for (Index i = 0; i < oa.size(); ++i) {
+    if (oa.group[i] == kNoGroup && oa.position[i] != ob.position[i]) return false;
+  }
+  return true;
 }
 
 void surface_draw_mesh(const World& world, const Surface& surface, SurfaceDeformer& deformer, DrawMesh& out) {
