@@ -1232,8 +1232,9 @@ void test_kept_work_is_a_fresh_render() {
     CHECK(differ == 0);
   };
   same_as_fresh("the skin, first frame");
+  CHECK(ran(kept, "keep picture"));
   same_as_fresh("the same scene again");
-  CHECK(ran(kept, "keep picture") && ran(kept, "blob shadows kept") && ran(kept, "tool map kept"));
+  CHECK(ran(kept, "kept picture") && ran(kept, "blob shadows kept") && ran(kept, "tool map kept"));
   scene.text = {"another overlay", "of three lines,", "longer than the first frame's text was"};
   scene.labels.push_back(DrawLabel{Eigen::Vector2f(500.0f, 300.0f), "a label"});
   same_as_fresh("the same scene, another overlay");
@@ -1306,8 +1307,9 @@ void test_kept_work_is_a_fresh_render() {
   builder.build(world, options, nullptr, scene);
   scene.meshes.clear();
   same_as_fresh("the spheres");
+  CHECK(ran(kept, "keep picture"));
   same_as_fresh("the spheres again");
-  CHECK(ran(kept, "keep picture"));  // the same scene twice in a row: kept from now on
+  CHECK(ran(kept, "kept picture"));
   same_as_fresh("the spheres a third time");
   CHECK(ran(kept, "kept picture") && ran(kept, "blob shadows kept"));
   CHECK(!scene.spheres.empty());

@@ -265,10 +265,10 @@ struct Renderer::Impl {
   //   texture, copied into shadow_texture before the boxes' are added;
   // - the tools' shadow map;
   // - the picture before the overlay (scene_texture): drawn again only
-  //   when the scene or the camera changed, kept once the same scene came
-  //   twice in a row (so a scene that changes every frame pays no copy).
+  //   when the scene or the camera changed; every frame's is kept that can
+  //   be keyed (copied texture to texture: 0.25-0.4 ms).
   GLuint material_shadow_texture = 0, material_shadow_fbo = 0;
-  std::vector<unsigned char> key, material_key, boxes_key, tool_key, scene_key, last_scene_key;
+  std::vector<unsigned char> key, material_key, boxes_key, tool_key, scene_key;
   bool material_valid = false, blobs_valid = false, tool_valid = false, scene_valid = false;
   GLuint scene_fbo = 0, scene_texture = 0;
   int scene_w = 0, scene_h = 0;
@@ -1078,9 +1078,10 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
     put_bytes(r.key, box.color.data(), sizeof(float) * 3);
   }
   const bool scene_same = scene_keyable && r.scene_valid && r.key == r.scene_key && r.scene_w == w && r.scene_h == h;
-  // Kept for the next frames once the same scene came twice in a row, or
-  // every frame while only tools move (drawn in part, below).
-  bool keep_scene = !scene_same && scene_keyable && r.key == r.last_scene_key;
+  // Every picture that can be keyed is kept for the next frames: the copy
+  // (texture to texture) costs 0.25-0.4 ms at 1280x720, a frame drawn again
+  // 40-90.
+  bool keep_scene = !scene_same && scene_keyable;
   // Only boxes changed since the last frame drawn, which is kept: only the
   // screen rectangle of the changed boxes' columns (from their tops down to
   // the ground, their shadows' soft edge included), old and new places, is
@@ -1253,7 +1254,6 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
   if (scene_same) r.mark("kept picture");
   r.image_holds_kept = scene_same || keep_scene;
   r.kept_is_last = keep_scene || (scene_same && r.kept_is_last);
-  r.last_scene_key.swap(r.key);
 
   r.bind_out();
   glViewport(0, 0, w, h);  // the shadow passes leave theirs when the picture is kept

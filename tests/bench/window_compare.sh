@@ -9,8 +9,8 @@
 # second, the median frame and the load average of every run.
 #   DISPLAY=:N tests/bench/window_compare.sh BUILD_DIR OTHER_BUILD_DIR [ROUNDS] [WALL]
 set -u
-a=$1/sculpt
-b=$2/sculpt
+a=$(cd "$1" && pwd)/sculpt
+b=$(cd "$2" && pwd)/sculpt
 rounds=${3:-3}
 wall=${4:-8}
 out=$(mktemp -d)
