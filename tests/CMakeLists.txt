@@ -57,7 +57,7 @@ sculpt_add_test(state_test LABEL unit LIBS sculpt::io)
 # The names of the enums: the tables, the scene loader and the command line.
 sculpt_add_test(names_test LABEL unit LIBS sculpt::io BINARY)
 sculpt_add_test(plastic_test LABEL unit LIBS sculpt::io)
-# The longest runs (5 to 6 minutes each under the sanitizers) start first, so
+# The longest runs under the sanitizers (minutes each) start first, so
 # that `ctest -j2` on a fresh build (no timings of its own yet) does not end on
 # one of them alone.
 set_tests_properties(mesh_test implicit_test plastic_test PROPERTIES COST 1000)

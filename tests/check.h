@@ -2,6 +2,7 @@
 // runs them from main() with RUN_TEST, and returns check_exit_code().
 #pragma once
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -43,13 +44,17 @@ inline int& checks() {
     }                                                                                  \
   } while (0)
 
-/// Runs one test function and reports its name.
+/// Runs one test function and reports its name and its wall time (to see
+/// where a test's time goes, e.g. under the sanitizers; no check on it).
 #define RUN_TEST(fn)                                              \
   do {                                                            \
     const int check_before_ = check_detail::failures();           \
+    const auto check_t0_ = std::chrono::steady_clock::now();      \
     fn();                                                         \
-    std::printf("%s %s\n",                                        \
-                check_detail::failures() == check_before_ ? "ok  " : "FAIL", #fn); \
+    std::printf("%s %s (%.2f s)\n",                               \
+                check_detail::failures() == check_before_ ? "ok  " : "FAIL", #fn, \
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - check_t0_).count()); \
+    std::fflush(stdout);                                          \
   } while (0)
 
 /// True when `message` contains every one of `parts`; prints each missing part.

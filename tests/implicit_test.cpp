@@ -196,7 +196,7 @@ void test_static_sag() {
     }
     const double z0 = tip_z(world);
     Stepper stepper(2);
-    const double duration = 4.0;
+    const double duration = 2.5;  // the explicit runs at rest (below 1e-5 m/s) by then
     while (world.time < duration) CHECK(stepper.step(world) == StepStatus::kOk);
     sag[k] = tip_z(world) - z0;
     double vmax = 0.0;

@@ -92,7 +92,7 @@ void torus_keeps_its_hole() {
   const TriangleMesh m = import_mesh("torus.stl");
   CHECK(m.positions.size() == t.positions.size());
   World w = empty_world();
-  const double s = 0.007;
+  const double s = 0.01;  // 8 points across the tube, 3200 objects (9000 at 0.007 show the same)
   const auto t0 = std::chrono::steady_clock::now();
   const MeshFill f = fill_file(w, "torus.stl", s);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -357,9 +357,11 @@ void inward_and_mixed_winding_fill_like_outward() {
     CHECK(mesh_volume(turned(c.mesh)) < 0.0);
     double t_out = 0, t_in = 0, t_mixed = 0;
     World wo = empty_world(), wi = empty_world(), wm = empty_world();
-    const MeshFill fo = fill_count(wo, out, 2000, &t_out);
-    const MeshFill fi = fill_count(wi, in, 2000, &t_in);
-    const MeshFill fm = fill_count(wm, mixed, 2000, &t_mixed);
+    // 500 objects are enough to tell the windings apart (the count's accuracy
+    // at larger sizes is count_and_volume_within_three_percent's).
+    const MeshFill fo = fill_count(wo, out, 500, &t_out);
+    const MeshFill fi = fill_count(wi, in, 500, &t_in);
+    const MeshFill fm = fill_count(wm, mixed, 500, &t_mixed);
     std::printf("%s: outward %u objects (%.2f s), inward %u (%.2f s), mixed %u (%.2f s)\n", c.name, fo.count, t_out,
                 fi.count, t_in, fm.count, t_mixed);
     CHECK(fo.count > 0);
@@ -417,10 +419,13 @@ void fill_is_the_same_on_any_pool() {
   // connections and lattice.
   TriangleMesh m = torus(0.1, 0.04, 60, 20);
   add_box(m, Vec3(0.0, 0.0, 0.05), Vec3(0.007, 0.007, 0.12));  // a post thinner than the spacing
+  // 1000 objects: 10 and more z slices for the pool to share, the post still
+  // thinner than the spacing.
+  const long long target = 1000;
   const auto fill = [&](WorkerPool* pool, std::uint64_t& hash) {
     World w = empty_world();
     MeshFillOptions o;
-    o.target_objects = 3000;
+    o.target_objects = target;
     o.pool = pool;
     const MeshFill f = fill_mesh(w, m, o);
     hash = state_hash(w);
@@ -432,7 +437,7 @@ void fill_is_the_same_on_any_pool() {
   std::printf("fill on 0/1/2 workers: %u objects, hashes %016llx %016llx %016llx\n", f0.count,
               static_cast<unsigned long long>(h0), static_cast<unsigned long long>(h1),
               static_cast<unsigned long long>(h2));
-  CHECK(f0.count > 2000);
+  CHECK(3 * static_cast<long long>(f0.count) > 2 * target);
   CHECK(h0 == h1 && h1 == h2);
   CHECK(f0.object == f1.object && f1.object == f2.object);
   CHECK(f0.spacing == f2.spacing && f0.origin == f2.origin && f0.dims == f2.dims);

@@ -158,6 +158,20 @@ void test_margin_equals_rebuild() {
   std::normal_distribution<double> normal(0.0, 1.0);
   std::vector<Vec3> velocity;
   for (std::size_t i = 0; i < s.c.size(); ++i) velocity.emplace_back(normal(rng), normal(rng), normal(rng));
+  // The spheres move the same way for every thread count: the brute-force
+  // pairs of each moment are found once (the brute force is the test's cost).
+  const auto move = [&](Set& moving, int find) {
+    for (std::size_t i = 0; i < moving.c.size(); ++i) moving.c[i] += 0.01 * velocity[i];
+    if (find == 30) moving.r[7] *= 1.5;  // a grown sphere: the candidates no longer hold
+  };
+  std::vector<std::vector<SpherePair>> reference;
+  {
+    Set moving = s;
+    for (int find = 0; find < 60; ++find) {
+      move(moving, find);
+      reference.push_back(brute(moving));
+    }
+  }
   for (int threads : {1, 2, 3}) {
     WorkerPool pool(threads);
     PairSearch search(pool);
@@ -168,12 +182,11 @@ void test_margin_equals_rebuild() {
     int reused = 0, rebuilt = 0;
     bool all_equal = true;
     for (int find = 0; find < 60; ++find) {
-      for (std::size_t i = 0; i < moving.c.size(); ++i) moving.c[i] += 0.01 * velocity[i];
-      if (find == 30) moving.r[7] *= 1.5;  // a grown sphere: the candidates no longer hold
+      move(moving, find);
       search.find(moving.c, moving.r);
       (search.rebuilt() ? rebuilt : reused) += 1;
       if (find == 30) CHECK(search.rebuilt());
-      all_equal &= search.sorted_pairs() == brute(moving);
+      all_equal &= search.sorted_pairs() == reference[static_cast<std::size_t>(find)];
     }
     CHECK(all_equal);
     CHECK(reused > 20);
