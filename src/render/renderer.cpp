@@ -313,29 +313,34 @@ struct Renderer::Impl {
     image_holds_kept = false;
   }
 
+  // A framebuffer of a w x h RGBA8 texture and a 24-bit depth buffer, made
+  // (the first time) or resized, and left bound; `what` names it in errors.
+  static void make_color_depth_target(GLuint& fbo, GLuint& color, GLuint& depth, int w, int h, const char* what) {
+    if (fbo == 0) {
+      glGenFramebuffers(1, &fbo);
+      glGenTextures(1, &color);
+      glGenRenderbuffers(1, &depth);
+    }
+    glBindTexture(GL_TEXTURE_2D, color);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    glBindRenderbuffer(GL_RENDERBUFFER, depth);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, w, h);
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, color, 0);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth);
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+      glBindFramebuffer(GL_FRAMEBUFFER, 0);
+      throw RenderError(std::string(what) + " (" + std::to_string(w) + "x" + std::to_string(h) + ") is not complete");
+    }
+  }
+
   // out_fbo at the image's size (made or resized when needed), bound.
   void bind_out() {
     const int w = image.width, h = image.height;
     if (out_fbo == 0 || out_w != w || out_h != h) {
-      if (out_fbo == 0) {
-        glGenFramebuffers(1, &out_fbo);
-        glGenTextures(1, &out_color);
-        glGenRenderbuffers(1, &out_depth);
-      }
-      glBindTexture(GL_TEXTURE_2D, out_color);
-      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
-      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-      glBindRenderbuffer(GL_RENDERBUFFER, out_depth);
-      glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, w, h);
-      glBindFramebuffer(GL_FRAMEBUFFER, out_fbo);
-      glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, out_color, 0);
-      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, out_depth);
-      if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-        glBindFramebuffer(GL_FRAMEBUFFER, 0);
-        throw RenderError("the image's framebuffer (" + std::to_string(w) + "x" + std::to_string(h) +
-                          ") is not complete");
-      }
+      make_color_depth_target(out_fbo, out_color, out_depth, w, h, "the image's framebuffer");
       out_w = w;
       out_h = h;
       image_holds_kept = false;
@@ -390,25 +395,7 @@ struct Renderer::Impl {
       glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
       glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_rb);
       if (sw > std::min(max_size, max_rb) || sh > std::min(max_size, max_rb)) return false;
-      if (ss_fbo == 0) {
-        glGenFramebuffers(1, &ss_fbo);
-        glGenTextures(1, &ss_color);
-        glGenRenderbuffers(1, &ss_depth);
-      }
-      glBindTexture(GL_TEXTURE_2D, ss_color);
-      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, sw, sh, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
-      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-      glBindRenderbuffer(GL_RENDERBUFFER, ss_depth);
-      glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, sw, sh);
-      glBindFramebuffer(GL_FRAMEBUFFER, ss_fbo);
-      glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, ss_color, 0);
-      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, ss_depth);
-      if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-        glBindFramebuffer(GL_FRAMEBUFFER, 0);
-        throw RenderError("the supersampling framebuffer (" + std::to_string(sw) + "x" + std::to_string(sh) +
-                          ") is not complete");
-      }
+      make_color_depth_target(ss_fbo, ss_color, ss_depth, sw, sh, "the supersampling framebuffer");
       ss_width = sw;
       ss_height = sh;
     }
