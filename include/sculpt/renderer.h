@@ -11,6 +11,7 @@
 #include <sculpt/errors.h>
 #include <sculpt/image.h>
 
+#include <cstdio>
 #include <memory>
 #include <string>
 #include <vector>
@@ -28,6 +29,21 @@ std::string parse_image_size(const std::string& text, int& width, int& height);
 struct RenderPassTime {
   const char* pass;   ///< "prepare", "blob shadows", "tool map", "scene", "edge filter", ...
   double ms;          ///< wall milliseconds, the pass's GL work finished
+};
+
+/// The passes' times over many frames, by pass name in the order first seen
+/// (`render --pass-times`, the window's SCULPT_PASS_TIMES).
+class PassTimeTable {
+ public:
+  /// Adds one frame's passes.
+  void add(const std::vector<RenderPassTime>& frame);
+  /// Prints each pass as "NAME MEDIAN_MS (FRAMES)", `first` before the first
+  /// and `between` before each other (no newline).
+  void print(std::FILE* out, const char* first, const char* between) const;
+
+ private:
+  std::vector<std::string> m_names;
+  std::vector<std::vector<double>> m_ms;
 };
 
 /// An OSMesa context and the GL programs that draw a DrawScene.

@@ -134,8 +134,7 @@ int command_render(const RenderCommandOptions& opt) {
   DrawScene scene;
   Camera camera;
   std::vector<double> build_ms, skin_ms, draw_ms, total_ms;
-  std::vector<std::string> pass_names;
-  std::vector<std::vector<double>> pass_ms;
+  PassTimeTable passes;
   renderer.set_pass_timing(opt.pass_times);
   const Image* image = nullptr;
   for (int r = 0; r < opt.repeat; ++r) {
@@ -159,15 +158,7 @@ int command_render(const RenderCommandOptions& opt) {
     }
     image = &renderer.render(scene, camera);
     const Clock::time_point t2 = Clock::now();
-    for (const RenderPassTime& p : renderer.pass_times()) {
-      const auto at = std::find(pass_names.begin(), pass_names.end(), p.pass);
-      if (at == pass_names.end()) {
-        pass_names.emplace_back(p.pass);
-        pass_ms.emplace_back();
-      }
-      pass_ms[static_cast<std::size_t>(std::find(pass_names.begin(), pass_names.end(), p.pass) - pass_names.begin())]
-          .push_back(p.ms);
-    }
+    passes.add(renderer.pass_times());
     build_ms.push_back(1e3 * std::chrono::duration<double>(ts - t0).count());
     draw_ms.push_back(1e3 * std::chrono::duration<double>(t2 - t1).count());
     total_ms.push_back(1e3 * std::chrono::duration<double>(t2 - t0).count());
@@ -189,9 +180,7 @@ int command_render(const RenderCommandOptions& opt) {
               median(build_ms), median(skin_ms), median(draw_ms), median(total_ms));
   if (opt.pass_times) {
     std::printf("pass ms (median over the frames that ran it; GL finished after each):");
-    for (std::size_t k = 0; k < pass_names.size(); ++k) {
-      std::printf("  %s %.2f (%zu)", pass_names[k].c_str(), median(pass_ms[k]), pass_ms[k].size());
-    }
+    passes.print(stdout, "  ", "  ");
     std::printf("\n");
   }
   std::printf("png write ms (level 6): %.1f\n", png_ms);

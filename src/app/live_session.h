@@ -131,8 +131,7 @@ class LiveSession {
   std::vector<double> m_frame_times;
   // SCULPT_PASS_TIMES set: each phase and pass of the frames (View::last_phases), ms.
   bool m_pass_times = false;
-  std::vector<std::string> m_phase_names;
-  std::vector<std::vector<double>> m_phase_ms;
+  PassTimeTable m_phases;  // the frames' phases (SCULPT_PASS_TIMES)
   // The render thread's snapshot and view, and the image it hands the window.
   std::mutex m_view_mutex;
   SessionFrame m_front;

@@ -410,10 +410,7 @@ void LiveSession::print_summary() const {
     if (m_pass_times) {
       // The frames' phases: the median over the frames that had each, and how many had it.
       std::printf("frame phases ms (median; frames):");
-      for (std::size_t k = 0; k < m_phase_names.size(); ++k) {
-        std::printf("%s %s %.2f (%zu)", k ? "," : "", m_phase_names[k].c_str(), median(m_phase_ms[k]),
-                    m_phase_ms[k].size());
-      }
+      m_phases.print(stdout, " ", ", ");
       std::printf("\n");
     }
   }

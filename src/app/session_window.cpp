@@ -84,15 +84,7 @@ void LiveSession::render_loop(View& view) {
           m_present_wake.notify_one();
           note_camera(view);
           m_frame_times.push_back(wall() - f0);
-          for (const RenderPassTime& p : view.last_phases()) {
-            auto at = std::find(m_phase_names.begin(), m_phase_names.end(), p.pass);
-            if (at == m_phase_names.end()) {
-              m_phase_names.emplace_back(p.pass);
-              m_phase_ms.emplace_back();
-              at = m_phase_names.end() - 1;
-            }
-            m_phase_ms[static_cast<std::size_t>(at - m_phase_names.begin())].push_back(p.ms);
-          }
+          m_phases.add(view.last_phases());
           ++m_frames_drawn;
           if (shot_pending) m_outputs.save_shot(image, m_front.world.time);
           shot_pending = false;

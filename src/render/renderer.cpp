@@ -19,6 +19,7 @@
 #include "shaders.h"
 
 #include <sculpt/renderer.h>
+#include <sculpt/statistics.h>
 
 #include <stb_easy_font.h>
 
@@ -34,6 +35,24 @@
 #include <vector>
 
 namespace sculpt {
+
+void PassTimeTable::add(const std::vector<RenderPassTime>& frame) {
+  for (const RenderPassTime& p : frame) {
+    auto at = std::find(m_names.begin(), m_names.end(), p.pass);
+    if (at == m_names.end()) {
+      m_names.emplace_back(p.pass);
+      m_ms.emplace_back();
+      at = m_names.end() - 1;
+    }
+    m_ms[static_cast<std::size_t>(at - m_names.begin())].push_back(p.ms);
+  }
+}
+
+void PassTimeTable::print(std::FILE* out, const char* first, const char* between) const {
+  for (std::size_t k = 0; k < m_names.size(); ++k) {
+    std::fprintf(out, "%s%s %.2f (%zu)", k ? between : first, m_names[k].c_str(), median(m_ms[k]), m_ms[k].size());
+  }
+}
 namespace {
 
 // Texels along each side of the shadow texture over the ground square.
