@@ -531,6 +531,44 @@ void test_resize_and_overlay() {
   CHECK(threw);
 }
 
+// A placed label (a force arrow's value) that would fall on the text panel
+// is drawn below it instead, readable, not under the panel's dark glaze and
+// among its lines.
+void test_label_off_the_panel() {
+  Frame f = default_frame();
+  DrawScene scene = f.scene;
+  CHECK(!scene.text.empty());
+  scene.labels.clear();
+  const Image with_panel = g_renderer->render(scene, f.camera);
+  DrawScene bare = scene;
+  bare.text.clear();
+  const Image without_panel = g_renderer->render(bare, f.camera);
+  // The panel's bottom: the last row whose first column the panel darkens.
+  int panel_bottom = -1;
+  for (int y = 0; y < kHeight; ++y) {
+    if (brightness(with_panel.at(1, y)) + 3 < brightness(without_panel.at(1, y))) panel_bottom = y;
+  }
+  CHECK(panel_bottom > 10);
+  scene.labels.push_back(DrawLabel{Eigen::Vector2f(8.0f, 8.0f), "1.25 N", {255, 0, 0, 255}});
+  const Image labelled = g_renderer->render(scene, f.camera);
+  const auto red = [](const Rgba8& p) { return p[0] > 200 && p[1] < 60 && p[2] < 60; };
+  int red_on_panel = 0, red_below = 0;
+  for (int y = 0; y < kHeight; ++y) {
+    for (int x = 0; x < kWidth; ++x) {
+      if (!red(labelled.at(x, y)) || red(with_panel.at(x, y))) continue;
+      if (y <= panel_bottom) {
+        ++red_on_panel;
+      } else {
+        ++red_below;
+      }
+    }
+  }
+  std::printf("  a label placed on the panel (bottom row %d): %d of its pixels on it, %d below\n", panel_bottom,
+              red_on_panel, red_below);
+  CHECK(red_on_panel == 0);
+  CHECK(red_below > 20);
+}
+
 void test_parse_image_size() {
   int w = 0, h = 0;
   CHECK(parse_image_size("1280x720", w, h).empty() && w == 1280 && h == 720);
@@ -1143,6 +1181,47 @@ void test_tool_shadow_on_triangles() {
   CHECK(elsewhere > 1000);
   CHECK(changed_elsewhere == 0);
 
+  // A wall under the box (a vertical sheet through the box's centre, turned
+  // to face the eye): a light from straight above does not light it, so the
+  // box's shadow must not darken it either. Before, the whole wall under the
+  // box showed the box's outline as a dark stripe.
+  {
+    const Vec3 facing = -f.camera.forward();
+    const Vec3 normal = Vec3(facing.x(), facing.y(), 0.0).normalized();
+    const Vec3 along = Vec3::UnitZ().cross(normal);
+    DrawMesh wall;
+    const Vec3 base(0.08, 0.0, sheet_z);
+    for (int k = 0; k < 4; ++k) {
+      const Vec3 p = base + ((k & 1) ? 0.03 : -0.03) * along + Vec3(0.0, 0.0, (k & 2) ? 0.0 : -0.04);
+      wall.positions.emplace_back(p.cast<float>());
+      wall.normals.emplace_back(normal.cast<float>());
+    }
+    wall.indices = {0, 1, 3, 0, 3, 2};
+    wall.color = Eigen::Vector3f(0.1f, 0.8f, 0.1f);
+    scene.meshes = {wall};
+    scene.tool_shadows = true;
+    const Image wall_on = g_renderer->render(scene, f.camera);
+    scene.tool_shadows = false;
+    const Image wall_off = g_renderer->render(scene, f.camera);
+    write_png("render_wall_shadow.png", wall_on);
+    int seen = 0, wall_changed = 0;
+    for (double u = -0.028; u <= 0.028; u += 0.001) {
+      for (double z = -0.038; z <= -0.002; z += 0.001) {
+        const auto q = f.camera.project(base + u * along + Vec3(0.0, 0.0, z), kWidth, kHeight);
+        if (!q) continue;
+        const int px = static_cast<int>(std::floor(q->x)), py = static_cast<int>(std::floor(q->y));
+        if (!wall_off.contains(px, py) || !green(wall_off.at(px, py))) continue;
+        ++seen;
+        const Rgba8 a = wall_on.at(px, py), b = wall_off.at(px, py);
+        wall_changed += std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]) > 6;
+      }
+    }
+    std::printf("  wall under a box: %d points in view, %d changed by the box's shadow\n", seen, wall_changed);
+    CHECK(seen > 200);
+    CHECK(wall_changed == 0);
+    scene.meshes = {sheet};
+  }
+
   // A second box 2 cm above the first, offset by half its width in +x: the
   // first box's top is shadowed where the second hangs over it, not elsewhere.
   scene.tool_shadows = true;
@@ -1389,6 +1468,7 @@ int main() {
   RUN_TEST(test_broken_bar_shows_a_gap);
   RUN_TEST(test_mesh_is_drawn);
   RUN_TEST(test_resize_and_overlay);
+  RUN_TEST(test_label_off_the_panel);
   RUN_TEST(test_antialiased_edges);
   RUN_TEST(test_edge_filter);
   RUN_TEST(test_cli_render);

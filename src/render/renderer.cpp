@@ -512,25 +512,35 @@ struct Renderer::Impl {
     const int scale = std::clamp(static_cast<int>(std::lround(image.height / 400.0)), 1, 6);
     const float line_h = 10.0f * scale, margin = 6.0f * scale;
     overlay.clear();
+    const auto text_width = [](const std::string& line) {
+      std::vector<char> text(line.begin(), line.end());
+      text.push_back('\0');
+      return static_cast<float>(stb_easy_font_width(text.data()));
+    };
+    // The panel of text lines in the top left corner (empty without text).
+    float panel_w = 0.0f, panel_h = 0.0f;
+    if (!scene.text.empty()) {
+      float widest = 0.0f;
+      for (const std::string& line : scene.text) widest = std::max(widest, text_width(line));
+      panel_w = margin * 2 + widest * scale;
+      panel_h = margin * 2 + line_h * static_cast<float>(scene.text.size()) - 3.0f * scale;
+    }
     // Shapes first (outlines, arrows, gizmo), then placed labels, then the panel.
     for (const DrawOverlayVertex& v : scene.overlay) {
       overlay.push_back(OverlayVertex{{v.pixel.x(), v.pixel.y()}, {v.color[0], v.color[1], v.color[2], v.color[3]}});
     }
     for (const DrawLabel& label : scene.labels) {
       const std::uint8_t ink[4] = {label.color[0], label.color[1], label.color[2], label.color[3]};
-      append_text(label.text, label.pixel.x(), label.pixel.y(), static_cast<float>(scale), ink);
+      // A label that would fall on the panel (a force arrow's value, say)
+      // goes just below it, where it can be read.
+      float x = label.pixel.x(), y = label.pixel.y();
+      const float w = text_width(label.text) * scale, h = line_h;
+      if (x < panel_w && x + w > 0.0f && y < panel_h && y + h > 0.0f) y = panel_h + 2.0f * scale;
+      append_text(label.text, x, y, static_cast<float>(scale), ink);
     }
     if (!scene.text.empty()) {
-      float widest = 0.0f;
-      for (const std::string& line : scene.text) {
-        std::vector<char> text(line.begin(), line.end());
-        text.push_back('\0');
-        widest = std::max(widest, static_cast<float>(stb_easy_font_width(text.data())));
-      }
       const std::uint8_t panel[4] = {0, 0, 0, 140};
-      append_rect(0.0f, 0.0f, margin * 2 + widest * scale,
-                  margin * 2 + line_h * static_cast<float>(scene.text.size()) - 3.0f * scale, panel,
-                  overlay);
+      append_rect(0.0f, 0.0f, panel_w, panel_h, panel, overlay);
       const std::uint8_t ink[4] = {235, 235, 230, 255};
       for (std::size_t l = 0; l < scene.text.size(); ++l) {
         append_text(scene.text[l], margin, margin + line_h * static_cast<float>(l), static_cast<float>(scale), ink);

@@ -37,6 +37,10 @@ vec3 shade(vec3 albedo, vec3 n, vec3 to_eye, float lit) {
 // underside (by more than u_tool_bias, the 8-bit rounding) is in the shadow:
 // its direct light is cut to 0.2 when the tool nearly touches it, to 0.5 when
 // it is u_tool_fade or more below it, so the shadow's darkness tells the gap.
+// The light that falls straight down lights a surface by how much it faces
+// up, so that is also how much its shadow takes away: `up` is the normal's
+// world z, and a wall under a tool (up = 0) keeps its light instead of
+// showing the tool's outline as a dark stripe all the way down.
 // Linear filtering makes the outline soft over one texel. With
 // TOOL_SHADOWS undefined (no boxes, or shadows off) it costs nothing: llvmpipe
 // would run the lookup for every fragment whatever a uniform said.
@@ -49,14 +53,14 @@ uniform float u_ground_half;
 uniform vec2 u_tool_z;
 uniform float u_tool_bias;
 uniform float u_tool_fade;
-float tool_light(vec3 world) {
+float tool_light(vec3 world, float up) {
   vec4 s = texture(u_tool_shadow, (world.xy - u_ground_center) / (2.0 * u_ground_half) + 0.5);
   float gap = u_tool_z.x + u_tool_z.y * s.g / max(s.r, 0.004) - world.z;
-  float cover = gap > u_tool_bias ? s.r : 0.0;
+  float cover = gap > u_tool_bias ? s.r * clamp(up, 0.0, 1.0) : 0.0;
   return 1.0 - cover * mix(0.8, 0.5, clamp(gap / u_tool_fade, 0.0, 1.0));
 }
 #else
-float tool_light(vec3 world) { return 1.0; }
+float tool_light(vec3 world, float up) { return 1.0; }
 #endif
 )";
 
@@ -120,7 +124,7 @@ void main() {
     float facing = dot(n, -dir);
     albedo = mix(albedo, vec3(0.05, 0.06, 0.12), facing < 0.55 ? 0.85 : 0.55);
   }
-  float lit = tool_light((u_view_inv * vec4(p, 1.0)).xyz);
+  float lit = tool_light((u_view_inv * vec4(p, 1.0)).xyz, dot(n, u_up_view));
   o_color = vec4(encode_srgb(shade(albedo, n, -dir, lit)), 1.0);
   vec4 clip = u_proj * vec4(p, 1.0);
   gl_FragDepth = 0.5 * (clip.z / clip.w) + 0.5;
@@ -157,7 +161,7 @@ void main() {
   vec3 to_eye = normalize(-v_pos);
   vec3 n = normalize(v_normal);
   if (dot(n, to_eye) < 0.0) n = -n;  // meshes may be seen from inside
-  o_color = vec4(encode_srgb(shade(v_color, n, to_eye, tool_light(v_world))), 1.0);
+  o_color = vec4(encode_srgb(shade(v_color, n, to_eye, tool_light(v_world, dot(n, u_up_view)))), 1.0);
 }
 )";
 
