@@ -222,7 +222,7 @@ void test_tiny_run_writes_csv_and_script() {
   CHECK(rows[0] ==
         "variant,aggregates,objects,connections,steps,repeats,threads,dt_s,median_s,median_err_s,mean_s,stderr_s,"
         "min_s,max_s,growth,growth_err,growth_mean,growth_mean_err,sim_real_ratio,updates_per_s,vicinity_s,"
-        "forces_s,integrate_s,created,broken,final_connections");
+        "forces_s,integrate_s,created,broken,final_connections,tree_builds,vicinity_phases");
   for (const std::string& row : rows) CHECK(field_count(row) == field_count(rows[0]));
   CHECK(rows[1].rfind("half,1,425,3928,2,2,1,", 0) == 0);
   CHECK(rows[2].rfind("half,2,850,7856,2,2,1,", 0) == 0);

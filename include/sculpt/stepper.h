@@ -41,6 +41,7 @@ struct StepCounters {
   std::uint64_t unconverged = 0;    ///< implicit: substeps whose CG stopped at the iteration cap
   std::uint64_t coarse_builds = 0;  ///< implicit: substeps that rebuilt the solve's coarse level
   std::uint64_t flowed = 0;         ///< connection updates by plastic flow
+  std::uint64_t tree_builds = 0;    ///< vicinity phases that rebuilt the trees (the rest reused the margin's candidates)
 };
 
 /// The summary lines of a run's stepping, as `run` and sessions print them:

@@ -84,6 +84,8 @@ struct BenchPoint {
   std::uint64_t created = 0;           ///< contacts created, warm-up included
   std::uint64_t broken = 0;            ///< connections broken, warm-up included
   Index final_connections = 0;         ///< connections after the last timing
+  std::uint64_t tree_builds = 0;       ///< vicinity phases that rebuilt the trees, warm-up included
+  std::uint64_t vicinity_phases = 0;   ///< vicinity phases run, warm-up included
 };
 
 /// The outcome of a run.

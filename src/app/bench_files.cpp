@@ -37,7 +37,7 @@ void write_bench_csv(const BenchReport& report, const std::string& path) {
   std::ostringstream f;
   f << "variant,aggregates,objects,connections,steps,repeats,threads,dt_s,median_s,median_err_s,mean_s,stderr_s,"
        "min_s,max_s,growth,growth_err,growth_mean,growth_mean_err,sim_real_ratio,updates_per_s,vicinity_s,forces_s,"
-       "integrate_s,created,broken,final_connections\n";
+       "integrate_s,created,broken,final_connections,tree_builds,vicinity_phases\n";
   char buf[64];
   const auto num = [&](double v) -> std::string {
     if (!std::isfinite(v)) return "";
@@ -52,7 +52,8 @@ void write_bench_csv(const BenchReport& report, const std::string& path) {
       << num(*mn) << ',' << num(*mx) << ',' << num(p.growth) << ',' << num(p.growth_error) << ','
       << num(p.growth_mean) << ',' << num(p.growth_mean_error) << ',' << num(p.sim_real_ratio) << ','
       << num(p.update_rate) << ',' << num(p.vicinity) << ',' << num(p.forces) << ',' << num(p.integrate) << ','
-      << p.created << ',' << p.broken << ',' << p.final_connections << '\n';
+      << p.created << ',' << p.broken << ',' << p.final_connections << ',' << p.tree_builds << ','
+      << p.vicinity_phases << '\n';
   }
   write_or_throw(f, path);
 }

@@ -172,6 +172,8 @@ BenchReport run_bench(const BenchOptions& options, std::FILE* progress, bool liv
     p.integrate = run->phases.integrate / n;
     p.created = run->stepper->counters().created;
     p.broken = run->stepper->counters().broken;
+    p.tree_builds = run->stepper->counters().tree_builds;
+    p.vicinity_phases = run->stepper->counters().substeps;
     p.final_connections = run->world.connections.size();
     p.growth = p.growth_error = p.growth_mean = p.growth_mean_error = kNaN;
     if (prev && prev->method == p.method) set_growth(*prev, p);
@@ -183,10 +185,11 @@ BenchReport run_bench(const BenchOptions& options, std::FILE* progress, bool liv
       const BenchPoint& q = report.points[i];
       std::fprintf(progress,
                    "[%zu/%zu] %-6s %5d bars %7u objects: median %.4g ms +- %.2g, mean %.4g ms +- %.2g; "
-                   "%llu contacts made, %llu broken\n",
+                   "%llu contacts made, %llu broken; trees built in %llu of %llu steps\n",
                    i + 1, report.points.size(), name_of(q.method), q.aggregates, q.objects,
                    1e3 * q.median, 1e3 * q.median_error, 1e3 * q.mean, 1e3 * q.std_error,
-                   static_cast<unsigned long long>(q.created), static_cast<unsigned long long>(q.broken));
+                   static_cast<unsigned long long>(q.created), static_cast<unsigned long long>(q.broken),
+                   static_cast<unsigned long long>(q.tree_builds), static_cast<unsigned long long>(q.vicinity_phases));
     }
     std::fflush(progress);
   }

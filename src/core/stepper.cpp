@@ -257,6 +257,7 @@ void Stepper::vicinity_phase(World& world) {
   m_search.set_settings(search);
   m_search.find(obj.position, obj.radius);
   m_counters.pairs = m_search.pair_count();
+  if (m_search.rebuilt()) ++m_counters.tree_builds;
 
   // New contacts: touching, not joined yet, not both immovable, not one
   // rigid group. Each list is filtered into its own output (in parallel).
@@ -1168,6 +1169,9 @@ std::string step_report(const StepProfile& p, const StepCounters& c, bool implic
                 1e3 * p.vicinity / steps, 1e3 * p.forces / steps, 1e3 * p.solve / steps, 1e3 * p.integrate / steps,
                 1e3 * p.total / steps);
   std::string out = line;
+  std::snprintf(line, sizeof line, "vicinity: trees built in %llu of %llu phases\n",
+                static_cast<unsigned long long>(c.tree_builds), static_cast<unsigned long long>(c.substeps));
+  out += line;
   if (implicit) {
     std::snprintf(line, sizeof line,
                   "substeps: %llu (%.3g a step)  CG iterations: %.3g a substep  capped: %llu substeps  coarse builds: %llu\n",
