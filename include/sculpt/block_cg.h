@@ -9,10 +9,15 @@
 //   A = D + sum over connections c of  C_c on the pattern [[+1, -1], [-1, +1]]
 // where D is a symmetric 3x3 block per object (mass, drag, floor, point
 // springs) and C_c one per connection (the connection's stiffness and damping
-// times the step). A x is computed in two passes that mirror the force phase:
-// per connection u_c = C_c (x_a - x_b), written to its own slot; per object
-// (A x)_i = D_i x_i + the signed sum of its connections' u_c in ascending
-// connection order. Objects that are not active (immovable) keep x_i = 0.
+// times the step). A x is one pass over the objects: (A x)_i = D_i x_i + the
+// sum over its connections, in ascending connection order, of
+// C_c (x_i - x_j), j the other end. Each C_c is thus multiplied twice, once
+// from each end; the second time it is still in the cache (a lattice's
+// neighbours are a few dozen objects apart), so the pass reads each block
+// about once from memory and writes nothing per connection. For the end b,
+// C_c (x_b - x_a) is exactly -C_c (x_a - x_b) (negation commutes with every
+// rounding), so the sum is bit for bit that of a per-connection product
+// gathered with signs. Objects that are not active (immovable) keep x_i = 0.
 //
 // Why a CG of our own rather than Eigen's ConjugateGradient: Eigen's solve()
 // allocates its work vectors on every call (the step must not allocate once
@@ -89,6 +94,7 @@ struct BlockSystem {
   const double* inv_mass = nullptr;     ///< (objects) 0 marks an inactive object
   const Index* adj_offset = nullptr;    ///< (objects + 1) CSR offsets
   const Index* adj = nullptr;           ///< CSR entries (kAdjSecond flag, index)
+  const Index* adj_other = nullptr;     ///< (CSR entries) the other object of each entry
   const Vec3* rhs = nullptr;            ///< (objects) right-hand side
   const Vec3* position = nullptr;       ///< (objects) positions (the coarse level's rotations)
 };
@@ -135,8 +141,6 @@ class BlockCG {
 
  private:
   void resize(const BlockSystem& system);
-  // u_c = C_c (v_a - v_b), or with v = z + beta p computed on the fly when fused.
-  void connection_products(WorkerPool& pool, const BlockSystem& s, const Vec3* v);
   double sum_chunks(int which) const;
   // The pool's run, or the same tasks in order on this thread (m_serial).
   template <class F>
@@ -149,7 +153,6 @@ class BlockCG {
   }
 
   std::vector<Vec3> m_r, m_z, m_p, m_q;  // (objects) residual, preconditioned, direction, A p
-  std::vector<Vec3> m_u;                 // (connections) C_c (p_a - p_b)
   std::vector<Sym3> m_inverse;           // (objects) inverse diagonal blocks of A
   std::vector<double> m_partial;         // (3 x chunks) per-chunk partial sums
   Index m_chunks = 0;

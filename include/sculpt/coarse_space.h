@@ -33,6 +33,8 @@
 
 #include <sculpt/block_cholesky.h>
 
+#include <Eigen/Geometry>
+
 #include <cstdint>
 #include <vector>
 
@@ -48,8 +50,21 @@ class CoarseSpace {
   /// is). False if the level does not fit s or cannot be factored.
   bool prepare(const BlockSystem& s, const CoarseLevel& level);
 
-  /// z += P A_c^{-1} P^T r over all objects (inactive ones untouched).
-  void add_correction(const BlockSystem& s, const CoarseLevel& level, const Vec3* r, Vec3* z);
+  /// Solves the coarse system A_c x_c = P^T r (serial, in object order); then
+  /// correction(level, i) is object i's part of P x_c, to add to z_i (each
+  /// worker for its own objects).
+  void solve_coarse(const BlockSystem& s, const CoarseLevel& level, const Vec3* r);
+
+  /// (P x_c)_i of the last solve_coarse for an active object i (zero for one
+  /// outside every aggregate).
+  Vec3 correction(const CoarseLevel& level, Index i) const {
+    const std::int32_t g = level.aggregate[i];
+    if (g < 0) return Vec3::Zero();
+    const double* xc = m_xc.data() + 6 * static_cast<std::size_t>(g);
+    const Vec3 t(xc[0], xc[1], xc[2]);
+    const Vec3 theta(xc[3], xc[4], xc[5]);
+    return t + theta.cross(level.offset[i]);
+  }
 
  private:
   BlockCholesky m_factor;

@@ -160,28 +160,23 @@ class Stepper {
   std::vector<Vec3> m_rhs;                 // (objects) h (f + h K v)
   SolveStats m_last_solve;
   // Free pieces' angular momentum through the implicit substep (keep_free_spin).
-  struct PieceSpin {
-    double mass = 0.0;
-    Index count = 0;
-    bool held = false;             // touches something outside: an immovable object, the floor, a solid, a spring
-    bool free = false;             // not held, and of two objects or more: its spin is kept
-    double spent = 0.0;            // energy the solve took from it (kinetic + elastic, start - end), J
-    Vec3 center = Vec3::Zero();    // sum of m x, then the centre of mass at the start
-    Vec3 momentum = Vec3::Zero();  // with the solve's velocities
-    Vec3 before = Vec3::Zero();    // angular momentum about the centre at the start of the substep
-    Vec3 after = Vec3::Zero();     // the same with the solve's velocities
-    Vec3 drag = Vec3::Zero();      // torque of the drag on the solve's velocities
-    Vec3 spin_end = Vec3::Zero();  // sum of m r' x v, r' the offsets at the end
-    Eigen::Matrix3d coupling = Eigen::Matrix3d::Zero();  // how a turn changes the angular momentum (with drag)
-    Sym3 inertia_end;              // about the centre at the end: I'
-    Sym3 stretch;                  // Q: a turn's elastic energy is at most w . Q w + quartic |w|^4
-    double quartic = 0.0;
-    Vec3 turn = Vec3::Zero();      // the angular velocity added
-  };
+  // The pieces (label_pieces): kept for as long as the connections (the
+  // adjacency), the ones kept and the movable objects stay the same.
+  void label_pieces(const World& world);
+  void spin_piece(World& world, double h, Index piece) const;
   std::vector<std::uint8_t> m_held;        // (objects) 1: touches the floor, a solid or a spring this substep
-  std::vector<Index> m_piece;              // (objects) the root (smallest object) of its piece over this substep's connections; kNoIndex: immovable
+  std::vector<Index> m_piece;              // (objects) its piece (numbered in the order of their smallest objects); kNoIndex: immovable
   std::vector<Index> m_piece_parent;       // (objects) the union-find of the pieces
-  std::vector<PieceSpin> m_piece_spin;     // (objects) by piece root
+  std::vector<Index> m_piece_member_offset;  // (pieces + 1) into m_piece_member
+  std::vector<Index> m_piece_member;       // (movable objects) grouped by piece, in object order within each
+  std::vector<Index> m_piece_conn_offset;  // (pieces + 1) into m_piece_conn
+  std::vector<Index> m_piece_conn;         // (kept connections between movable objects) grouped by piece, in connection order
+  std::vector<std::uint8_t> m_piece_anchored;  // (pieces) 1: a kept connection joins it to an immovable object
+  std::vector<std::uint8_t> m_piece_movable;   // (objects) inv_mass != 0 when the pieces were labelled
+  std::vector<Index> m_piece_task;         // (workers + 1) the first piece of each task of keep_free_spin
+  Index m_piece_count = 0;
+  std::uint64_t m_adjacency_version = 0;   // counts rebuild_adjacency
+  std::uint64_t m_pieces_version = ~std::uint64_t{0};  // the adjacency the pieces were labelled on; ~0: none
   // Divergence watch of the explicit integrators: energy growth per step.
   double m_last_energy = 0.0;
   int m_growth_steps = 0;

@@ -1,9 +1,10 @@
 // Preconditioned conjugate gradients (block_cg.h explains why it is our
-// own). Each iteration is four passes over the pool: connection products,
-// A p with its dot product, the x/r/z update with its dot product, the new
-// direction; with the coarse level, its correction (on the calling thread)
-// and one more dot product. Dot products are summed per fixed chunk of objects and
-// the chunk sums added in order, so nothing depends on the thread count.
+// own). Each iteration is three passes over the pool: A p (one pass over the
+// objects and their connections) with its dot product, the x/r/z update with
+// its dot product, the new direction; with the coarse level, its coarse
+// solve (on the calling thread) and one more pass that adds its correction
+// and takes a dot product. Dot products are summed per fixed chunk of objects
+// and the chunk sums added in order, so nothing depends on the thread count.
 #include <sculpt/block_cg.h>
 
 #include <sculpt/coarse_space.h>
@@ -36,19 +37,15 @@ Sym3 Sym3::inverse() const {
 
 namespace {
 
-// The signed sum of an object's connection products, in adjacency order.
-inline Vec3 gather(const BlockSystem& s, const Vec3* u, Index i) {
+// (A v)_i: D_i v_i plus C_c (v_i - v_j) over i's connections in adjacency
+// order (block_cg.h: the same bits as a signed gather of C_c (v_a - v_b)).
+inline Vec3 product(const BlockSystem& s, const Vec3* v, Index i) {
+  const Vec3 vi = v[i];
   Vec3 sum = Vec3::Zero();
   for (Index k = s.adj_offset[i]; k < s.adj_offset[i + 1]; ++k) {
-    const Index entry = s.adj[k];
-    const Vec3& v = u[entry & kAdjIndexMask];
-    if (entry & kAdjSecond) {
-      sum -= v;
-    } else {
-      sum += v;
-    }
+    sum += s.connection_block[s.adj[k] & kAdjIndexMask] * (vi - v[s.adj_other[k]]);
   }
-  return sum;
+  return s.diagonal[i] * vi + sum;
 }
 
 }  // namespace
@@ -69,9 +66,6 @@ void BlockCG::resize(const BlockSystem& s) {
     m_chunks = static_cast<Index>((n + kChunk - 1) / kChunk);
     m_partial.assign(3 * static_cast<std::size_t>(m_chunks), 0.0);
   }
-  // Connections come and go: grow to the capacity, then only set the size.
-  if (m_u.capacity() < s.connection_count) m_u.reserve(s.connection_count + s.connection_count / 2);
-  m_u.resize(s.connection_count);
 }
 
 double BlockCG::sum_chunks(int which) const {
@@ -79,19 +73,6 @@ double BlockCG::sum_chunks(int which) const {
   const double* part = m_partial.data() + static_cast<std::size_t>(which) * m_chunks;
   for (Index c = 0; c < m_chunks; ++c) sum += part[c];
   return sum;
-}
-
-void BlockCG::connection_products(WorkerPool& pool, const BlockSystem& s, const Vec3* v) {
-  const std::size_t nc = s.connection_count;
-  const int part_count = m_serial ? 1 : pool.thread_count();
-  const std::size_t parts = static_cast<std::size_t>(part_count);
-  run(pool, part_count, [&](int part) {
-    const std::size_t begin = nc * static_cast<std::size_t>(part) / parts;
-    const std::size_t end = nc * static_cast<std::size_t>(part + 1) / parts;
-    for (std::size_t c = begin; c < end; ++c) {
-      m_u[c] = s.connection_block[c] * (v[s.a[c]] - v[s.b[c]]);
-    }
-  });
 }
 
 SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Vec3>& x,
@@ -146,11 +127,14 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
   }
   // z += the coarse correction of r, and r . z.
   const auto correct = [&]() {
-    m_coarse->add_correction(s, *level, m_r.data(), m_z.data());
+    m_coarse->solve_coarse(s, *level, m_r.data());
     run(pool, static_cast<int>(m_chunks), [&](int chunk) {
       const auto [begin, end] = chunk_range(chunk);
       double sum = 0.0;
-      for (Index i = begin; i < end; ++i) sum += m_r[i].dot(m_z[i]);
+      for (Index i = begin; i < end; ++i) {
+        if (s.inv_mass[i] != 0.0) m_z[i] += m_coarse->correction(*level, i);
+        sum += m_r[i].dot(m_z[i]);
+      }
       part_b[chunk] = sum;
     });
     return sum_chunks(1);
@@ -165,7 +149,6 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
 
   // r = rhs - A x, z = P r, p = z. The stopping test uses the block-Jacobi
   // weighted residual r . J^{-1} r (rj below), whatever the preconditioner.
-  connection_products(pool, s, x.data());
   run(pool, static_cast<int>(m_chunks), [&](int chunk) {
     const auto [begin, end] = chunk_range(chunk);
     double rz = 0.0, bb = 0.0;
@@ -176,7 +159,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
         m_p[i].setZero();
         continue;
       }
-      const Vec3 ax = s.diagonal[i] * x[i] + gather(s, m_u.data(), i);
+      const Vec3 ax = product(s, x.data(), i);
       m_r[i] = s.rhs[i] - ax;
       m_z[i] = m_inverse[i] * m_r[i];
       rz += m_r[i].dot(m_z[i]);
@@ -205,13 +188,12 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
 
   for (int it = 1; it <= max_iterations; ++it) {
     // q = A p, and p . q.
-    connection_products(pool, s, m_p.data());
     run(pool, static_cast<int>(m_chunks), [&](int chunk) {
       const auto [begin, end] = chunk_range(chunk);
       double pq = 0.0;
       for (Index i = begin; i < end; ++i) {
         if (s.inv_mass[i] == 0.0) continue;
-        m_q[i] = s.diagonal[i] * m_p[i] + gather(s, m_u.data(), i);
+        m_q[i] = product(s, m_p.data(), i);
         pq += m_p[i].dot(m_q[i]);
       }
       part_a[chunk] = pq;

@@ -211,7 +211,7 @@ bool CoarseSpace::prepare(const BlockSystem& s, const CoarseLevel& level) {
   return m_factored;
 }
 
-void CoarseSpace::add_correction(const BlockSystem& s, const CoarseLevel& level, const Vec3* r, Vec3* z) {
+void CoarseSpace::solve_coarse(const BlockSystem& s, const CoarseLevel& level, const Vec3* r) {
   const Index object_count = s.object_count;
   std::fill(m_rc.begin(), m_rc.end(), 0.0);
   for (Index i = 0; i < object_count; ++i) {
@@ -225,14 +225,6 @@ void CoarseSpace::add_correction(const BlockSystem& s, const CoarseLevel& level,
     }
   }
   m_factor.solve(m_rc.data(), m_xc.data());
-  for (Index i = 0; i < object_count; ++i) {
-    const std::int32_t g = level.aggregate[i];
-    if (g < 0 || !active(s, i)) continue;
-    const double* xc = m_xc.data() + 6 * static_cast<std::size_t>(g);
-    const Vec3 t(xc[0], xc[1], xc[2]);
-    const Vec3 theta(xc[3], xc[4], xc[5]);
-    z[i] += t + theta.cross(level.offset[i]);
-  }
 }
 
 }  // namespace sculpt

@@ -73,6 +73,7 @@ Stepper::Stepper(WorkerPool& pool, PairSchedule schedule) : m_pool(pool), m_sear
 void Stepper::size_per_worker() {
   m_part_new.resize(static_cast<std::size_t>(m_pool.thread_count()));
   m_part_count.resize(static_cast<std::size_t>(m_pool.thread_count()));
+  m_piece_task.resize(static_cast<std::size_t>(m_pool.thread_count()) + 1);
 }
 
 Stepper::~Stepper() = default;
@@ -81,6 +82,7 @@ void Stepper::reset() {
   m_adjacency_valid = false;  // (and the box-shaped groups: found again with the buffers)
   m_objects_seen = kNoIndex;
   m_connections_seen = kNoIndex;
+  m_pieces_version = ~std::uint64_t{0};
   m_dt = 0.0;
 }
 
@@ -112,7 +114,12 @@ void Stepper::prepare(World& world) {
     m_held.assign(n, 0);
     m_piece.assign(n, kNoIndex);
     m_piece_parent.assign(n, 0);
-    m_piece_spin.assign(n, PieceSpin{});
+    m_piece_member_offset.assign(static_cast<std::size_t>(n) + 1, 0);
+    m_piece_member.assign(n, 0);
+    m_piece_conn_offset.assign(static_cast<std::size_t>(n) + 1, 0);
+    m_piece_anchored.assign(n, 0);
+    m_piece_movable.assign(n, 0);
+    m_pieces_version = ~std::uint64_t{0};
     const std::size_t chunks = (n + BlockCG::kChunk - 1) / BlockCG::kChunk + 1;
     m_chunk_diverged.assign(chunks, kNoIndex);
     m_chunk_value.assign(chunks, 0.0);
@@ -150,6 +157,9 @@ void Stepper::reserve_connection_buffers(World& world) {
   if (m_keep.capacity() < cap) m_keep.reserve(cap);
   if (world.settings.integrator == Integrator::kImplicitEuler && m_conn_block.capacity() < cap) {
     m_conn_block.reserve(cap);
+  }
+  if (world.settings.integrator == Integrator::kImplicitEuler && m_piece_conn.capacity() < cap) {
+    m_piece_conn.reserve(cap);
   }
   const std::size_t conn_chunks = cap / kConnectionChunk + 2;
   if (m_chunk_broken.size() < conn_chunks) {
@@ -223,6 +233,7 @@ void Stepper::rebuild_adjacency(const World& world) {
     }
   });
   m_adjacency_valid = true;
+  ++m_adjacency_version;
 }
 
 bool Stepper::connected(Index i, Index j) const {
@@ -699,102 +710,150 @@ void Stepper::implicit_force_phase(World& world, double h) {
   }
 }
 
-void Stepper::keep_free_spin(World& world, double h) {
-  // Backward Euler brakes the spin of a free piece by itself: each substep
-  // takes the bonds' tension along their directions at its start, which for
-  // a turning body has a part against the turn (docs/model.md, "Spin on the
-  // implicit step"). A piece that touches nothing outside itself feels only
-  // its own connections, gravity and drag, so its angular momentum about its
-  // centre of mass changes only by the drag's torque: the solve's velocities
-  // get the rigid turn that restores it, as far as the energy the solve took
-  // from the piece allows (so the step still never adds energy). Linear
-  // momentum is unchanged (the turn is about the centre of mass), and so is
-  // every connection's stretching rate. Serial, in object order: the sums
-  // are the same for any thread count.
+void Stepper::label_pieces(const World& world) {
+  // The pieces: a union-find over the connections kept, each piece's root
+  // its smallest object; pieces are numbered in the order of their roots.
+  // Each piece's objects (in object order) and its connections (in
+  // connection order) are listed together, so that keep_free_spin sums them
+  // piece by piece in the same order as one pass over all objects would.
   const ObjectStore& obj = world.objects;
   const ConnectionStore& con = world.connections;
-  // The pieces: a union-find over the connections kept, each piece's root
-  // its smallest object (so, in object order, a root comes before the rest
-  // of its piece). m_piece[i] is the root of movable object i.
   const Index n = obj.size();
+  const Index nc = con.size();
   std::vector<Index>& parent = m_piece_parent;
-  for (Index i = 0; i < n; ++i) parent[i] = i;
+  for (Index i = 0; i < n; ++i) {
+    parent[i] = i;
+    m_piece_movable[i] = obj.inv_mass[i] != 0.0;
+  }
   const auto find = [&parent](Index x) {
     while (parent[x] != x) x = parent[x] = parent[parent[x]];
     return x;
   };
-  for (Index c = 0; c < con.size(); ++c) {
+  for (Index c = 0; c < nc; ++c) {
     if (!m_keep[c]) continue;
     const Index a = con.a[c], b = con.b[c];
-    const bool movable_a = obj.inv_mass[a] != 0.0, movable_b = obj.inv_mass[b] != 0.0;
-    if (!movable_a || !movable_b) {  // a connection to an immovable object holds its piece
-      if (movable_a) m_held[a] = 1;
-      if (movable_b) m_held[b] = 1;
-      continue;
-    }
+    if (!m_piece_movable[a] || !m_piece_movable[b]) continue;
     const Index ra = find(a), rb = find(b);
     if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);
   }
+  // Numbers (a root comes before the rest of its piece), and member counts.
+  Index pieces = 0;
   for (Index i = 0; i < n; ++i) {
-    if (obj.inv_mass[i] == 0.0) {
+    if (!m_piece_movable[i]) {
       m_piece[i] = kNoIndex;
       continue;
     }
     const Index r = find(i);
-    m_piece[i] = r;
-    PieceSpin& s = m_piece_spin[r];
-    if (r == i) s = PieceSpin{};
+    if (r == i) {
+      m_piece_anchored[pieces] = 0;
+      m_piece_member_offset[pieces + 1] = 0;
+      m_piece_conn_offset[pieces + 1] = 0;
+      m_piece[i] = pieces++;
+    } else {
+      m_piece[i] = m_piece[r];
+    }
+    ++m_piece_member_offset[m_piece[i] + 1];
+  }
+  m_piece_count = pieces;
+  Index kept = 0;
+  for (Index c = 0; c < nc; ++c) {
+    if (!m_keep[c]) continue;
+    const Index a = con.a[c], b = con.b[c];
+    if (m_piece_movable[a] && m_piece_movable[b]) {
+      ++m_piece_conn_offset[m_piece[a] + 1];
+      ++kept;
+    } else if (m_piece_movable[a] || m_piece_movable[b]) {  // a connection to an immovable object holds its piece
+      m_piece_anchored[m_piece[m_piece_movable[a] ? a : b]] = 1;
+    }
+  }
+  m_piece_member_offset[0] = 0;
+  m_piece_conn_offset[0] = 0;
+  for (Index p = 0; p < pieces; ++p) {
+    m_piece_member_offset[p + 1] += m_piece_member_offset[p];
+    m_piece_conn_offset[p + 1] += m_piece_conn_offset[p];
+  }
+  // Filled through cursors (the union-find's array, no longer needed).
+  std::vector<Index>& cursor = m_piece_parent;
+  for (Index p = 0; p < pieces; ++p) cursor[p] = m_piece_member_offset[p];
+  for (Index i = 0; i < n; ++i) {
+    if (m_piece[i] != kNoIndex) m_piece_member[cursor[m_piece[i]]++] = i;
+  }
+  m_piece_conn.resize(kept);  // within the capacity reserved for the connections
+  for (Index p = 0; p < pieces; ++p) cursor[p] = m_piece_conn_offset[p];
+  for (Index c = 0; c < nc; ++c) {
+    if (!m_keep[c]) continue;
+    const Index a = con.a[c], b = con.b[c];
+    if (m_piece_movable[a] && m_piece_movable[b]) m_piece_conn[cursor[m_piece[a]]++] = c;
+  }
+}
+
+namespace {
+
+// One free piece's sums through the implicit substep (keep_free_spin).
+struct PieceSpin {
+  double mass = 0.0;
+  double spent = 0.0;            // energy the solve took from it (kinetic + elastic, start - end), J
+  Vec3 center = Vec3::Zero();    // sum of m x, then the centre of mass at the start
+  Vec3 momentum = Vec3::Zero();  // with the solve's velocities
+  Vec3 before = Vec3::Zero();    // angular momentum about the centre at the start of the substep
+  Vec3 after = Vec3::Zero();     // the same with the solve's velocities
+  Vec3 drag = Vec3::Zero();      // torque of the drag on the solve's velocities
+  Vec3 spin_end = Vec3::Zero();  // sum of m r' x v, r' the offsets at the end
+  Mat3 coupling = Mat3::Zero();  // how a turn changes the angular momentum (with drag)
+  Sym3 inertia_end;              // about the centre at the end: I'
+  Sym3 stretch;                  // Q: a turn's elastic energy is at most w . Q w + quartic |w|^4
+  double quartic = 0.0;
+};
+
+}  // namespace
+
+void Stepper::spin_piece(World& world, double h, Index piece) const {
+  const ObjectStore& obj = world.objects;
+  const ConnectionStore& con = world.connections;
+  const Index* member = m_piece_member.data() + m_piece_member_offset[piece];
+  const Index count = m_piece_member_offset[piece + 1] - m_piece_member_offset[piece];
+  // Free: touches nothing outside itself, and of two objects or more.
+  if (count < 2 || m_piece_anchored[piece]) return;
+  for (Index k = 0; k < count; ++k) {
+    if (m_held[member[k]]) return;
+  }
+  PieceSpin s;
+  for (Index k = 0; k < count; ++k) {
+    const Index i = member[k];
     s.mass += obj.mass[i];
     s.center += obj.mass[i] * obj.position[i];
-    ++s.count;
-    s.held = s.held || m_held[i] != 0;
   }
-  bool any = false;
-  for (Index i = 0; i < n; ++i) {
-    if (m_piece[i] != i) continue;
-    PieceSpin& s = m_piece_spin[i];
-    s.free = !s.held && s.count >= 2;
-    if (!s.free) continue;
-    s.center /= s.mass;
-    any = true;
-  }
-  if (!any) return;
+  s.center /= s.mass;
   std::vector<Vec3>& dv = world.velocity_change;
   // Each object's offset from its piece's centre: r at the start of the
   // substep, r' = r + h (v - V) at its end (V the piece's velocity).
-  for (Index i = 0; i < obj.size(); ++i) {
-    const Index p = m_piece[i];
-    if (p == kNoIndex || !m_piece_spin[p].free) continue;
-    m_piece_spin[p].momentum += obj.mass[i] * (obj.velocity[i] + dv[i]);
+  for (Index k = 0; k < count; ++k) {
+    const Index i = member[k];
+    s.momentum += obj.mass[i] * (obj.velocity[i] + dv[i]);
   }
-  // The energy the solve took from each free piece (kinetic and elastic at
-  // the start of the substep, less the same at its end), and the bound Q on
-  // how much a turn w of the end positions by h w stretches its connections:
-  // a connection of length L under tension T turned by the angle t gains
-  // about T L t^2 / 2 (at rest length, nothing to second order).
-  for (Index c = 0; c < con.size(); ++c) {
-    const Index a = con.a[c];
-    const Index p = m_piece[a];
-    if (!m_keep[c] || p == kNoIndex || !m_piece_spin[p].free) continue;
-    const Index b = con.b[c];
-    const double k = con.stiffness[c], rest = con.rest_length[c];
+  // The energy the solve took from the piece (kinetic and elastic at the
+  // start of the substep, less the same at its end), and the bound Q on how
+  // much a turn w of the end positions by h w stretches its connections: a
+  // connection of length L under tension T turned by the angle t gains about
+  // T L t^2 / 2 (at rest length, nothing to second order).
+  for (Index k = m_piece_conn_offset[piece]; k < m_piece_conn_offset[piece + 1]; ++k) {
+    const Index c = m_piece_conn[k];
+    const Index a = con.a[c], b = con.b[c];
+    const double kc = con.stiffness[c], rest = con.rest_length[c];
     const Vec3 x = obj.position[a] - obj.position[b];
     const Vec3 x_end = x + h * (obj.velocity[a] + dv[a] - obj.velocity[b] - dv[b]);
     const double length = x_end.norm();
     const double before = x.norm() - rest, after = length - rest;
-    PieceSpin& s = m_piece_spin[p];
-    s.spent += 0.5 * k * (before * before - after * after);
+    s.spent += 0.5 * kc * (before * before - after * after);
     if (after > 0.0 && length > 1e-12) {
-      const double t = 0.5 * h * h * k * after / length;  // (h^2 / 2) T / L
+      const double t = 0.5 * h * h * kc * after / length;  // (h^2 / 2) T / L
       s.stretch.add_identity(t * length * length);
       s.stretch.add_outer(-t, x_end);
     }
-    s.quartic += 0.125 * h * h * h * h * k * length * length;  // k d^2 / 2 with d <= h^2 |w|^2 L / 2
+    s.quartic += 0.125 * h * h * h * h * kc * length * length;  // k d^2 / 2 with d <= h^2 |w|^2 L / 2
   }
-  for (Index i = 0; i < obj.size(); ++i) {
-    const Index p = m_piece[i];
-    if (p == kNoIndex || !m_piece_spin[p].free) continue;
-    PieceSpin& s = m_piece_spin[p];
+  for (Index k = 0; k < count; ++k) {
+    const Index i = member[k];
     const Vec3 v = obj.velocity[i] + dv[i];
     const Vec3 r = obj.position[i] - s.center;
     const Vec3 r_end = r + h * (v - s.momentum / s.mass);
@@ -812,47 +871,90 @@ void Stepper::keep_free_spin(World& world, double h) {
     s.inertia_end.add_identity(obj.mass[i] * r_end.squaredNorm());
     s.inertia_end.add_outer(-obj.mass[i], r_end);
   }
-  for (Index p = 0; p < n; ++p) {
-    if (m_piece[p] != p) continue;
-    PieceSpin& s = m_piece_spin[p];
-    if (!s.free) continue;
-    // The turn w with (coupling) w = the momentum lost; the matrix is
-    // singular for a piece on a line (no momentum about that line either):
-    // its pseudo-inverse.
-    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(s.coupling, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    const Vec3 lost = svd.matrixU().transpose() * (s.before - h * s.drag - s.after);
-    const Eigen::Vector3d& sigma = svd.singularValues();
-    Vec3 turn = Vec3::Zero();
-    for (int k = 0; k < 3; ++k) {
-      if (sigma[k] > 1e-9 * sigma[0]) turn[k] = lost[k] / sigma[k];
-    }
-    turn = svd.matrixV() * turn;
-    // At scale u the turn adds u (w . L') + u^2 (w . I' w) / 2 of kinetic
-    // energy and at most u^2 (w . Q w) of elastic: no more than the solve
-    // took (a vibrating, slowly turning piece would otherwise gain a little
-    // each substep, and the step must never add energy).
-    const double linear = turn.dot(s.spin_end);
-    // (The quartic term k d^2 / 2 of a connection at its rest length is
-    // bounded at u = 1 and counted as quadratic: u^4 <= u^2.)
-    const double turn2 = turn.squaredNorm();
-    const double quadratic =
-        turn.dot(s.inertia_end * turn) + 2.0 * turn.dot(s.stretch * turn) + 2.0 * s.quartic * turn2 * turn2;
-    const double budget = std::max(0.0, s.spent);
-    double scale = 1.0;
-    if (linear + 0.5 * quadratic > budget && quadratic > 0.0) {
-      scale = (-linear + std::sqrt(std::max(0.0, linear * linear + 2.0 * quadratic * budget))) / quadratic;
-      scale = std::clamp(scale, 0.0, 1.0);
-    }
-    s.turn = scale * turn;
+  // The turn w with (coupling) w = the momentum lost; the matrix is singular
+  // for a piece on a line (no momentum about that line either): its
+  // pseudo-inverse.
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(s.coupling, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Vec3 lost = svd.matrixU().transpose() * (s.before - h * s.drag - s.after);
+  const Eigen::Vector3d& sigma = svd.singularValues();
+  Vec3 turn = Vec3::Zero();
+  for (int k = 0; k < 3; ++k) {
+    if (sigma[k] > 1e-9 * sigma[0]) turn[k] = lost[k] / sigma[k];
   }
-  for (Index i = 0; i < obj.size(); ++i) {
-    const Index p = m_piece[i];
-    if (p == kNoIndex || !m_piece_spin[p].free) continue;
-    const PieceSpin& s = m_piece_spin[p];
+  turn = svd.matrixV() * turn;
+  // At scale u the turn adds u (w . L') + u^2 (w . I' w) / 2 of kinetic
+  // energy and at most u^2 (w . Q w) of elastic: no more than the solve took
+  // (a vibrating, slowly turning piece would otherwise gain a little each
+  // substep, and the step must never add energy).
+  const double linear = turn.dot(s.spin_end);
+  // (The quartic term k d^2 / 2 of a connection at its rest length is
+  // bounded at u = 1 and counted as quadratic: u^4 <= u^2.)
+  const double turn2 = turn.squaredNorm();
+  const double quadratic =
+      turn.dot(s.inertia_end * turn) + 2.0 * turn.dot(s.stretch * turn) + 2.0 * s.quartic * turn2 * turn2;
+  const double budget = std::max(0.0, s.spent);
+  double scale = 1.0;
+  if (linear + 0.5 * quadratic > budget && quadratic > 0.0) {
+    scale = (-linear + std::sqrt(std::max(0.0, linear * linear + 2.0 * quadratic * budget))) / quadratic;
+    scale = std::clamp(scale, 0.0, 1.0);
+  }
+  turn *= scale;
+  const Vec3 velocity = s.momentum / s.mass;
+  for (Index k = 0; k < count; ++k) {
+    const Index i = member[k];
     const Vec3 v = obj.velocity[i] + dv[i];
-    const Vec3 r_end = obj.position[i] - s.center + h * (v - s.momentum / s.mass);
-    dv[i] += s.turn.cross(r_end);
+    const Vec3 r_end = obj.position[i] - s.center + h * (v - velocity);
+    dv[i] += turn.cross(r_end);
   }
+}
+
+void Stepper::keep_free_spin(World& world, double h) {
+  // Backward Euler brakes the spin of a free piece by itself: each substep
+  // takes the bonds' tension along their directions at its start, which for
+  // a turning body has a part against the turn (docs/model.md, "Spin on the
+  // implicit step"). A piece that touches nothing outside itself feels only
+  // its own connections, gravity and drag, so its angular momentum about its
+  // centre of mass changes only by the drag's torque: the solve's velocities
+  // get the rigid turn that restores it, as far as the energy the solve took
+  // from the piece allows (so the step still never adds energy). Linear
+  // momentum is unchanged (the turn is about the centre of mass), and so is
+  // every connection's stretching rate.
+  //
+  // The pieces are labelled again only when the connections changed (the
+  // adjacency was rebuilt), some broke this substep or an object became
+  // movable or immovable. Each piece's sums run on one worker in object and
+  // connection order (spin_piece), pieces shared out among the workers: the
+  // results are the same for any thread count.
+  const ObjectStore& obj = world.objects;
+  const Index n = obj.size();
+  bool relabel = m_pieces_version != m_adjacency_version;
+  const Index conn_chunks = chunk_count(world.connections.size(), kConnectionChunk);
+  for (Index c = 0; c < conn_chunks && !relabel; ++c) relabel = m_chunk_broken[c] != 0;
+  for (Index i = 0; i < n && !relabel; ++i) relabel = m_piece_movable[i] != (obj.inv_mass[i] != 0.0);
+  if (relabel) {
+    label_pieces(world);
+    bool broken = false;
+    for (Index c = 0; c < conn_chunks; ++c) broken = broken || m_chunk_broken[c] != 0;
+    m_pieces_version = broken ? ~std::uint64_t{0} : m_adjacency_version;
+  }
+  if (m_piece_count == 0) return;
+  // Tasks of about equal work (objects plus connections), each a range of pieces.
+  const int tasks = m_pool.thread_count();
+  const auto work = [&](Index p) { return m_piece_member_offset[p] + m_piece_conn_offset[p]; };
+  const double total = static_cast<double>(work(m_piece_count));
+  m_piece_task[0] = 0;
+  Index p = 0;
+  for (int t = 1; t < tasks; ++t) {
+    const double goal = total * t / tasks;
+    while (p < m_piece_count && static_cast<double>(work(p)) < goal) ++p;
+    m_piece_task[static_cast<std::size_t>(t)] = p;
+  }
+  m_piece_task[static_cast<std::size_t>(tasks)] = m_piece_count;
+  m_pool.run(tasks, [&](int t) {
+    for (Index q = m_piece_task[static_cast<std::size_t>(t)]; q < m_piece_task[static_cast<std::size_t>(t) + 1]; ++q) {
+      spin_piece(world, h, q);
+    }
+  });
 }
 
 void Stepper::implicit_contact_forces(const World& world, double h) {
@@ -1115,6 +1217,7 @@ bool Stepper::substep(World& world, double& h, bool implicit) {
     system.inv_mass = world.objects.inv_mass.data();
     system.adj_offset = m_adj_offset.data();
     system.adj = m_adj.data();
+    system.adj_other = m_adj_other.data();
     system.rhs = m_rhs.data();
     system.position = world.objects.position.data();
     system.position = world.objects.position.data();
