@@ -9,15 +9,16 @@
 //   A = D + sum over connections c of  C_c on the pattern [[+1, -1], [-1, +1]]
 // where D is a symmetric 3x3 block per object (mass, drag, floor, point
 // springs) and C_c one per connection (the connection's stiffness and damping
-// times the step). A x is one pass over the objects: (A x)_i = D_i x_i + the
-// sum over its connections, in ascending connection order, of
-// C_c (x_i - x_j), j the other end. Each C_c is thus multiplied twice, once
-// from each end; the second time it is still in the cache (a lattice's
-// neighbours are a few dozen objects apart), so the pass reads each block
-// about once from memory and writes nothing per connection. For the end b,
-// C_c (x_b - x_a) is exactly -C_c (x_a - x_b) (negation commutes with every
-// rounding), so the sum is bit for bit that of a per-connection product
-// gathered with signs. Objects that are not active (immovable) keep x_i = 0.
+// times the step). A x is one pass over the connections, in ascending
+// order: u_c = C_c (x_a - x_b) is added to a's sum and subtracted from b's,
+// then (A x)_i = D_i x_i + that sum. Each object's sum thus takes its
+// connections in ascending order, as a gather over its adjacency would,
+// without a per-connection buffer or a second pass over the connections.
+// On several workers each takes a range of objects (whole chunks) and
+// scans all connections, computing those with an end in its range and
+// adding only into its own objects: the same terms in the same order, so
+// the same bits, for any thread count. Objects that are not active
+// (immovable) keep x_i = 0.
 //
 // Why a CG of our own rather than Eigen's ConjugateGradient: Eigen's solve()
 // allocates its work vectors on every call (the step must not allocate once
@@ -94,7 +95,6 @@ struct BlockSystem {
   const double* inv_mass = nullptr;     ///< (objects) 0 marks an inactive object
   const Index* adj_offset = nullptr;    ///< (objects + 1) CSR offsets
   const Index* adj = nullptr;           ///< CSR entries (kAdjSecond flag, index)
-  const Index* adj_other = nullptr;     ///< (CSR entries) the other object of each entry
   const Vec3* rhs = nullptr;            ///< (objects) right-hand side
   const Vec3* position = nullptr;       ///< (objects) positions (the coarse level's rotations)
 };
@@ -142,6 +142,11 @@ class BlockCG {
  private:
   void resize(const BlockSystem& system);
   double sum_chunks(int which) const;
+  // out_i = the signed sum of C_c (v_a - v_b) over i's connections, in
+  // connection order, for the objects of each worker's chunks; then f(chunk)
+  // for each of those chunks, on the same worker.
+  template <class F>
+  void products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Vec3* out, F&& f);
   // The pool's run, or the same tasks in order on this thread (m_serial).
   template <class F>
   void run(WorkerPool& pool, int tasks, F&& f) {

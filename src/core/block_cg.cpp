@@ -1,10 +1,11 @@
 // Preconditioned conjugate gradients (block_cg.h explains why it is our
-// own). Each iteration is three passes over the pool: A p (one pass over the
-// objects and their connections) with its dot product, the x/r/z update with
-// its dot product, the new direction; with the coarse level, its coarse
-// solve (on the calling thread) and one more pass that adds its correction
-// and takes a dot product. Dot products are summed per fixed chunk of objects
-// and the chunk sums added in order, so nothing depends on the thread count.
+// own). Each iteration is three passes over the pool: A p (connection
+// products summed into their objects, then D p and the dot product, per
+// worker), the x/r/z update with its dot product, the new direction; with
+// the coarse level, its coarse solve (on the calling thread) and one more
+// pass that adds its correction and takes a dot product. Dot products are
+// summed per fixed chunk of objects and the chunk sums added in order, so
+// nothing depends on the thread count.
 #include <sculpt/block_cg.h>
 
 #include <sculpt/coarse_space.h>
@@ -35,21 +36,6 @@ Sym3 Sym3::inverse() const {
   return inv;
 }
 
-namespace {
-
-// (A v)_i: D_i v_i plus C_c (v_i - v_j) over i's connections in adjacency
-// order (block_cg.h: the same bits as a signed gather of C_c (v_a - v_b)).
-inline Vec3 product(const BlockSystem& s, const Vec3* v, Index i) {
-  const Vec3 vi = v[i];
-  Vec3 sum = Vec3::Zero();
-  for (Index k = s.adj_offset[i]; k < s.adj_offset[i + 1]; ++k) {
-    sum += s.connection_block[s.adj[k] & kAdjIndexMask] * (vi - v[s.adj_other[k]]);
-  }
-  return s.diagonal[i] * vi + sum;
-}
-
-}  // namespace
-
 BlockCG::BlockCG() = default;
 BlockCG::~BlockCG() = default;
 BlockCG::BlockCG(BlockCG&&) noexcept = default;
@@ -73,6 +59,49 @@ double BlockCG::sum_chunks(int which) const {
   const double* part = m_partial.data() + static_cast<std::size_t>(which) * m_chunks;
   for (Index c = 0; c < m_chunks; ++c) sum += part[c];
   return sum;
+}
+
+template <class F>
+void BlockCG::products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Vec3* out, F&& f) {
+  const Index nc = s.connection_count;
+  const int parts = m_serial ? 1 : std::min<int>(pool.thread_count(), static_cast<int>(m_chunks));
+  run(pool, parts, [&](int part) {
+    const Index first_chunk = static_cast<Index>(static_cast<std::size_t>(m_chunks) * part / parts);
+    const Index last_chunk = static_cast<Index>(static_cast<std::size_t>(m_chunks) * (part + 1) / parts);
+    const Index lo = first_chunk * kChunk;
+    const Index hi = std::min<Index>(s.object_count, last_chunk * kChunk);
+    const Index span = hi - lo;
+    for (Index i = lo; i < hi; ++i) out[i].setZero();
+    // Consecutive connections mostly share their first object: its sum stays
+    // in registers (`held`) until a connection of another one comes, instead
+    // of a store and a reload per connection (the same additions in the same
+    // order).
+    Index current = kNoIndex;
+    Vec3 held = Vec3::Zero();
+    for (Index c = 0; c < nc; ++c) {
+      const Index a = s.a[c], b = s.b[c];
+      const bool in_a = a - lo < span, in_b = b - lo < span;  // (unsigned: wraps below lo)
+      if (!in_a && !in_b) continue;
+      const Vec3 u = s.connection_block[c] * (v[a] - v[b]);
+      if (in_a) {
+        if (a != current) {
+          if (current != kNoIndex) out[current] = held;
+          current = a;
+          held = out[a];
+        }
+        held += u;
+      }
+      if (in_b) {
+        if (b == current) {
+          held -= u;
+        } else {
+          out[b] -= u;
+        }
+      }
+    }
+    if (current != kNoIndex) out[current] = held;
+    for (Index chunk = first_chunk; chunk < last_chunk; ++chunk) f(static_cast<int>(chunk));
+  });
 }
 
 SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Vec3>& x,
@@ -149,7 +178,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
 
   // r = rhs - A x, z = P r, p = z. The stopping test uses the block-Jacobi
   // weighted residual r . J^{-1} r (rj below), whatever the preconditioner.
-  run(pool, static_cast<int>(m_chunks), [&](int chunk) {
+  products(pool, s, x.data(), m_q.data(), [&](int chunk) {
     const auto [begin, end] = chunk_range(chunk);
     double rz = 0.0, bb = 0.0;
     for (Index i = begin; i < end; ++i) {
@@ -159,7 +188,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
         m_p[i].setZero();
         continue;
       }
-      const Vec3 ax = product(s, x.data(), i);
+      const Vec3 ax = s.diagonal[i] * x[i] + m_q[i];
       m_r[i] = s.rhs[i] - ax;
       m_z[i] = m_inverse[i] * m_r[i];
       rz += m_r[i].dot(m_z[i]);
@@ -188,12 +217,12 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
 
   for (int it = 1; it <= max_iterations; ++it) {
     // q = A p, and p . q.
-    run(pool, static_cast<int>(m_chunks), [&](int chunk) {
+    products(pool, s, m_p.data(), m_q.data(), [&](int chunk) {
       const auto [begin, end] = chunk_range(chunk);
       double pq = 0.0;
       for (Index i = begin; i < end; ++i) {
         if (s.inv_mass[i] == 0.0) continue;
-        m_q[i] = product(s, m_p.data(), i);
+        m_q[i] = s.diagonal[i] * m_p[i] + m_q[i];
         pq += m_p[i].dot(m_q[i]);
       }
       part_a[chunk] = pq;

@@ -1217,7 +1217,6 @@ bool Stepper::substep(World& world, double& h, bool implicit) {
     system.inv_mass = world.objects.inv_mass.data();
     system.adj_offset = m_adj_offset.data();
     system.adj = m_adj.data();
-    system.adj_other = m_adj_other.data();
     system.rhs = m_rhs.data();
     system.position = world.objects.position.data();
     system.position = world.objects.position.data();
