@@ -76,13 +76,16 @@ void BlockCG::products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Ve
     // in registers (`held`) until a connection of another one comes, instead
     // of a store and a reload per connection (the same additions in the same
     // order).
+    const Index* const first = s.a;
+    const Index* const second = s.b;
+    const Sym3* const block = s.connection_block;
     Index current = kNoIndex;
     Vec3 held = Vec3::Zero();
     for (Index c = 0; c < nc; ++c) {
-      const Index a = s.a[c], b = s.b[c];
+      const Index a = first[c], b = second[c];
       const bool in_a = a - lo < span, in_b = b - lo < span;  // (unsigned: wraps below lo)
       if (!in_a && !in_b) continue;
-      const Vec3 u = s.connection_block[c] * (v[a] - v[b]);
+      const Vec3 u = block[c] * (v[a] - v[b]);
       if (in_a) {
         if (a != current) {
           if (current != kNoIndex) out[current] = held;
