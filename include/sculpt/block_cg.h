@@ -79,6 +79,28 @@ struct Sym3 {
   Sym3 inverse() const;
 };
 
+/// A connection's block, C = s I + t n n^T with n the connection's unit
+/// direction: every block of the implicit step has this form (stiffness,
+/// damping and frozen viscous friction, docs/model.md), so it is kept as
+/// five numbers rather than a Sym3's six, and its product takes fewer
+/// operations. s >= 0 and s + t >= 0 (C is positive semi-definite).
+struct ConnectionBlock {
+  Vec3 n = Vec3::Zero();
+  double s = 0.0;
+  double t = 0.0;
+
+  /// This matrix times v: s v + t (n . v) n.
+  Vec3 operator*(const Vec3& v) const {
+    const double tn = t * n.dot(v);
+    return Vec3(s * v.x() + tn * n.x(), s * v.y() + tn * n.y(), s * v.z() + tn * n.z());
+  }
+  /// Adds this matrix to m.
+  void add_to(Sym3& m) const {
+    m.add_identity(s);
+    m.add_outer(t, n);
+  }
+};
+
 /// Adjacency entries (Stepper's CSR lists): a connection index with flags.
 inline constexpr Index kAdjSecond = Index{1} << 31;   ///< the object is the connection's b
 inline constexpr Index kAdjContact = Index{1} << 30;  ///< the connection is a contact
@@ -90,7 +112,7 @@ struct BlockSystem {
   Index connection_count = 0;
   const Index* a = nullptr;             ///< (connections) first object
   const Index* b = nullptr;             ///< (connections) second object
-  const Sym3* connection_block = nullptr;  ///< (connections) C_c
+  const ConnectionBlock* connection_block = nullptr;  ///< (connections) C_c
   const Sym3* diagonal = nullptr;       ///< (objects) D_i
   const double* inv_mass = nullptr;     ///< (objects) 0 marks an inactive object
   const Index* adj_offset = nullptr;    ///< (objects + 1) CSR offsets

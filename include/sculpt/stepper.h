@@ -155,7 +155,7 @@ class Stepper {
   std::vector<double> m_material_flow;     // (materials) flow rate, 1/s
   // Implicit integrator: the system A dv = rhs of each substep.
   BlockCG m_cg;
-  std::vector<Sym3> m_conn_block;          // (connections) C_c = h^2 K_c + h D_c
+  std::vector<ConnectionBlock> m_conn_block;  // (connections) C_c = h^2 K_c + h D_c
   std::vector<Sym3> m_diag;                // (objects) mass, drag, floor, point springs
   std::vector<Vec3> m_rhs;                 // (objects) h (f + h K v)
   SolveStats m_last_solve;

@@ -78,7 +78,7 @@ void BlockCG::products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Ve
     // order).
     const Index* const first = s.a;
     const Index* const second = s.b;
-    const Sym3* const block = s.connection_block;
+    const ConnectionBlock* const block = s.connection_block;
     Index current = kNoIndex;
     Vec3 held = Vec3::Zero();
     for (Index c = 0; c < nc; ++c) {
@@ -134,7 +134,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
       mass += 1.0 / s.inv_mass[i];
       Sym3 block = s.diagonal[i];
       for (Index k = s.adj_offset[i]; k < s.adj_offset[i + 1]; ++k) {
-        block += s.connection_block[s.adj[k] & kAdjIndexMask];
+        s.connection_block[s.adj[k] & kAdjIndexMask].add_to(block);
       }
       m_inverse[i] = block.inverse();
     }

@@ -20,6 +20,12 @@ inline Index other_end(const BlockSystem& s, Index entry) {
 
 inline bool active(const BlockSystem& s, Index i) { return s.inv_mass[i] != 0.0; }
 
+inline Mat3 dense(const ConnectionBlock& c) {
+  Mat3 d = c.t * (c.n * c.n.transpose());
+  d.diagonal().array() += c.s;
+  return d;
+}
+
 inline Mat3 dense(const Sym3& m) {
   Mat3 d;
   d << m.xx, m.xy, m.xz, m.xy, m.yy, m.yz, m.xz, m.yz, m.zz;

@@ -593,56 +593,62 @@ void Stepper::implicit_force_phase(World& world, double h) {
     const Index end = std::min(nc, begin + kConnectionChunk);
     std::uint32_t broken = 0, flowed = 0;
     for (Index c = begin; c < end; ++c) {
-      const Index a = con.a[c], b = con.b[c];
-      Sym3& block = m_conn_block[c];
-      block = Sym3{};
-      m_conn_force[c].setZero();
-      m_keep[c] = 1;
-      if (obj.inv_mass[a] == 0.0 && obj.inv_mass[b] == 0.0) continue;  // inert, as in force_phase
-      const Vec3 x = obj.position[a] - obj.position[b];
-      const double length = x.norm();
-      const double rest = con.rest_length[c];
-      const double k = con.stiffness[c];
-      const double tension = k * (length - rest);
-      if (tension > con.tolerance[c]) {
-        m_keep[c] = 0;
-        ++broken;
-        continue;
-      }
-      if (!(length > 1e-12)) continue;
-      const Vec3 n = x * (1.0 / length);
-      const Vec3 w = obj.velocity[a] - obj.velocity[b];
-      const double w_n = w.dot(n);
-      const double normal = -tension - con.damping[c] * w_n;
-      Vec3 f = normal * n;
-      // Stiffness: k g I + k (1 - g) n n^T.
-      const double geometric = std::max(0.0, 1.0 - rest / length);
-      block.add_identity(h2 * k * geometric);
-      block.add_outer(h2 * k * (1.0 - geometric), n);
-      const Vec3 k_w = k * geometric * w + k * (1.0 - geometric) * w_n * n;
-      // Damping along n.
-      block.add_outer(h * con.damping[c], n);
-      if (con.friction[c] > 0.0) {
-        // f = -c w_t with c = u |N| / sqrt(|w_t|^2 + s^2), integrated as a
-        // viscous force whose coefficient c is frozen at the start of the
-        // substep: its block is h c P, P = I - n n^T. The slip then shrinks by
-        // 1 / (1 + h c / m) or so and never reverses, so a resting contact
-        // stops instead of chattering, and the force stays within u |N|.
-        // (The exact derivative, c (P - w_t w_t^T / (|w_t|^2 + s^2)), has
-        // almost no stiffness along a fast slip: a large step then overshoots
-        // the stop and the slip flips sign every step.)
-        const Vec3 w_t = w - w_n * n;
-        const double viscous = con.friction[c] * std::fabs(normal) / std::sqrt(w_t.squaredNorm() + slip2);
-        f -= viscous * w_t;
-        block.add_identity(h * viscous);
-        block.add_outer(-h * viscous, n);
-      }
-      m_conn_force[c] = f - h * k_w;
-      const Index m = obj.material[a];
-      if (m_material_flow[m] > 0.0 && m == obj.material[b] &&
-          flow(con.rest_length[c], length, m_material_yield[m], m_material_flow[m], h)) {
-        ++flowed;
-      }
+      // Computed into locals and stored once (zero for an inert, broken or
+      // degenerate connection).
+      ConnectionBlock block;
+      Vec3 force = Vec3::Zero();
+      std::uint8_t keep = 1;
+      [&] {
+        const Index a = con.a[c], b = con.b[c];
+        if (obj.inv_mass[a] == 0.0 && obj.inv_mass[b] == 0.0) return;  // inert, as in force_phase
+        const Vec3 x = obj.position[a] - obj.position[b];
+        const double length = x.norm();
+        const double rest = con.rest_length[c];
+        const double k = con.stiffness[c];
+        const double tension = k * (length - rest);
+        if (tension > con.tolerance[c]) {
+          keep = 0;
+          ++broken;
+          return;
+        }
+        if (!(length > 1e-12)) return;
+        const Vec3 n = x * (1.0 / length);
+        const Vec3 w = obj.velocity[a] - obj.velocity[b];
+        const double w_n = w.dot(n);
+        const double damping = con.damping[c];
+        const double normal = -tension - damping * w_n;
+        Vec3 f = normal * n;
+        // Stiffness k g I + k (1 - g) n n^T, and damping b n n^T.
+        const double geometric = std::max(0.0, 1.0 - rest / length);
+        block.n = n;
+        block.s = h2 * k * geometric;
+        block.t = h2 * k * (1.0 - geometric) + h * damping;
+        const Vec3 k_w = k * geometric * w + k * (1.0 - geometric) * w_n * n;
+        if (con.friction[c] > 0.0) {
+          // f = -c w_t with c = u |N| / sqrt(|w_t|^2 + s^2), integrated as a
+          // viscous force whose coefficient c is frozen at the start of the
+          // substep: its block is h c P, P = I - n n^T. The slip then shrinks by
+          // 1 / (1 + h c / m) or so and never reverses, so a resting contact
+          // stops instead of chattering, and the force stays within u |N|.
+          // (The exact derivative, c (P - w_t w_t^T / (|w_t|^2 + s^2)), has
+          // almost no stiffness along a fast slip: a large step then overshoots
+          // the stop and the slip flips sign every step.)
+          const Vec3 w_t = w - w_n * n;
+          const double viscous = con.friction[c] * std::fabs(normal) / std::sqrt(w_t.squaredNorm() + slip2);
+          f -= viscous * w_t;
+          block.s += h * viscous;
+          block.t -= h * viscous;
+        }
+        force = f - h * k_w;
+        const Index m = obj.material[a];
+        if (m_material_flow[m] > 0.0 && m == obj.material[b] &&
+            flow(con.rest_length[c], length, m_material_yield[m], m_material_flow[m], h)) {
+          ++flowed;
+        }
+      }();
+      m_conn_block[c] = block;
+      m_conn_force[c] = force;
+      m_keep[c] = keep;
     }
     m_chunk_broken[static_cast<std::size_t>(chunk)] = broken;
     m_chunk_flowed[static_cast<std::size_t>(chunk)] = flowed;
