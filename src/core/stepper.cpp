@@ -575,7 +575,7 @@ void Stepper::implicit_force_phase(World& world, double h) {
   // g = max(0, 1 - l/L): the geometric part is dropped under compression so
   // that K_c stays positive semi-definite; -df_a/dv_a = D_c = b n n^T plus the
   // friction's derivative. Its slot gets g_c = f_c - h K_c w, its block
-  // C_c = h^2 K_c + h D_c.
+  // C_c = h^2 K_c + h D_c, which is s I + t n n^T (ConnectionBlock).
   const ObjectStore& obj = world.objects;
   ConnectionStore& con = world.connections;
   const Index nc = con.size();
