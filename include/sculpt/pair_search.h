@@ -50,6 +50,21 @@ struct PairSearchSettings {
   double margin = 0.0;  ///< candidate margin, a fraction of the largest radius, >= 0 (0: rebuild every find)
 };
 
+/// Receives the pairs of a find() piece by piece, on the pool thread that
+/// found them, while they are still in its cache: a user that filters the
+/// pairs (the stepper's new contacts) saves a pass and a hand-off to the pool.
+/// Each call names a slot in [0, worker_count()) and replaces what an earlier
+/// call of the same find() gave that slot (a find may call a slot again when
+/// its candidates no longer hold); calls for different slots may run at the
+/// same time. At the end of find() the slots together hold every pair once.
+class PairSink {
+ public:
+  virtual void take(int slot, std::span<const SpherePair> pairs) = 0;
+
+ protected:
+  ~PairSink() = default;
+};
+
 class PairSearch {
  public:
   /// Uses `pool` (which must outlive the search) for every find().
@@ -62,6 +77,8 @@ class PairSearch {
   /// Finds every intersecting pair of spheres (i < j). Allocates nothing once
   /// its buffers have grown to the largest search so far.
   void find(std::span<const Vec3> centers, std::span<const double> radii);
+  /// The same, handing the pairs to `sink` as well (see PairSink).
+  void find(std::span<const Vec3> centers, std::span<const double> radii, PairSink* sink);
 
   /// Workers whose lists together hold the pairs of the last find().
   int worker_count() const { return static_cast<int>(m_worker_pairs.size()); }
@@ -78,7 +95,7 @@ class PairSearch {
   void find_balanced(std::span<const Vec3> centers, std::span<const double> radii);
   void find_partitioned(std::span<const Vec3> centers, std::span<const double> radii);
   void find_trees(std::span<const Vec3> centers, std::span<const double> radii);
-  bool test_candidates(std::span<const Vec3> centers, std::span<const double> radii, bool check);
+  bool test_candidates(std::span<const Vec3> centers, std::span<const double> radii, bool check, PairSink* sink);
   void build_candidates(std::span<const Vec3> centers, std::span<const double> radii);
 
   WorkerPool& m_pool;

@@ -104,6 +104,7 @@ class Stepper {
   Vec3 solid_force(Index group) const;
 
  private:
+  friend class NewContactFilter;  // the vicinity phase's PairSink (stepper.cpp)
   void size_per_worker();
   void prepare(World& world);
   // Per-connection buffers and chunk sums sized for the connections' capacity.
@@ -182,6 +183,7 @@ class Stepper {
   int m_growth_steps = 0;
   std::string m_diverged_reason;
   bool m_adjacency_valid = false;
+  bool m_integrated = false;               // the explicit force phase has integrated the objects too
   Index m_objects_seen = kNoIndex;         // object count the buffers were sized for
   Index m_connections_seen = kNoIndex;     // connection count left by the last step
   double m_dt = 0.0;                       // explicit auto step; 0 until computed, lowered as contacts form

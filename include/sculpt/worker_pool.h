@@ -2,7 +2,12 @@
 //
 // Threads are started once. A job is a function called with task indices
 // 0..task_count-1, spread over the workers and the calling thread, which also
-// works; run() returns when every task has finished. Jobs come every few
+// works; run() returns when every task has finished. The tasks are cut into
+// one contiguous block per thread, and thread w runs block w first (the
+// caller block 0) before it takes what is left of the others' blocks: on an
+// idle machine each thread runs the same index range in every job, so the
+// objects or connections it wrote in one phase are still in its own cache in
+// the next, and a thread that is late (a busy machine) is relieved. Jobs come every few
 // tens of microseconds during a simulation, so an idle worker spins briefly
 // (with a pause instruction) before it sleeps on a condition variable; waking
 // a sleeping thread costs more than a small job.
@@ -79,19 +84,37 @@ class WorkerPool {
   // Claims and runs tasks of the job of generation `generation` until none is left.
   void work_on(std::uint32_t generation, int worker);
 
+  // Runs tasks offset + [0, task_count) as one job; task_count <= kMaxBlockTasks per block.
+  void run_job(int offset, int task_count, TaskFn fn, const void* context);
+  // Claims a task of block `block` of job `generation`; -1 when none is left.
+  int claim(int block, std::uint32_t generation);
+  static constexpr int kMaxBlockTasks = 0xffff;
+
   std::vector<std::thread> m_threads;
+  // One block of the current job's tasks in one word: bits 32-63 the job
+  // generation, 16-31 the block's end, 0-15 its next unclaimed task (so a
+  // task can only be claimed for the job it belongs to). One cache line
+  // each, so that threads claiming in their own blocks do not contend.
+  struct alignas(64) Block {
+    std::atomic<std::uint64_t> word{0};
+  };
+  std::vector<Block> m_blocks;  // (threads)
   // The current job: published before m_state, read after it.
   std::atomic<TaskFn> m_task{nullptr};
   std::atomic<const void*> m_context{nullptr};
-  std::atomic<int> m_task_count{0};
-  // High 32 bits: job generation; low 32 bits: next unclaimed task. One word,
-  // so a task can only be claimed for the job it belongs to.
-  std::atomic<std::uint64_t> m_state{0};
-  std::atomic<int> m_unfinished{0};
+  std::atomic<int> m_offset{0};  // added to the block's task numbers
+  // The job generation, which workers watch (own cache line: it is read
+  // while spinning).
+  alignas(64) std::atomic<std::uint32_t> m_state{0};
+  alignas(64) std::atomic<int> m_unfinished{0};
   std::atomic<bool> m_stop{false};
+  // Workers asleep on m_wake. Atomic, so that run() takes the mutex only
+  // when some worker sleeps (a sleeper counts itself, then looks at
+  // m_state; run() opens the job, then looks at the count: both sequentially
+  // consistent, so one of them sees the other).
+  std::atomic<int> m_sleepers{0};
   std::mutex m_mutex;  // guards sleeping only
   std::condition_variable m_wake;
-  int m_sleepers = 0;
 };
 
 }  // namespace sculpt

@@ -255,35 +255,49 @@ bool Stepper::joined(Index i, Index j) const {
   return connected(i, j);
 }
 
+// The new contacts among the pairs the search finds: touching, not joined
+// yet, not both immovable, not one rigid group. Each piece of the search is
+// filtered on the thread that found it, into its slot's list. Most touching
+// pairs of a lattice are joined: that test comes first.
+class NewContactFilter final : public PairSink {
+ public:
+  NewContactFilter(const Stepper& stepper, const ObjectStore& obj, std::vector<std::vector<SpherePair>>& out)
+      : m_stepper(stepper), m_obj(obj), m_out(out) {}
+  void take(int slot, std::span<const SpherePair> pairs) override {
+    std::vector<SpherePair>& out = m_out[static_cast<std::size_t>(slot)];
+    out.clear();
+    for (const SpherePair& pair : pairs) {
+      const Index i = pair.first, j = pair.second;
+      if (m_stepper.joined(i, j)) continue;
+      if (m_obj.inv_mass[i] == 0.0 && m_obj.inv_mass[j] == 0.0) continue;
+      if (m_obj.group[i] != kNoGroup && m_obj.group[i] == m_obj.group[j]) continue;
+      out.push_back(pair);
+    }
+  }
+
+ private:
+  const Stepper& m_stepper;
+  const ObjectStore& m_obj;
+  std::vector<std::vector<SpherePair>>& m_out;
+};
+
 void Stepper::vicinity_phase(World& world) {
   ObjectStore& obj = world.objects;
   if (!m_adjacency_valid) rebuild_adjacency(world);
 
-  // All intersecting pairs, in one list per worker.
+  // All intersecting pairs, in one list per worker, and the new contacts
+  // among them, filtered as they are found.
   PairSearchSettings search;
   search.tree = SphereTreeParams{split_rule_of(world.settings.vicinity), world.settings.leaf_size, 64};
   search.brute = world.settings.vicinity == VicinityMethod::kBrute;
   search.schedule = m_schedule;
   search.margin = kVicinityMargin;
   m_search.set_settings(search);
-  m_search.find(obj.position, obj.radius);
+  NewContactFilter filter(*this, obj, m_part_new);
+  m_search.find(obj.position, obj.radius, &filter);
   m_counters.pairs = m_search.pair_count();
   if (m_search.rebuilt()) ++m_counters.tree_builds;
 
-  // New contacts: touching, not joined yet, not both immovable, not one
-  // rigid group. Each list is filtered into its own output (in parallel).
-  // Most touching pairs of a lattice are joined: that test comes first.
-  m_pool.run(m_search.worker_count(), [&](int list) {
-    std::vector<SpherePair>& out = m_part_new[static_cast<std::size_t>(list)];
-    out.clear();
-    for (const SpherePair& pair : m_search.worker_pairs(list)) {
-      const Index i = pair.first, j = pair.second;
-      if (joined(i, j)) continue;
-      if (obj.inv_mass[i] == 0.0 && obj.inv_mass[j] == 0.0) continue;
-      if (obj.group[i] != kNoGroup && obj.group[i] == obj.group[j]) continue;
-      out.push_back(pair);
-    }
-  });
   m_new_contacts.clear();
   for (const auto& part : m_part_new) m_new_contacts.insert(m_new_contacts.end(), part.begin(), part.end());
   if (m_new_contacts.empty()) return;
@@ -449,10 +463,54 @@ inline int solid_touches(const std::vector<Solid>& solids, const ObjectStore& ob
   return kept;
 }
 
+// One chunk's integration (integrate_phase): the object's new velocity and
+// position, and the chunk's sums, in ascending object order.
+struct ChunkIntegration {
+  Index first_bad = kNoIndex;  // first object whose new state is not finite
+  double kinetic = 0.0;        // kinetic energy of the free objects
+  double travel = 0.0;         // largest step of a free object, radii (explicit)
+  Index farthest = kNoIndex;   // the object that took it
+};
+
+inline void integrate_object(ObjectStore& obj, Index i, double h, bool implicit, bool symplectic, const Vec3& force,
+                             const Vec3& velocity_change, ChunkIntegration& sums) {
+  // Fixed and kinematic objects (inverse mass 0) move with their
+  // prescribed velocity, which is zero for fixed ones.
+  Vec3 v = obj.velocity[i];
+  Vec3 p = obj.position[i];
+  if (implicit) {
+    if (obj.inv_mass[i] != 0.0) v += velocity_change;
+    p += h * v;
+  } else {
+    const Vec3 a = force * obj.inv_mass[i];
+    if (symplectic) {
+      v += h * a;
+      p += h * v;
+    } else {
+      p += h * v;
+      v += h * a;
+    }
+  }
+  if (!(v.allFinite() && p.allFinite())) {
+    if (sums.first_bad == kNoIndex) sums.first_bad = i;
+    return;  // keep the old, finite state
+  }
+  if (!implicit && obj.inv_mass[i] != 0.0) {
+    const double t = (p - obj.position[i]).norm() / obj.radius[i];
+    if (t > sums.travel) {
+      sums.travel = t;
+      sums.farthest = i;
+    }
+  }
+  obj.velocity[i] = v;
+  obj.position[i] = p;
+  if (obj.inv_mass[i] != 0.0) sums.kinetic += 0.5 * obj.mass[i] * v.squaredNorm();
+}
+
 }  // namespace
 
 void Stepper::force_phase(World& world, double h) {
-  const ObjectStore& obj = world.objects;
+  ObjectStore& obj = world.objects;
   ConnectionStore& con = world.connections;
   const Index nc = con.size();
   m_conn_force.resize(nc);
@@ -522,11 +580,24 @@ void Stepper::force_phase(World& world, double h) {
     m_chunk_elastic[static_cast<std::size_t>(chunk)] = elastic;
   });
 
-  // Per object: gather in ascending connection order (fixed, thread-independent).
+  // Per object: gather in ascending connection order (fixed, thread-independent),
+  // in the integration's chunks of objects. With no point spring (added
+  // after the gather) and no solid (whose reactions read the velocities
+  // before the update), nothing else needs the forces or the old state: each
+  // object is integrated as soon as its force is known (integrate_phase's
+  // arithmetic, in its chunks), saving integrate_phase a pass over the
+  // objects and the pool a hand-off.
   const Vec3 g = world.settings.gravity;
   const Floor& floor = world.settings.floor;
-  m_pool.parallel_for(obj.size(), [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) {
+  const bool fuse = world.point_springs.empty() && m_solids.empty();
+  const bool symplectic = world.settings.integrator == Integrator::kSymplecticEuler;
+  const Index n = obj.size();
+  const Index object_chunks = chunk_count(n, BlockCG::kChunk);
+  m_pool.run(static_cast<int>(object_chunks), [&](int chunk) {
+    const Index begin = static_cast<Index>(chunk) * BlockCG::kChunk;
+    const Index end = std::min(n, begin + BlockCG::kChunk);
+    ChunkIntegration sums;
+    for (Index i = begin; i < end; ++i) {
       Vec3 f = obj.mass[i] * g - obj.drag[i] * obj.velocity[i];
       Vec3 contact = Vec3::Zero();
       for (Index k = m_adj_offset[i]; k < m_adj_offset[i + 1]; ++k) {
@@ -548,19 +619,30 @@ void Stepper::force_phase(World& world, double h) {
         }
         f += Vec3(0.0, 0.0, fl.law.force) - fl.law.slide * fl.slip;
       }
-      if (obj.inv_mass[i] != 0.0 && may_touch_any(m_solids, obj, static_cast<Index>(i), obj.velocity[i], 0.0)) {
+      if (obj.inv_mass[i] != 0.0 && may_touch_any(m_solids, obj, i, obj.velocity[i], 0.0)) {
         SolidTouch touches[kMaxTouches];
-        const int n = solid_touches(m_solids, obj, static_cast<Index>(i), obj.velocity[i], slip2, 0.0, touches);
-        for (int k = 0; k < n; ++k) {
+        const int count = solid_touches(m_solids, obj, i, obj.velocity[i], slip2, 0.0, touches);
+        for (int k = 0; k < count; ++k) {
           SolidTouch& t = touches[k];
           t.law.slide = std::min(t.law.slide, obj.mass[i] / h);
           f += t.law.force * t.normal - t.law.slide * t.slip;
         }
       }
-      m_force[i] = f;
       m_contact_force[i] = contact;
+      if (fuse) {
+        integrate_object(obj, i, h, false, symplectic, f, f, sums);
+      } else {
+        m_force[i] = f;
+      }
+    }
+    if (fuse) {
+      m_chunk_diverged[static_cast<std::size_t>(chunk)] = sums.first_bad;
+      m_chunk_value[static_cast<std::size_t>(chunk)] = sums.kinetic;
+      m_chunk_travel[static_cast<std::size_t>(chunk)] = sums.travel;
+      m_chunk_farthest[static_cast<std::size_t>(chunk)] = sums.farthest;
     }
   });
+  m_integrated = fuse;
   // Point springs (picking), in list order: a handful at most.
   for (const PointSpring& s : world.point_springs) {
     if (s.object >= obj.size() || obj.inv_mass[s.object] == 0.0) continue;
@@ -1033,50 +1115,24 @@ bool Stepper::integrate_phase(World& world, double h, bool implicit) {
   const bool symplectic = world.settings.integrator == Integrator::kSymplecticEuler;
   const Index n = obj.size();
   const Index chunks = chunk_count(n, BlockCG::kChunk);
-  m_pool.run(static_cast<int>(chunks), [&](int chunk) {
-    const Index begin = static_cast<Index>(chunk) * BlockCG::kChunk;
-    const Index end = std::min(n, begin + BlockCG::kChunk);
-    Index first_bad = kNoIndex;
-    double kinetic = 0.0, travel = 0.0;
-    Index farthest = kNoIndex;
-    for (Index i = begin; i < end; ++i) {
-      // Fixed and kinematic objects (inverse mass 0) move with their
-      // prescribed velocity, which is zero for fixed ones.
-      Vec3 v = obj.velocity[i];
-      Vec3 p = obj.position[i];
-      if (implicit) {
-        if (obj.inv_mass[i] != 0.0) v += world.velocity_change[i];
-        p += h * v;
-      } else {
-        const Vec3 a = m_force[i] * obj.inv_mass[i];
-        if (symplectic) {
-          v += h * a;
-          p += h * v;
-        } else {
-          p += h * v;
-          v += h * a;
-        }
+  // The explicit force phase may have done the pass already (force_phase).
+  const bool done = !implicit && m_integrated;
+  m_integrated = false;
+  if (!done) {
+    m_pool.run(static_cast<int>(chunks), [&](int chunk) {
+      const Index begin = static_cast<Index>(chunk) * BlockCG::kChunk;
+      const Index end = std::min(n, begin + BlockCG::kChunk);
+      ChunkIntegration sums;
+      for (Index i = begin; i < end; ++i) {
+        integrate_object(obj, i, h, implicit, symplectic, m_force[i],
+                         implicit ? world.velocity_change[i] : m_force[i], sums);
       }
-      if (!(v.allFinite() && p.allFinite())) {
-        if (first_bad == kNoIndex) first_bad = i;
-        continue;  // keep the old, finite state
-      }
-      if (!implicit && obj.inv_mass[i] != 0.0) {
-        const double t = (p - obj.position[i]).norm() / obj.radius[i];
-        if (t > travel) {
-          travel = t;
-          farthest = i;
-        }
-      }
-      obj.velocity[i] = v;
-      obj.position[i] = p;
-      if (obj.inv_mass[i] != 0.0) kinetic += 0.5 * obj.mass[i] * v.squaredNorm();
-    }
-    m_chunk_diverged[static_cast<std::size_t>(chunk)] = first_bad;
-    m_chunk_value[static_cast<std::size_t>(chunk)] = kinetic;
-    m_chunk_travel[static_cast<std::size_t>(chunk)] = travel;
-    m_chunk_farthest[static_cast<std::size_t>(chunk)] = farthest;
-  });
+      m_chunk_diverged[static_cast<std::size_t>(chunk)] = sums.first_bad;
+      m_chunk_value[static_cast<std::size_t>(chunk)] = sums.kinetic;
+      m_chunk_travel[static_cast<std::size_t>(chunk)] = sums.travel;
+      m_chunk_farthest[static_cast<std::size_t>(chunk)] = sums.farthest;
+    });
+  }
   m_diverged_object = kNoIndex;
   for (Index c = 0; c < chunks; ++c) {
     if (m_chunk_diverged[c] != kNoIndex) {

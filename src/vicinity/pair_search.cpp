@@ -35,6 +35,10 @@ std::vector<SpherePair> PairSearch::sorted_pairs() const {
 }
 
 void PairSearch::find(std::span<const Vec3> centers, std::span<const double> radii) {
+  find(centers, radii, nullptr);
+}
+
+void PairSearch::find(std::span<const Vec3> centers, std::span<const double> radii, PairSink* sink) {
   // Room for a lattice's pairs (about 3 per sphere; 8 leaves headroom).
   const std::size_t expect = 8 * centers.size() / m_worker_pairs.size() + 1024;
   for (auto& pairs : m_worker_pairs) {
@@ -45,22 +49,25 @@ void PairSearch::find(std::span<const Vec3> centers, std::span<const double> rad
     m_margin = 0.0;
     m_rebuilt = true;
     find_trees(centers, radii);
+    if (sink != nullptr) {
+      m_pool.run(worker_count(), [&](int w) { sink->take(w, m_worker_pairs[static_cast<std::size_t>(w)]); });
+    }
     return;
   }
   // Test the candidates and, in the same pass, whether they still hold
   // (one hand-off to the workers a step); only when they do not are the
   // trees rebuilt and the new candidates tested.
   m_rebuilt = !(m_margin > 0.0 && centers.size() == m_built_centers.size() &&
-                test_candidates(centers, radii, true));
+                test_candidates(centers, radii, true, sink));
   if (m_rebuilt) {
     for (auto& pairs : m_worker_pairs) pairs.clear();
     build_candidates(centers, radii);
-    test_candidates(centers, radii, false);
+    test_candidates(centers, radii, false, sink);
   }
 }
 
 bool PairSearch::test_candidates(std::span<const Vec3> centers, std::span<const double> radii,
-                                 bool check) {
+                                 bool check, PairSink* sink) {
   // The candidates that intersect, the list cut into one range per part; the
   // test is the tree's (sphere_tree.h), so the set is the same. With `check`,
   // each part also checks its range of spheres: within s / 2 of where it was
@@ -79,6 +86,7 @@ bool PairSearch::test_candidates(std::span<const Vec3> centers, std::span<const 
     }
     m_part_holds[static_cast<std::size_t>(part)] = holds;
     auto& out = m_worker_pairs[static_cast<std::size_t>(worker)];
+    const std::size_t first_out = out.size();
     const std::size_t b = count * static_cast<std::size_t>(part) / parts;
     const std::size_t e = count * (static_cast<std::size_t>(part) + 1) / parts;
     for (std::size_t k = b; k < e; ++k) {
@@ -87,6 +95,7 @@ bool PairSearch::test_candidates(std::span<const Vec3> centers, std::span<const 
         out.push_back(pair);
       }
     }
+    if (sink != nullptr) sink->take(part, std::span<const SpherePair>(out).subspan(first_out));
   });
   for (const std::uint8_t holds : m_part_holds) {
     if (!holds) return false;
