@@ -472,7 +472,7 @@ struct ChunkIntegration {
   Index farthest = kNoIndex;   // the object that took it
 };
 
-inline void integrate_object(ObjectStore& obj, Index i, double h, bool implicit, bool symplectic, const Vec3& force,
+[[gnu::always_inline]] inline void integrate_object(ObjectStore& obj, Index i, double h, bool implicit, bool symplectic, const Vec3& force,
                              const Vec3& velocity_change, ChunkIntegration& sums) {
   // Fixed and kinematic objects (inverse mass 0) move with their
   // prescribed velocity, which is zero for fixed ones.
@@ -496,10 +496,19 @@ inline void integrate_object(ObjectStore& obj, Index i, double h, bool implicit,
     return;  // keep the old, finite state
   }
   if (!implicit && obj.inv_mass[i] != 0.0) {
-    const double t = (p - obj.position[i]).norm() / obj.radius[i];
-    if (t > sums.travel) {
-      sums.travel = t;
-      sums.farthest = i;
+    // The step in radii, t = |dp| / r, matters only where it exceeds the
+    // largest so far. A step whose square is below (travel r)^2 by far more
+    // than the rounding of either side cannot: the square root and the
+    // division (the pass's slowest instructions) are skipped for it, and the
+    // largest t and its object come out exactly as if every t were computed.
+    const double d2 = (p - obj.position[i]).squaredNorm();
+    const double reach = sums.travel * obj.radius[i];
+    if (!(d2 <= reach * reach * (1.0 - 1e-10))) {
+      const double t = std::sqrt(d2) / obj.radius[i];
+      if (t > sums.travel) {
+        sums.travel = t;
+        sums.farthest = i;
+      }
     }
   }
   obj.velocity[i] = v;
