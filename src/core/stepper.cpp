@@ -628,7 +628,7 @@ void Stepper::force_phase(World& world, double h) {
         }
         f += Vec3(0.0, 0.0, fl.law.force) - fl.law.slide * fl.slip;
       }
-      if (obj.inv_mass[i] != 0.0 && may_touch_any(m_solids, obj, i, obj.velocity[i], 0.0)) {
+      if (!m_solids.empty() && obj.inv_mass[i] != 0.0 && may_touch_any(m_solids, obj, i, obj.velocity[i], 0.0)) {
         SolidTouch touches[kMaxTouches];
         const int count = solid_touches(m_solids, obj, i, obj.velocity[i], slip2, 0.0, touches);
         for (int k = 0; k < count; ++k) {

@@ -89,22 +89,12 @@ bool PairSearch::test_candidates(std::span<const Vec3> centers, std::span<const 
     const std::size_t first_out = out.size();
     const std::size_t b = count * static_cast<std::size_t>(part) / parts;
     const std::size_t e = count * (static_cast<std::size_t>(part) + 1) / parts;
-    // Without a branch: about a quarter of the candidates fail, in no
-    // pattern a predictor could learn. Each pair is written to a small
-    // buffer and kept by advancing past it when it intersects.
-    constexpr std::size_t kBuffer = 256;
-    SpherePair kept[kBuffer + 1];
-    std::size_t held = 0;
     for (std::size_t k = b; k < e; ++k) {
       const SpherePair pair = m_candidates[k];
-      kept[held] = pair;
-      held += spheres_intersect(centers[pair.first], radii[pair.first], centers[pair.second], radii[pair.second]);
-      if (held == kBuffer) {
-        out.insert(out.end(), kept, kept + held);
-        held = 0;
+      if (spheres_intersect(centers[pair.first], radii[pair.first], centers[pair.second], radii[pair.second])) {
+        out.push_back(pair);
       }
     }
-    out.insert(out.end(), kept, kept + held);
     if (sink != nullptr) sink->take(part, std::span<const SpherePair>(out).subspan(first_out));
   });
   for (const std::uint8_t holds : m_part_holds) {
