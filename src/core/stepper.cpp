@@ -264,7 +264,10 @@ class NewContactFilter final : public PairSink {
   NewContactFilter(const Stepper& stepper, const ObjectStore& obj, std::vector<std::vector<SpherePair>>& out)
       : m_stepper(stepper), m_obj(obj), m_out(out) {}
   void take(int slot, std::span<const SpherePair> pairs) override {
-    std::vector<SpherePair>& out = m_out[static_cast<std::size_t>(slot)];
+    // Appended on this thread's stack (the buffer swapped in and back, no
+    // allocation): the slots' own words share cache lines.
+    std::vector<SpherePair> out;
+    out.swap(m_out[static_cast<std::size_t>(slot)]);
     out.clear();
     for (const SpherePair& pair : pairs) {
       const Index i = pair.first, j = pair.second;
@@ -273,6 +276,7 @@ class NewContactFilter final : public PairSink {
       if (m_obj.group[i] != kNoGroup && m_obj.group[i] == m_obj.group[j]) continue;
       out.push_back(pair);
     }
+    out.swap(m_out[static_cast<std::size_t>(slot)]);
   }
 
  private:

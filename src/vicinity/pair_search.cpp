@@ -10,6 +10,19 @@ namespace {
 // a worker that finishes early takes another range.
 constexpr int kRangesPerWorker = 8;
 
+// A worker's pair list, held on the stack of the thread that appends to it
+// and given back at the end of the task (the buffers are swapped, nothing
+// is allocated or copied).
+struct OwnList {
+  explicit OwnList(std::vector<SpherePair>& home) : home(home) { list.swap(home); }
+  ~OwnList() { list.swap(home); }
+  OwnList(const OwnList&) = delete;
+  OwnList& operator=(const OwnList&) = delete;
+  std::size_t size() const { return list.size(); }
+  std::vector<SpherePair>& home;
+  std::vector<SpherePair> list;
+};
+
 }  // namespace
 
 PairSearch::PairSearch(WorkerPool& pool)
@@ -85,17 +98,21 @@ bool PairSearch::test_candidates(std::span<const Vec3> centers, std::span<const 
       }
     }
     m_part_holds[static_cast<std::size_t>(part)] = holds;
-    auto& out = m_worker_pairs[static_cast<std::size_t>(worker)];
+    // The worker's list is moved to this thread's stack while it grows (no
+    // allocation: the buffers change hands): the lists' own words (size,
+    // capacity) share cache lines, which two threads appending to them
+    // would pass back and forth at every pair.
+    OwnList out(m_worker_pairs[static_cast<std::size_t>(worker)]);
     const std::size_t first_out = out.size();
     const std::size_t b = count * static_cast<std::size_t>(part) / parts;
     const std::size_t e = count * (static_cast<std::size_t>(part) + 1) / parts;
     for (std::size_t k = b; k < e; ++k) {
       const SpherePair pair = m_candidates[k];
       if (spheres_intersect(centers[pair.first], radii[pair.first], centers[pair.second], radii[pair.second])) {
-        out.push_back(pair);
+        out.list.push_back(pair);
       }
     }
-    if (sink != nullptr) sink->take(part, std::span<const SpherePair>(out).subspan(first_out));
+    if (sink != nullptr) sink->take(part, std::span<const SpherePair>(out.list).subspan(first_out));
   });
   for (const std::uint8_t holds : m_part_holds) {
     if (!holds) return false;
@@ -191,14 +208,14 @@ void PairSearch::find_balanced(std::span<const Vec3> centers, std::span<const do
   // spanning set's own pairs and its pairs with each side.
   const int ranges = workers * kRangesPerWorker;
   m_pool.run(2 * ranges + 3, [&](int piece, int worker) {
-    auto& out = m_worker_pairs[static_cast<std::size_t>(worker)];
+    OwnList out(m_worker_pairs[static_cast<std::size_t>(worker)]);
     if (piece < 2 * ranges) {
       const int side = piece / ranges, range = piece % ranges;
-      m_side[side].find_pairs(out, m_bounds[side][range], m_bounds[side][range + 1]);
+      m_side[side].find_pairs(out.list, m_bounds[side][range], m_bounds[side][range + 1]);
     } else if (piece == 2 * ranges) {
-      m_side[2].find_pairs(out);
+      m_side[2].find_pairs(out.list);
     } else {
-      m_side[2].find_pairs_with(m_side[piece - 2 * ranges - 1], out);
+      m_side[2].find_pairs_with(m_side[piece - 2 * ranges - 1], out.list);
     }
   });
 }
@@ -217,11 +234,11 @@ void PairSearch::find_partitioned(std::span<const Vec3> centers, std::span<const
   });
   // S_i against T_i (its own pairs) and T_{i+1}..T_p.
   m_pool.run(static_cast<int>(parts), [&](int part, int worker) {
-    auto& out = m_worker_pairs[static_cast<std::size_t>(worker)];
+    OwnList out(m_worker_pairs[static_cast<std::size_t>(worker)]);
     const SphereTree& own = m_trees[static_cast<std::size_t>(part)];
-    own.find_pairs(out);
+    own.find_pairs(out.list);
     for (std::size_t j = static_cast<std::size_t>(part) + 1; j < parts; ++j) {
-      own.find_pairs_with(m_trees[j], out);
+      own.find_pairs_with(m_trees[j], out.list);
     }
   });
 }
