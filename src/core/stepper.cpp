@@ -599,10 +599,13 @@ void Stepper::force_phase(World& world, double h) {
   // before the update), nothing else needs the forces or the old state: each
   // object is integrated as soon as its force is known (integrate_phase's
   // arithmetic, in its chunks), saving integrate_phase a pass over the
-  // objects and the pool a hand-off.
+  // objects and the pool a hand-off, and the integration scales with the
+  // gather.
   const Vec3 g = world.settings.gravity;
   const Floor& floor = world.settings.floor;
-  const bool fuse = world.point_springs.empty() && m_solids.empty();
+  // On one thread the two passes measure a little faster than the fused one
+  // (docs/benchmarks.md, "Issue 14, two threads"); the results are the same.
+  const bool fuse = m_pool.thread_count() > 1 && world.point_springs.empty() && m_solids.empty();
   const bool symplectic = world.settings.integrator == Integrator::kSymplecticEuler;
   const Index n = obj.size();
   const Index object_chunks = chunk_count(n, BlockCG::kChunk);
