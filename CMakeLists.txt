@@ -82,6 +82,7 @@ sculpt_module(core
   src/core/world.cpp
   src/core/lattice.cpp
   src/core/stepper.cpp
+  src/core/substep_bound.cpp
   src/core/block_cg.cpp
   src/core/coarse_space.cpp
   src/core/block_cholesky.cpp

@@ -11,6 +11,7 @@
 #include <sculpt/pair_search.h>
 #include <sculpt/solids.h>
 #include <sculpt/sphere_tree.h>
+#include <sculpt/substep_bound.h>
 #include <sculpt/world.h>
 #include <sculpt/worker_pool.h>
 
@@ -146,7 +147,7 @@ class Stepper {
   std::vector<std::uint8_t> m_box_groups;  // (groups) 1: box-shaped (find_box_groups)
   std::vector<Vec3> m_solid_force;         // (solids) what the material pushed each with
   std::vector<Index> m_chunk_diverged;     // (object chunks) first diverged object per chunk
-  std::vector<double> m_chunk_value;       // (object chunks) kinetic energy, or max travel rate
+  std::vector<double> m_chunk_value;       // (object chunks) kinetic energy
   std::vector<double> m_chunk_travel;      // (object chunks) largest step of a free object, radii
   std::vector<Index> m_chunk_farthest;     // (object chunks) the object that took it
   std::vector<std::uint32_t> m_chunk_broken;  // (connection chunks) connections broken
@@ -160,6 +161,7 @@ class Stepper {
   std::vector<Sym3> m_diag;                // (objects) mass, drag, floor, point springs
   std::vector<Vec3> m_rhs;                 // (objects) h (f + h K v)
   SolveStats m_last_solve;
+  SubstepBound m_substep_bound;            // how many substeps a step needs (substep_count)
   // Free pieces' angular momentum through the implicit substep (keep_free_spin).
   // The pieces (label_pieces): kept for as long as the connections (the
   // adjacency), the ones kept and the movable objects stay the same.

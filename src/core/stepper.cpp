@@ -1247,21 +1247,13 @@ void Stepper::lower_step_for_new_contacts(const World& world) {
 }
 
 int Stepper::substep_count(const World& world, double dt) {
-  // Bound each substep's travel to settings.max_travel of a radius, so a fast
-  // tool or a falling piece cannot pass through a layer of objects between
-  // two vicinity phases.
-  const ObjectStore& obj = world.objects;
-  const Index n = obj.size();
-  const Index chunks = chunk_count(n, BlockCG::kChunk);
-  m_pool.run(static_cast<int>(chunks), [&](int chunk) {
-    const Index begin = static_cast<Index>(chunk) * BlockCG::kChunk;
-    const Index end = std::min(n, begin + BlockCG::kChunk);
-    double rate = 0.0;
-    for (Index i = begin; i < end; ++i) rate = std::max(rate, obj.velocity[i].norm() / obj.radius[i]);
-    m_chunk_value[static_cast<std::size_t>(chunk)] = rate;
-  });
-  double rate = 0.0;
-  for (Index c = 0; c < chunks; ++c) rate = std::max(rate, m_chunk_value[c]);
+  // Bound each substep's relative travel of whatever can meet within the step
+  // (pairs not joined, an object and the floor or a solid) to
+  // settings.max_travel of their radii, so that a new contact is seen with
+  // bounded overlap and a fast tool or a falling piece cannot pass through a
+  // layer of objects between two vicinity phases (substep_bound.h).
+  find_solids(world, m_box_groups, m_solids, m_solid_scratch);
+  const double rate = m_substep_bound.rate(world, dt, m_solids, m_pool);
   constexpr int kMaxSubsteps = 64;
   const double needed = std::ceil(rate * dt / world.settings.max_travel);
   const int travel = needed > 1.0 ? static_cast<int>(std::min(needed, double{kMaxSubsteps})) : 1;
