@@ -152,8 +152,26 @@ void test_head_on() {
   CHECK(closest > kRadius);  // stopped at contact: neither layer went into or through the other
 }
 
-// A free bar spinning at 30 rad/s about its middle: its tips move at 2.4 m/s
-// (18 substeps a step by absolute speed) but the bar turns as one body.
+// Angular momentum about the centre of mass of objects r, about the x axis.
+double spin_momentum(const World& w, BlockRange r) {
+  Vec3 centre = Vec3::Zero(), velocity = Vec3::Zero();
+  for (Index i = r.first; i < r.first + r.count; ++i) {
+    centre += w.objects.position[i];
+    velocity += w.objects.velocity[i];
+  }
+  centre /= static_cast<double>(r.count);
+  velocity /= static_cast<double>(r.count);
+  double l = 0.0;
+  for (Index i = r.first; i < r.first + r.count; ++i)
+    l += w.objects.mass[i] * (w.objects.position[i] - centre).cross(w.objects.velocity[i] - velocity).x();
+  return l;
+}
+
+// A free bar 16 cm long spinning at 30 rad/s about its middle while it
+// drifts: its tips move at 2.4 m/s, 19 substeps a step by absolute speed.
+// It turns as one body, so only the turn per substep (0.1 rad, for the
+// spin to survive the implicit step) sets its substeps: 5. After 1 s it
+// still spins (no drag) and is whole.
 void test_spinning_bar() {
   World w = empty_world();
   const BlockRange r = block(w, {3, 3, 17}, Vec3::Zero(), Vec3::Zero());
@@ -161,12 +179,17 @@ void test_spinning_bar() {
   for (Index i = r.first; i < r.first + r.count; ++i) w.objects.velocity[i] = spin.cross(w.objects.position[i]) + Vec3(0.3, 0.0, 0.0);
   Stepper s(2);
   const int before = absolute_substeps(w);
+  const double l0 = spin_momentum(w, r);
   const double taken = substeps_per_step(w, s, 60);
-  Vec3 axis = w.objects.position[r.first + r.count - 1] - w.objects.position[r.first];
-  std::printf("  spinning bar, tips at %.2f m/s: %.2f substeps a step (by absolute speed: %d); %llu connections broken\n",
-              spin.norm() * 0.08, taken, before, static_cast<unsigned long long>(s.counters().broken));
-  CHECK(before >= 10);
-  CHECK(taken <= 2.0);
+  const double kept = spin_momentum(w, r) / l0;
+  const Vec3 axis = w.objects.position[r.first + r.count - 1] - w.objects.position[r.first];
+  std::printf("  spinning bar, tips at %.2f m/s: %.2f substeps a step (by absolute speed: %d); %.1f%% of its spin kept "
+              "after 1 s; %llu connections broken\n",
+              spin.norm() * 0.08, taken, before, 100.0 * kept, static_cast<unsigned long long>(s.counters().broken));
+  CHECK(before >= 18);
+  CHECK(taken <= 6.0);
+  CHECK(kept > 0.9);
+  CHECK(s.counters().broken == 0);
   CHECK(axis.norm() > 0.15);  // still a bar 16 spacings long
 }
 

@@ -29,16 +29,16 @@
 // radii (the relative travel the old per-object rule allowed a pair), and,
 // within a cluster, 2 dev h within max_travel of twice its smallest radius.
 // The floor (objects that can reach it within the step, by their downward
-// speed plus what gravity adds) and the solids' boxes (objects whose swept
-// sphere can reach a box, by their speed relative to it) are bounded per
-// object, by the object's own radius, as before.
+// speed) and the solids' boxes (objects whose swept sphere can reach a box,
+// by their speed relative to it) are bounded per object, by the object's own
+// radius, as before. And a movable cluster turns by at most 0.1 rad a
+// substep: not for contacts, but because the implicit step keeps a turning
+// piece's spin only while its turn per substep is small.
 //
-// The velocities are those at the start of the step (as the per-object rule
-// used); gravity's gain over the step is added where it does not cancel
-// (against the floor, an immovable object or a solid). Everything is
-// deterministic: each cluster is fitted by one worker in object order,
-// pairs come in the tree's fixed order, and only maxima are reduced.
-// Buffers grow to the largest world seen and are then reused.
+// The velocities are those at the start of the step, as the per-object rule
+// used. Everything is deterministic: each cluster is fitted by one worker in
+// object order, pairs come in the tree's fixed order, and only maxima are
+// reduced. Buffers are sized when the object count changes and then reused.
 #pragma once
 
 #include <sculpt/sphere_tree.h>
@@ -60,7 +60,7 @@ struct SubstepBoundStats {
   Index counted = 0;       ///< of those, pairs that can meet within the step
   double pair_rate = 0.0;  ///< largest relative travel rate of cluster pairs, allowed lengths a second
   double self_rate = 0.0;  ///< largest within a cluster
-  double object_rate = 0.0;  ///< largest of one object towards the floor or a solid's box
+  double object_rate = 0.0;  ///< largest of one object towards the floor or a solid's box, or of a cluster's turn
 };
 
 class SubstepBound {
@@ -85,7 +85,7 @@ class SubstepBound {
     double min_radius = 0.0;       // smallest r, m
     double speed = 0.0;            // largest object speed bound |V| + |w| rho + dev, m/s
     bool immovable = false;        // all its objects are immovable
-    double object_rate = 0.0;      // largest of its objects towards the floor or a solid
+    double object_rate = 0.0;      // largest of its objects towards the floor or a solid; its turn
     double self_rate = 0.0;        // within the cluster: dev / min_radius
   };
 

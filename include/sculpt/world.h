@@ -90,7 +90,7 @@ struct WorldSettings {
   int substeps = 1;              ///< implicit: each step is split into this many, >= 1
   double solver_tolerance = 1e-3;  ///< implicit: CG stops at this relative residual, (0, 1)
   int solver_iterations = 60;    ///< implicit: at most this many CG iterations a substep, >= 1
-  double max_travel = 0.4;       ///< implicit: a substep moves no object more than this fraction of its radius (more substeps are taken), (0, 1]
+  double max_travel = 0.4;       ///< implicit: in a substep nothing that can meet closes in by more than this fraction of its radii (more substeps are taken; substep_bound.h), (0, 1]
 };
 
 /// Marks an object as not belonging to any rigid group.

@@ -23,19 +23,23 @@ constexpr double kRunGap = 4.0;
 // Clusters fitted by one task, and pairs judged by one task.
 constexpr Index kClusterChunk = 64;
 constexpr std::size_t kPairChunk = 2048;
+// A movable cluster turns by at most this angle a substep, rad: backward
+// Euler's linear position update inflates a turning piece by (w h)^2 / 2 of
+// its size every substep, and keep_free_spin can give back the spin that
+// costs only while that stays small (docs/model.md, "Spin on the implicit
+// step"; plastic_test's spinning cube keeps 99% of the drag's share at 0.1).
+constexpr double kMaxTurn = 0.1;
 // Candidate pairs room is made for, per object.
 constexpr std::size_t kPairsPerObject = 4;
 
 Index chunks_of(Index n, Index chunk) { return (n + chunk - 1) / chunk; }
 
-// Whether the sphere (p, r) moving at v relative to solid s for dt, with up to
-// `gain` more speed in any direction, can reach the solid's box.
-bool may_reach(const Solid& s, const Vec3& p, double r, const Vec3& v, double gain, double dt) {
+// Whether the sphere (p, r) moving at v relative to solid s for dt can reach
+// the solid's box (the bounds it sweeps overlap the box).
+bool may_reach(const Solid& s, const Vec3& p, double r, const Vec3& v, double dt) {
   for (int a = 0; a < 3; ++a) {
     const double move = dt * (v[a] - s.velocity[a]);
-    const double slack = dt * gain;
-    if (p[a] + r + std::max(move, 0.0) + slack < s.box.min[a] || p[a] - r + std::min(move, 0.0) - slack > s.box.max[a])
-      return false;
+    if (p[a] + r + std::max(move, 0.0) < s.box.min[a] || p[a] - r + std::min(move, 0.0) > s.box.max[a]) return false;
   }
   return true;
 }
@@ -129,8 +133,6 @@ void SubstepBound::fit(const World& world, double dt, const std::vector<Solid>& 
   }
   // Deviations, extent; and per object, the floor and the solids.
   const Floor& floor = world.settings.floor;
-  const double g_down = std::max(0.0, -world.settings.gravity.z());
-  const double g = world.settings.gravity.norm();
   double deviation = 0.0, reach = 0.0, bound = 0.0, rate = 0.0;
   for (Index e = begin; e < end; ++e) {
     const Index i = m_members[static_cast<std::size_t>(e)];
@@ -144,17 +146,13 @@ void SubstepBound::fit(const World& world, double dt, const std::vector<Solid>& 
     bound = std::max(bound, distance + r);
     if (obj.inv_mass[i] == 0.0) continue;
     if (floor.enabled) {
-      // Towards the floor: its downward speed, plus what gravity adds over the
-      // step while it is still above the floor (once on it, the floor holds it).
-      const double gap = p.z() - r - floor.height;
-      const double approach = std::max(0.0, -v.z()) + (gap > 0.0 ? g_down * dt : 0.0);
-      if (gap <= approach * dt) rate = std::max(rate, approach / r);
+      // Towards the floor: its downward speed, if it can reach the floor.
+      const double approach = std::max(0.0, -v.z());
+      if (p.z() - r - floor.height <= approach * dt) rate = std::max(rate, approach / r);
     }
     for (const Solid& s : solids) {
       if (s.group == obj.group[i]) continue;
-      Vec3 normal;
-      const double gain = box_penetration(s.box, p, r, normal) > 0.0 ? 0.0 : g * dt;
-      if (may_reach(s, p, r, v, gain, dt)) rate = std::max(rate, ((v - s.velocity).norm() + gain) / r);
+      if (may_reach(s, p, r, v, dt)) rate = std::max(rate, (v - s.velocity).norm() / r);
     }
   }
   c.deviation = deviation;
@@ -163,6 +161,9 @@ void SubstepBound::fit(const World& world, double dt, const std::vector<Solid>& 
   c.speed = c.velocity.norm() + c.spin.norm() * reach + deviation;
   // Within the cluster, two objects approach at most at 2 dev; allowed:
   // twice the smallest radius. Immovable objects never touch each other.
+  // A movable cluster turns at most kMaxTurn a substep (in units of
+  // max_travel, as every other rate here).
+  if (!immovable) rate = std::max(rate, c.spin.norm() * world.settings.max_travel / kMaxTurn);
   c.object_rate = rate;
   if (!immovable) c.self_rate = deviation / min_radius;
 }
@@ -226,14 +227,12 @@ double SubstepBound::rate(const World& world, double dt, const std::vector<Solid
 
   // Broad phase: spheres that bound where each cluster's objects can be within
   // the step. Pairs whose inflated spheres do not meet cannot meet.
-  const double g = world.settings.gravity.norm();
   m_tree_centre.resize(static_cast<std::size_t>(clusters));
   m_tree_radius.resize(static_cast<std::size_t>(clusters));
   for (Index k = 0; k < clusters; ++k) {
     const Cluster& c = m_clusters[static_cast<std::size_t>(k)];
     m_tree_centre[static_cast<std::size_t>(k)] = c.centre;
-    // Gravity's gain counts against immovable objects only; either side may carry it.
-    m_tree_radius[static_cast<std::size_t>(k)] = c.bound_radius + (c.speed + g * dt) * dt + 0.01 * c.min_radius;
+    m_tree_radius[static_cast<std::size_t>(k)] = c.bound_radius + c.speed * dt + 0.01 * c.min_radius;
   }
   m_tree.build(m_tree_centre, m_tree_radius);
   m_pairs.clear();
@@ -257,9 +256,8 @@ double SubstepBound::rate(const World& world, double dt, const std::vector<Solid
       const double common = a.deviation + b.deviation;
       const double from_a = common + (a.velocity + a.spin.cross(d) - b.velocity).norm() + (a.spin - b.spin).norm() * b.reach;
       const double from_b = common + (b.velocity - b.spin.cross(d) - a.velocity).norm() + (b.spin - a.spin).norm() * a.reach;
-      double speed = std::min({from_a, from_b, a.speed + b.speed});
+      const double speed = std::min({from_a, from_b, a.speed + b.speed});
       const double gap = d.norm() - a.bound_radius - b.bound_radius;
-      if ((a.immovable || b.immovable) && gap > 0.0) speed += g * dt;
       if (gap > speed * dt) continue;  // cannot meet within the step
       ++counted;
       rate = std::max(rate, speed / (a.min_radius + b.min_radius));
