@@ -61,6 +61,7 @@ struct SubstepBoundStats {
   double pair_rate = 0.0;  ///< largest relative travel rate of cluster pairs, allowed lengths a second
   double self_rate = 0.0;  ///< largest within a cluster
   double object_rate = 0.0;  ///< largest of one object towards the floor or a solid's box, or of a cluster's turn
+  double absolute_rate = 0.0;  ///< the per-object rule's: largest speed over radius
 };
 
 class SubstepBound {
@@ -87,6 +88,7 @@ class SubstepBound {
     bool immovable = false;        // all its objects are immovable
     double object_rate = 0.0;      // largest of its objects towards the floor or a solid; its turn
     double self_rate = 0.0;        // within the cluster: dev / min_radius
+    double absolute_rate = 0.0;    // largest |v| / r of its objects
   };
 
   void reserve(const World& world);
@@ -102,6 +104,7 @@ class SubstepBound {
   std::vector<double> m_tree_radius;
   std::vector<double> m_chunk_rate;        // (chunks) largest rate of a chunk of clusters or pairs
   std::vector<double> m_chunk_object;      // (cluster chunks) largest object rate
+  std::vector<double> m_chunk_absolute;    // (cluster chunks) largest |v| / r
   std::vector<Index> m_chunk_count;        // (pair chunks) pairs counted
   SphereTree m_tree;
   std::vector<SpherePair> m_pairs;

@@ -133,7 +133,7 @@ void SubstepBound::fit(const World& world, double dt, const std::vector<Solid>& 
   }
   // Deviations, extent; and per object, the floor and the solids.
   const Floor& floor = world.settings.floor;
-  double deviation = 0.0, reach = 0.0, bound = 0.0, rate = 0.0;
+  double deviation = 0.0, reach = 0.0, bound = 0.0, rate = 0.0, absolute = 0.0;
   for (Index e = begin; e < end; ++e) {
     const Index i = m_members[static_cast<std::size_t>(e)];
     const Vec3& p = obj.position[i];
@@ -144,6 +144,7 @@ void SubstepBound::fit(const World& world, double dt, const std::vector<Solid>& 
     const double distance = offset.norm();
     reach = std::max(reach, distance);
     bound = std::max(bound, distance + r);
+    absolute = std::max(absolute, v.norm() / r);
     if (obj.inv_mass[i] == 0.0) continue;
     if (floor.enabled) {
       // Towards the floor: its downward speed, if it can reach the floor.
@@ -155,6 +156,7 @@ void SubstepBound::fit(const World& world, double dt, const std::vector<Solid>& 
       if (may_reach(s, p, r, v, dt)) rate = std::max(rate, (v - s.velocity).norm() / r);
     }
   }
+  c.absolute_rate = absolute;
   c.deviation = deviation;
   c.reach = reach;
   c.bound_radius = bound;
@@ -187,6 +189,7 @@ void SubstepBound::reserve(const World& world) {
   m_tree_radius.reserve(objects);
   m_chunk_rate.reserve(static_cast<std::size_t>(chunks_of(n, kClusterChunk)) + pairs / kPairChunk + 2);
   m_chunk_object.reserve(static_cast<std::size_t>(chunks_of(n, kClusterChunk)) + 1);
+  m_chunk_absolute.reserve(static_cast<std::size_t>(chunks_of(n, kClusterChunk)) + 1);
   m_chunk_count.reserve(pairs / kPairChunk + 2);
   m_pairs.reserve(pairs);
   // The tree's buffers, as for one sphere an object.
@@ -206,24 +209,33 @@ double SubstepBound::rate(const World& world, double dt, const std::vector<Solid
   const Index chunks = chunks_of(clusters, kClusterChunk);
   m_chunk_rate.resize(static_cast<std::size_t>(chunks));
   m_chunk_object.resize(static_cast<std::size_t>(chunks));
+  m_chunk_absolute.resize(static_cast<std::size_t>(chunks));
   pool.run(static_cast<int>(chunks), [&](int chunk) {
     const Index begin = static_cast<Index>(chunk) * kClusterChunk;
     const Index end = std::min(clusters, begin + kClusterChunk);
-    double self = 0.0, object = 0.0;
+    double self = 0.0, object = 0.0, absolute = 0.0;
     for (Index k = begin; k < end; ++k) {
       fit(world, dt, solids, k);
-      self = std::max(self, m_clusters[static_cast<std::size_t>(k)].self_rate);
-      object = std::max(object, m_clusters[static_cast<std::size_t>(k)].object_rate);
+      const Cluster& c = m_clusters[static_cast<std::size_t>(k)];
+      self = std::max(self, c.self_rate);
+      object = std::max(object, c.object_rate);
+      absolute = std::max(absolute, c.absolute_rate);
     }
     m_chunk_rate[static_cast<std::size_t>(chunk)] = self;
     m_chunk_object[static_cast<std::size_t>(chunk)] = object;
+    m_chunk_absolute[static_cast<std::size_t>(chunk)] = absolute;
   });
   for (Index c = 0; c < chunks; ++c) {
     m_stats.self_rate = std::max(m_stats.self_rate, m_chunk_rate[static_cast<std::size_t>(c)]);
     m_stats.object_rate = std::max(m_stats.object_rate, m_chunk_object[static_cast<std::size_t>(c)]);
+    m_stats.absolute_rate = std::max(m_stats.absolute_rate, m_chunk_absolute[static_cast<std::size_t>(c)]);
   }
+  // The per-object rule (no object travels more than max_travel of its own
+  // radius) bounds every relative travel too, so more than it asks is never
+  // needed: where the clusters' bound is looser (material squeezed, its
+  // aggregates far from rigid) the step takes what that rule takes.
   const double self_rate = std::max(m_stats.self_rate, m_stats.object_rate);
-  if (clusters < 2) return self_rate;
+  if (clusters < 2) return std::min(self_rate, m_stats.absolute_rate);
 
   // Broad phase: spheres that bound where each cluster's objects can be within
   // the step. Pairs whose inflated spheres do not meet cannot meet.
@@ -271,7 +283,7 @@ double SubstepBound::rate(const World& world, double dt, const std::vector<Solid
     m_stats.counted += m_chunk_count[c];
   }
   m_stats.pair_rate = pair_rate;
-  return std::max(self_rate, pair_rate);
+  return std::min(std::max(self_rate, pair_rate), m_stats.absolute_rate);
 }
 
 }  // namespace sculpt
