@@ -35,6 +35,12 @@
 // substep: not for contacts, but because the implicit step keeps a turning
 // piece's spin only while its turn per substep is small.
 //
+// The per-object rule this replaces (no object travels more than max_travel
+// of its own radius in a substep) bounds every relative travel as well, so
+// the count is never more than it asks: where the clusters' bound is the
+// looser one (material squeezed between tools, its aggregates far from
+// rigid), the step takes what that rule takes.
+//
 // The velocities are those at the start of the step, as the per-object rule
 // used. Everything is deterministic: each cluster is fitted by one worker in
 // object order, pairs come in the tree's fixed order, and only maxima are
@@ -88,7 +94,6 @@ class SubstepBound {
     bool immovable = false;        // all its objects are immovable
     double object_rate = 0.0;      // largest of its objects towards the floor or a solid; its turn
     double self_rate = 0.0;        // within the cluster: dev / min_radius
-    double absolute_rate = 0.0;    // largest |v| / r of its objects
   };
 
   void reserve(const World& world);
@@ -104,7 +109,7 @@ class SubstepBound {
   std::vector<double> m_tree_radius;
   std::vector<double> m_chunk_rate;        // (chunks) largest rate of a chunk of clusters or pairs
   std::vector<double> m_chunk_object;      // (cluster chunks) largest object rate
-  std::vector<double> m_chunk_absolute;    // (cluster chunks) largest |v| / r
+  std::vector<double> m_chunk_absolute;    // (object chunks) largest |v| / r
   std::vector<Index> m_chunk_count;        // (pair chunks) pairs counted
   SphereTree m_tree;
   std::vector<SpherePair> m_pairs;

@@ -22,6 +22,7 @@ constexpr Index kRunLength = 32;
 constexpr double kRunGap = 4.0;
 // Clusters fitted by one task, and pairs judged by one task.
 constexpr Index kClusterChunk = 64;
+constexpr Index kObjectChunk = 4096;
 constexpr std::size_t kPairChunk = 2048;
 // A movable cluster turns by at most this angle a substep, rad: backward
 // Euler's linear position update inflates a turning piece by (w h)^2 / 2 of
@@ -133,7 +134,7 @@ void SubstepBound::fit(const World& world, double dt, const std::vector<Solid>& 
   }
   // Deviations, extent; and per object, the floor and the solids.
   const Floor& floor = world.settings.floor;
-  double deviation = 0.0, reach = 0.0, bound = 0.0, rate = 0.0, absolute = 0.0;
+  double deviation = 0.0, reach = 0.0, bound = 0.0, rate = 0.0;
   for (Index e = begin; e < end; ++e) {
     const Index i = m_members[static_cast<std::size_t>(e)];
     const Vec3& p = obj.position[i];
@@ -144,7 +145,6 @@ void SubstepBound::fit(const World& world, double dt, const std::vector<Solid>& 
     const double distance = offset.norm();
     reach = std::max(reach, distance);
     bound = std::max(bound, distance + r);
-    absolute = std::max(absolute, v.norm() / r);
     if (obj.inv_mass[i] == 0.0) continue;
     if (floor.enabled) {
       // Towards the floor: its downward speed, if it can reach the floor.
@@ -156,7 +156,6 @@ void SubstepBound::fit(const World& world, double dt, const std::vector<Solid>& 
       if (may_reach(s, p, r, v, dt)) rate = std::max(rate, (v - s.velocity).norm() / r);
     }
   }
-  c.absolute_rate = absolute;
   c.deviation = deviation;
   c.reach = reach;
   c.bound_radius = bound;
@@ -189,7 +188,7 @@ void SubstepBound::reserve(const World& world) {
   m_tree_radius.reserve(objects);
   m_chunk_rate.reserve(static_cast<std::size_t>(chunks_of(n, kClusterChunk)) + pairs / kPairChunk + 2);
   m_chunk_object.reserve(static_cast<std::size_t>(chunks_of(n, kClusterChunk)) + 1);
-  m_chunk_absolute.reserve(static_cast<std::size_t>(chunks_of(n, kClusterChunk)) + 1);
+  m_chunk_absolute.reserve(static_cast<std::size_t>(chunks_of(n, kObjectChunk)) + 1);
   m_chunk_count.reserve(pairs / kPairChunk + 2);
   m_pairs.reserve(pairs);
   // The tree's buffers, as for one sphere an object.
@@ -200,6 +199,27 @@ double SubstepBound::rate(const World& world, double dt, const std::vector<Solid
   m_stats = SubstepBoundStats{};
   if (world.objects.size() == 0 || !(dt > 0.0)) return 0.0;
   reserve(world);
+  // The per-object rule (no object travels more than max_travel of its own
+  // radius) bounds every relative travel too, so more than it asks is never
+  // needed: where the clusters' bound is looser (material squeezed, its
+  // aggregates far from rigid) the step takes what that rule takes. And
+  // when it asks for one substep, that is the answer (a world at rest, a
+  // tool moving slowly), at the cost of one pass over the objects.
+  const ObjectStore& obj = world.objects;
+  const Index n = obj.size();
+  const Index object_chunks = chunks_of(n, kObjectChunk);
+  m_chunk_absolute.resize(static_cast<std::size_t>(object_chunks));
+  pool.run(static_cast<int>(object_chunks), [&](int chunk) {
+    const Index begin = static_cast<Index>(chunk) * kObjectChunk;
+    const Index end = std::min(n, begin + kObjectChunk);
+    double rate = 0.0;
+    for (Index i = begin; i < end; ++i) rate = std::max(rate, obj.velocity[i].norm() / obj.radius[i]);
+    m_chunk_absolute[static_cast<std::size_t>(chunk)] = rate;
+  });
+  for (Index c = 0; c < object_chunks; ++c)
+    m_stats.absolute_rate = std::max(m_stats.absolute_rate, m_chunk_absolute[static_cast<std::size_t>(c)]);
+  if (m_stats.absolute_rate * dt <= world.settings.max_travel) return m_stats.absolute_rate;
+
   make_clusters(world);
   const Index clusters = static_cast<Index>(m_clusters.size());
   m_stats.clusters = clusters;
@@ -209,31 +229,23 @@ double SubstepBound::rate(const World& world, double dt, const std::vector<Solid
   const Index chunks = chunks_of(clusters, kClusterChunk);
   m_chunk_rate.resize(static_cast<std::size_t>(chunks));
   m_chunk_object.resize(static_cast<std::size_t>(chunks));
-  m_chunk_absolute.resize(static_cast<std::size_t>(chunks));
   pool.run(static_cast<int>(chunks), [&](int chunk) {
     const Index begin = static_cast<Index>(chunk) * kClusterChunk;
     const Index end = std::min(clusters, begin + kClusterChunk);
-    double self = 0.0, object = 0.0, absolute = 0.0;
+    double self = 0.0, object = 0.0;
     for (Index k = begin; k < end; ++k) {
       fit(world, dt, solids, k);
       const Cluster& c = m_clusters[static_cast<std::size_t>(k)];
       self = std::max(self, c.self_rate);
       object = std::max(object, c.object_rate);
-      absolute = std::max(absolute, c.absolute_rate);
     }
     m_chunk_rate[static_cast<std::size_t>(chunk)] = self;
     m_chunk_object[static_cast<std::size_t>(chunk)] = object;
-    m_chunk_absolute[static_cast<std::size_t>(chunk)] = absolute;
   });
   for (Index c = 0; c < chunks; ++c) {
     m_stats.self_rate = std::max(m_stats.self_rate, m_chunk_rate[static_cast<std::size_t>(c)]);
     m_stats.object_rate = std::max(m_stats.object_rate, m_chunk_object[static_cast<std::size_t>(c)]);
-    m_stats.absolute_rate = std::max(m_stats.absolute_rate, m_chunk_absolute[static_cast<std::size_t>(c)]);
   }
-  // The per-object rule (no object travels more than max_travel of its own
-  // radius) bounds every relative travel too, so more than it asks is never
-  // needed: where the clusters' bound is looser (material squeezed, its
-  // aggregates far from rigid) the step takes what that rule takes.
   const double self_rate = std::max(m_stats.self_rate, m_stats.object_rate);
   if (clusters < 2) return std::min(self_rate, m_stats.absolute_rate);
 
