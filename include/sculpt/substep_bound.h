@@ -35,6 +35,11 @@
 // substep: not for contacts, but because the implicit step keeps a turning
 // piece's spin only while its turn per substep is small.
 //
+// While a tool is at work (material can reach a solid's box within the step,
+// or a moving immovable cluster can meet material) the count is the
+// per-object rule's, as before: clay squeezed between tools flows and tears
+// as the step length there has it (the cut demo's outcome depends on it).
+//
 // The per-object rule this replaces (no object travels more than max_travel
 // of its own radius in a substep) bounds every relative travel as well, so
 // the count is never more than it asks: where the clusters' bound is the
@@ -68,6 +73,7 @@ struct SubstepBoundStats {
   double self_rate = 0.0;  ///< largest within a cluster
   double object_rate = 0.0;  ///< largest of one object towards the floor or a solid's box, or of a cluster's turn
   double absolute_rate = 0.0;  ///< the per-object rule's: largest speed over radius
+  bool tool = false;         ///< a tool is at work (material can reach a solid, or a moving immovable cluster): the per-object rule counts
 };
 
 class SubstepBound {
@@ -92,6 +98,7 @@ class SubstepBound {
     double min_radius = 0.0;       // smallest r, m
     double speed = 0.0;            // largest object speed bound |V| + |w| rho + dev, m/s
     bool immovable = false;        // all its objects are immovable
+    bool tool = false;             // one of its objects can reach a solid's box within the step
     double object_rate = 0.0;      // largest of its objects towards the floor or a solid; its turn
     double self_rate = 0.0;        // within the cluster: dev / min_radius
   };
@@ -110,7 +117,8 @@ class SubstepBound {
   std::vector<double> m_chunk_rate;        // (chunks) largest rate of a chunk of clusters or pairs
   std::vector<double> m_chunk_object;      // (cluster chunks) largest object rate
   std::vector<double> m_chunk_absolute;    // (object chunks) largest |v| / r
-  std::vector<Index> m_chunk_count;        // (pair chunks) pairs counted
+  std::vector<Index> m_chunk_count;        // (cluster chunks) clusters at a tool; (pair chunks) pairs counted
+  std::vector<std::uint8_t> m_chunk_tool;  // (pair chunks) 1: a moving immovable cluster is near material
   SphereTree m_tree;
   std::vector<SpherePair> m_pairs;
   SubstepBoundStats m_stats;

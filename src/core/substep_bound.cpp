@@ -92,6 +92,7 @@ void SubstepBound::fit(const World& world, double dt, const std::vector<Solid>& 
   const ObjectStore& obj = world.objects;
   Cluster& c = m_clusters[static_cast<std::size_t>(k)];
   c = Cluster{};
+  bool tool = false;
   const Index begin = m_offset[static_cast<std::size_t>(k)], end = m_offset[static_cast<std::size_t>(k) + 1];
   if (begin == end) {
     c.immovable = true;  // empty: never counted
@@ -153,9 +154,13 @@ void SubstepBound::fit(const World& world, double dt, const std::vector<Solid>& 
     }
     for (const Solid& s : solids) {
       if (s.group == obj.group[i]) continue;
-      if (may_reach(s, p, r, v, dt)) rate = std::max(rate, (v - s.velocity).norm() / r);
+      if (may_reach(s, p, r, v, dt)) {
+        rate = std::max(rate, (v - s.velocity).norm() / r);
+        tool = true;
+      }
     }
   }
+  c.tool = tool;
   c.deviation = deviation;
   c.reach = reach;
   c.bound_radius = bound;
@@ -189,7 +194,8 @@ void SubstepBound::reserve(const World& world) {
   m_chunk_rate.reserve(static_cast<std::size_t>(chunks_of(n, kClusterChunk)) + pairs / kPairChunk + 2);
   m_chunk_object.reserve(static_cast<std::size_t>(chunks_of(n, kClusterChunk)) + 1);
   m_chunk_absolute.reserve(static_cast<std::size_t>(chunks_of(n, kObjectChunk)) + 1);
-  m_chunk_count.reserve(pairs / kPairChunk + 2);
+  m_chunk_tool.reserve(pairs / kPairChunk + 2);
+  m_chunk_count.reserve(pairs / kPairChunk + static_cast<std::size_t>(chunks_of(n, kClusterChunk)) + 2);
   m_pairs.reserve(pairs);
   // The tree's buffers, as for one sphere an object.
   m_tree.build(world.objects.position, world.objects.radius);
@@ -229,23 +235,33 @@ double SubstepBound::rate(const World& world, double dt, const std::vector<Solid
   const Index chunks = chunks_of(clusters, kClusterChunk);
   m_chunk_rate.resize(static_cast<std::size_t>(chunks));
   m_chunk_object.resize(static_cast<std::size_t>(chunks));
+  if (m_chunk_count.size() < static_cast<std::size_t>(chunks)) m_chunk_count.resize(static_cast<std::size_t>(chunks));
   pool.run(static_cast<int>(chunks), [&](int chunk) {
     const Index begin = static_cast<Index>(chunk) * kClusterChunk;
     const Index end = std::min(clusters, begin + kClusterChunk);
     double self = 0.0, object = 0.0;
+    Index tools = 0;
     for (Index k = begin; k < end; ++k) {
       fit(world, dt, solids, k);
       const Cluster& c = m_clusters[static_cast<std::size_t>(k)];
       self = std::max(self, c.self_rate);
       object = std::max(object, c.object_rate);
+      tools += c.tool;
     }
     m_chunk_rate[static_cast<std::size_t>(chunk)] = self;
     m_chunk_object[static_cast<std::size_t>(chunk)] = object;
+    m_chunk_count[static_cast<std::size_t>(chunk)] = tools;
   });
   for (Index c = 0; c < chunks; ++c) {
     m_stats.self_rate = std::max(m_stats.self_rate, m_chunk_rate[static_cast<std::size_t>(c)]);
     m_stats.object_rate = std::max(m_stats.object_rate, m_chunk_object[static_cast<std::size_t>(c)]);
+    m_stats.tool = m_stats.tool || m_chunk_count[static_cast<std::size_t>(c)] > 0;
   }
+  // A tool at work (material that can reach a solid's box within the step)
+  // keeps the per-object rule: how clay squeezed between tools flows and
+  // tears depends on the step length there, not only on what meets (the cut
+  // demo severs with main's substeps and not with fewer).
+  if (m_stats.tool) return m_stats.absolute_rate;
   const double self_rate = std::max(m_stats.self_rate, m_stats.object_rate);
   if (clusters < 2) return std::min(self_rate, m_stats.absolute_rate);
 
@@ -267,11 +283,13 @@ double SubstepBound::rate(const World& world, double dt, const std::vector<Solid
   const std::size_t pair_chunks = (m_pairs.size() + kPairChunk - 1) / kPairChunk;
   m_chunk_rate.resize(std::max<std::size_t>(pair_chunks, 1));
   m_chunk_count.resize(std::max<std::size_t>(pair_chunks, 1));
+  m_chunk_tool.resize(std::max<std::size_t>(pair_chunks, 1));
   pool.run(static_cast<int>(pair_chunks), [&](int chunk) {
     const std::size_t begin = static_cast<std::size_t>(chunk) * kPairChunk;
     const std::size_t end = std::min(m_pairs.size(), begin + kPairChunk);
     double rate = 0.0;
     Index counted = 0;
+    bool tool = false;
     for (std::size_t q = begin; q < end; ++q) {
       const Cluster& a = m_clusters[static_cast<std::size_t>(m_pairs[q].first)];
       const Cluster& b = m_clusters[static_cast<std::size_t>(m_pairs[q].second)];
@@ -283,18 +301,22 @@ double SubstepBound::rate(const World& world, double dt, const std::vector<Solid
       const double speed = std::min({from_a, from_b, a.speed + b.speed});
       const double gap = d.norm() - a.bound_radius - b.bound_radius;
       if (gap > speed * dt) continue;  // cannot meet within the step
+      if ((a.immovable && a.speed > 0.0) || (b.immovable && b.speed > 0.0)) tool = true;
       ++counted;
       rate = std::max(rate, speed / (a.min_radius + b.min_radius));
     }
     m_chunk_rate[static_cast<std::size_t>(chunk)] = rate;
     m_chunk_count[static_cast<std::size_t>(chunk)] = counted;
+    m_chunk_tool[static_cast<std::size_t>(chunk)] = tool;
   });
   double pair_rate = 0.0;
   for (std::size_t c = 0; c < pair_chunks; ++c) {
     pair_rate = std::max(pair_rate, m_chunk_rate[c]);
     m_stats.counted += m_chunk_count[c];
+    m_stats.tool = m_stats.tool || m_chunk_tool[c] != 0;
   }
   m_stats.pair_rate = pair_rate;
+  if (m_stats.tool) return m_stats.absolute_rate;  // a moving tool's spheres near material, as above
   return std::min(std::max(self_rate, pair_rate), m_stats.absolute_rate);
 }
 
