@@ -646,7 +646,7 @@ void Stepper::force_phase(World& world, double h) {
       }
       m_contact_force[i] = contact;
       if (fuse) {
-        integrate_object(obj, i, h, false, symplectic, f, f, sums);
+        integrate_object(obj, i, h, false, symplectic, f, Vec3::Zero(), sums);  // explicit: no velocity change
       } else {
         m_force[i] = f;
       }
