@@ -569,6 +569,67 @@ void test_label_off_the_panel() {
   CHECK(red_below > 20);
 }
 
+// A movable label (a force's value) that would fall on the colour legend
+// goes clear of it, and two at the same place do not cover each other; a
+// fixed label is drawn where it is asked (so the check can fail). The
+// legend's text line is left out when the caller draws the bar instead.
+void test_label_off_the_legend() {
+  Frame f = default_frame();
+  DrawScene scene = f.scene;
+  scene.labels.clear();
+  scene.label_clear.clear();
+  append_color_legend(scene, SceneOptions{ColorMode::kStrain}, kWidth, kHeight);
+  CHECK(scene.label_clear.size() == 1);
+  if (scene.label_clear.empty()) return;
+  const PixelRect legend = scene.label_clear.front();
+  const Image bare = g_renderer->render(scene, f.camera);
+  const Eigen::Vector2f at = legend.min + Eigen::Vector2f(4.0f, 4.0f);
+  const auto red = [](const Rgba8& p) { return p[0] > 200 && p[1] < 60 && p[2] < 60; };
+  const auto green = [](const Rgba8& p) { return p[1] > 200 && p[0] < 60 && p[2] < 60; };
+  struct Count {
+    int inside = 0, outside = 0;
+    int y0 = 1 << 30, y1 = -1;
+  };
+  const auto count = [&](const Image& img, const auto& is_ink) {
+    Count c;
+    for (int y = 0; y < kHeight; ++y) {
+      for (int x = 0; x < kWidth; ++x) {
+        if (!is_ink(img.at(x, y)) || is_ink(bare.at(x, y))) continue;
+        const bool in = x >= legend.min.x() && x < legend.max.x() && y >= legend.min.y() && y < legend.max.y();
+        ++(in ? c.inside : c.outside);
+        c.y0 = std::min(c.y0, y);
+        c.y1 = std::max(c.y1, y);
+      }
+    }
+    return c;
+  };
+  DrawScene fixed = scene;
+  fixed.labels.push_back(DrawLabel{at, "1.25 N", {255, 0, 0, 255}, false});
+  const Count f_count = count(g_renderer->render(fixed, f.camera), red);
+  DrawScene moved = scene;
+  moved.labels.push_back(DrawLabel{at, "1.25 N", {255, 0, 0, 255}, true});
+  moved.labels.push_back(DrawLabel{at, "3.50 N", {0, 255, 0, 255}, true});
+  const Image moved_image = g_renderer->render(moved, f.camera);
+  const Count r_count = count(moved_image, red), g_count = count(moved_image, green);
+  std::printf("  labels on the legend: fixed %d pixels on it; movable %d and %d on it, %d and %d off it, rows %d-%d and %d-%d\n",
+              f_count.inside, r_count.inside, g_count.inside, r_count.outside, g_count.outside, r_count.y0, r_count.y1,
+              g_count.y0, g_count.y1);
+  CHECK(f_count.inside > 20);
+  CHECK(r_count.inside == 0 && g_count.inside == 0);
+  CHECK(r_count.outside > 20 && g_count.outside > 20);
+  CHECK(r_count.y1 < g_count.y0 || g_count.y1 < r_count.y0);  // one above the other, not on it
+
+  SceneBuilder builder;
+  DrawScene with_line, without_line;
+  SceneOptions options;
+  options.color_mode = ColorMode::kStrain;
+  builder.build(f.world, options, nullptr, with_line);
+  options.legend_line = false;
+  builder.build(f.world, options, nullptr, without_line);
+  CHECK(with_line.text.size() == without_line.text.size() + 1);
+  CHECK(!with_line.text.empty() && with_line.text.back().rfind("colour: strain", 0) == 0);
+}
+
 void test_parse_image_size() {
   int w = 0, h = 0;
   CHECK(parse_image_size("1280x720", w, h).empty() && w == 1280 && h == 720);
@@ -1469,6 +1530,7 @@ int main() {
   RUN_TEST(test_mesh_is_drawn);
   RUN_TEST(test_resize_and_overlay);
   RUN_TEST(test_label_off_the_panel);
+  RUN_TEST(test_label_off_the_legend);
   RUN_TEST(test_antialiased_edges);
   RUN_TEST(test_edge_filter);
   RUN_TEST(test_cli_render);

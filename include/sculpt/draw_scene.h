@@ -65,6 +65,17 @@ struct DrawLabel {
   Eigen::Vector2f pixel;                ///< top left of the text, pixels
   std::string text;                     ///< ASCII
   std::array<std::uint8_t, 4> color{235, 235, 230, 255};  ///< sRGB and alpha
+  /// The renderer may move it clear of the text panel, the scene's
+  /// `label_clear` rectangles and the labels placed before it (a force's
+  /// value, which follows its arrow anywhere); fixed labels (the axes, the
+  /// legend's) are drawn where they are asked, off the panel only.
+  bool movable = false;
+};
+
+/// A rectangle of the image, pixels (min inclusive, max exclusive).
+struct PixelRect {
+  Eigen::Vector2f min = Eigen::Vector2f::Zero();
+  Eigen::Vector2f max = Eigen::Vector2f::Zero();
 };
 
 /// Appends a line from a to b, `width` pixels wide, as two overlay triangles.
@@ -124,6 +135,7 @@ struct SceneOptions {
   bool rigid_boxes = true;      ///< rigid groups as solid boxes, not as their spheres
   bool material_spheres = true; ///< objects outside rigid groups as spheres (off: a surface mesh stands for them)
   bool overlay = true;          ///< the text overlay
+  bool legend_line = true;      ///< with strain or load colouring, a text line saying what the colours mean (the window draws a bar instead)
   bool ground = true;           ///< the ground grid
   bool shadows = true;          ///< shadows straight down: blobs on the ground, the tools' on the material and each other
   int supersample = kDefaultSupersample;  ///< anti-aliasing: samples per pixel side, 1 (off) to kMaxSupersample; 2 draws 4 samples a pixel
@@ -149,6 +161,7 @@ struct DrawScene {
   std::vector<std::string> text;       ///< overlay lines, top left, ASCII
   std::vector<DrawOverlayVertex> overlay;  ///< 2D triangles over everything (three vertices each)
   std::vector<DrawLabel> labels;       ///< text placed in the image
+  std::vector<PixelRect> label_clear;  ///< where movable labels must not go (the colour legend)
   Eigen::Vector3f background{0.16f, 0.17f, 0.19f};  ///< sRGB clear colour, 0..1
   Box bounds;                          ///< of every object, radii included, m
   Index culled = 0;                    ///< objects skipped as hidden

@@ -193,7 +193,7 @@ void View::draw_tools(const SessionFrame& f) {
           overlay_arrow(ov, a, tip, 2.5f * px, 9.0f * px, kArrow);
           char text[32];
           std::snprintf(text, sizeof text, "%.2f N", n);
-          m_scene.labels.push_back(DrawLabel{tip + Eigen::Vector2f(4 * px, -4 * px), text, Rgba{255, 235, 225, 255}});
+          m_scene.labels.push_back(DrawLabel{tip + Eigen::Vector2f(4 * px, -4 * px), text, Rgba{255, 235, 225, 255}, true});
         }
       }
     }
@@ -254,6 +254,7 @@ const Image& View::render(const SessionFrame& f, double update_hz) {
   if (spheres_for_colour) draw.look = MaterialLook::kSpheres;
   SceneOptions options;
   options.color_mode = m_color_mode;
+  options.legend_line = false;  // the colour bar (append_color_legend) says it
   options.material_spheres = draws_material_spheres(draw);
   set_window_antialias(options, draw);
   OverlayInfo info;

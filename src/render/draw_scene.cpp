@@ -348,11 +348,11 @@ void SceneBuilder::build(const World& world, const SceneOptions& options, const 
                     num(info->frames_per_second, "%.1f", f, sizeof f));
       out.text.emplace_back(line);
     }
-    if (options.color_mode == ColorMode::kStrain) {
+    if (options.legend_line && options.color_mode == ColorMode::kStrain) {
       std::snprintf(line, sizeof line, "colour: strain, blue -%g%% .. grey 0 .. red +%g%%",
                     100.0 * options.strain_range, 100.0 * options.strain_range);
       out.text.emplace_back(line);
-    } else if (options.color_mode == ColorMode::kLoad) {
+    } else if (options.legend_line && options.color_mode == ColorMode::kLoad) {
       out.text.emplace_back("colour: tension/tolerance, green 0 .. yellow 0.5 .. red 1 (breaks)");
     }
   }
@@ -420,6 +420,9 @@ void append_color_legend(DrawScene& out, const SceneOptions& options, int width,
   out.labels.push_back(DrawLabel{Eigen::Vector2f(at.x() + bar_w - 8.0f * scale * static_cast<float>(std::strlen(hi)) * 0.7f, below), hi});
   out.labels.push_back(DrawLabel{Eigen::Vector2f(at.x(), at.y() - 11.0f * scale),
                                  strain ? "strain (L - l) / l" : "tension / tolerance"});
+  // The bar with its title and numbers: no force value is drawn over it.
+  out.label_clear.push_back(PixelRect{Eigen::Vector2f(at.x() - 2.0f * scale, at.y() - 13.0f * scale),
+                                      Eigen::Vector2f(at.x() + bar_w + 2.0f * scale, below + 10.0f * scale)});
 }
 
 }  // namespace sculpt

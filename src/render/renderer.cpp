@@ -31,6 +31,7 @@
 #include <cstdlib>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -261,6 +262,7 @@ struct Renderer::Impl {
   int ss_width = 0, ss_height = 0;
   std::vector<TriVertex> tris;
   std::vector<OverlayVertex> overlay;
+  std::vector<PixelRect> label_taken;  // the overlay's labels placed so far, and what they keep clear of
   std::vector<char> glyphs;  // stb_easy_font output
 
   // The meshes, indexed: their vertices are built and uploaded once per set
@@ -529,14 +531,50 @@ struct Renderer::Impl {
     for (const DrawOverlayVertex& v : scene.overlay) {
       overlay.push_back(OverlayVertex{{v.pixel.x(), v.pixel.y()}, {v.color[0], v.color[1], v.color[2], v.color[3]}});
     }
-    for (const DrawLabel& label : scene.labels) {
-      const std::uint8_t ink[4] = {label.color[0], label.color[1], label.color[2], label.color[3]};
-      // A label that would fall on the panel (a force arrow's value, say)
-      // goes just below it, where it can be read.
-      float x = label.pixel.x(), y = label.pixel.y();
-      const float w = text_width(label.text) * scale, h = line_h;
-      if (x < panel_w && x + w > 0.0f && y < panel_h && y + h > 0.0f) y = panel_h + 2.0f * scale;
-      append_text(label.text, x, y, static_cast<float>(scale), ink);
+    // Labels. A fixed one (the axes', the legend's) is drawn where it is
+    // asked, or just below the panel if it would fall on it. A movable one
+    // (a force's value, which follows its arrow anywhere) keeps clear of
+    // the panel, of the scene's label_clear rectangles (the colour legend)
+    // and of every label drawn before it: where it is asked if that is
+    // free, else at the nearest free place just below or just above one of
+    // those, within the image (where it was asked when there is none).
+    label_taken.clear();
+    if (panel_w > 0.0f) label_taken.push_back(PixelRect{Eigen::Vector2f::Zero(), Eigen::Vector2f(panel_w, panel_h)});
+    label_taken.insert(label_taken.end(), scene.label_clear.begin(), scene.label_clear.end());
+    const auto hits = [](const PixelRect& a, const PixelRect& b) {
+      return a.min.x() < b.max.x() && b.min.x() < a.max.x() && a.min.y() < b.max.y() && b.min.y() < a.max.y();
+    };
+    const auto is_free = [&](const PixelRect& r) {
+      return std::none_of(label_taken.begin(), label_taken.end(), [&](const PixelRect& t) { return hits(r, t); });
+    };
+    const float gap = 2.0f * static_cast<float>(scale);
+    for (const bool movable : {false, true}) {
+      for (const DrawLabel& label : scene.labels) {
+        if (label.movable != movable) continue;
+        const std::uint8_t ink[4] = {label.color[0], label.color[1], label.color[2], label.color[3]};
+        const float x = label.pixel.x(), w = text_width(label.text) * static_cast<float>(scale);
+        float y = label.pixel.y();
+        const auto box = [&](float top) { return PixelRect{Eigen::Vector2f(x, top), Eigen::Vector2f(x + w, top + line_h)}; };
+        if (!movable) {
+          if (x < panel_w && x + w > 0.0f && y < panel_h && y + line_h > 0.0f) y = panel_h + gap;
+        } else if (!is_free(box(y))) {
+          float best = y, best_distance = std::numeric_limits<float>::infinity();
+          const std::size_t taken = label_taken.size();
+          for (std::size_t k = 0; k < taken; ++k) {
+            for (const float top : {label_taken[k].max.y() + gap, label_taken[k].min.y() - line_h - gap}) {
+              const float distance = std::abs(top - y);
+              if (distance < best_distance && top >= 0.0f && top + line_h <= static_cast<float>(image.height) &&
+                  is_free(box(top))) {
+                best = top;
+                best_distance = distance;
+              }
+            }
+          }
+          y = best;
+        }
+        label_taken.push_back(box(y));
+        append_text(label.text, x, y, static_cast<float>(scale), ink);
+      }
     }
     if (!scene.text.empty()) {
       const std::uint8_t panel[4] = {0, 0, 0, 140};
