@@ -1180,6 +1180,51 @@ void test_tool_shadow_on_clay() {
   CHECK(outside == 0);
 }
 
+// A closed mesh (the skin) casts its blob shadow from its downward faces
+// only, at twice their strength: the same shadow as all its faces give
+// (here a tall box whose top is high enough to count less), and a shadow
+// there is (the ground beside it darker than with shadows off).
+void test_closed_mesh_blob() {
+  Frame f = default_frame();
+  DrawScene scene = f.scene;
+  scene.spheres.clear();
+  scene.boxes.clear();
+  const DrawGround& g = scene.ground;
+  const float a = 0.15f * g.half_size, z0 = g.z + 0.002f, z1 = g.z + 0.6f * g.half_size;
+  DrawMesh box;
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Vector3f p(g.center.x() + ((k & 1) ? a : -a), g.center.y() + ((k & 2) ? a : -a), (k & 4) ? z1 : z0);
+    box.positions.push_back(p);
+    box.normals.push_back(Eigen::Vector3f(p.x() - g.center.x(), p.y() - g.center.y(), p.z() - 0.5f * (z0 + z1)).normalized());
+  }
+  // Counter-clockwise seen from outside.
+  box.indices = {0, 2, 3, 0, 3, 1,  4, 5, 7, 4, 7, 6,  0, 1, 5, 0, 5, 4,
+                 2, 6, 7, 2, 7, 3,  0, 4, 6, 0, 6, 2,  1, 3, 7, 1, 7, 5};
+  box.color = Eigen::Vector3f(0.8f, 0.5f, 0.3f);
+  box.closed = false;
+  scene.meshes = {box};
+  const Image all_faces = g_renderer->render(scene, f.camera);
+  scene.meshes[0].closed = true;
+  const Image down_faces = g_renderer->render(scene, f.camera);
+  scene.ground.shadows = false;
+  const Image no_shadow = g_renderer->render(scene, f.camera);
+  write_png("render_closed_blob.png", down_faces);
+  int differ = 0, largest = 0, shadowed = 0;
+  for (int y = 0; y < kHeight; ++y) {
+    for (int x = 0; x < kWidth; ++x) {
+      int d = 0;
+      for (int k = 0; k < 3; ++k) d = std::max(d, std::abs(all_faces.at(x, y)[k] - down_faces.at(x, y)[k]));
+      differ += d > 0;
+      largest = std::max(largest, d);
+      shadowed += brightness(down_faces.at(x, y)) + 10 < brightness(no_shadow.at(x, y));
+    }
+  }
+  std::printf("  a closed box's blob from its downward faces: %d pixels differ from all faces' (largest %d); %d shadowed\n",
+              differ, largest, shadowed);
+  CHECK(differ == 0);
+  CHECK(shadowed > 200);
+}
+
 // The same on triangles: a flat green sheet (a mesh) 1 cm under a box is
 // darker under the box with its shadow, the same elsewhere; and a box under
 // another box is shadowed by it.
@@ -1539,6 +1584,7 @@ int main() {
   RUN_TEST(test_hidden_selected_tool_shows);
   RUN_TEST(test_tool_shadow_on_clay);
   RUN_TEST(test_tool_shadow_on_triangles);
+  RUN_TEST(test_closed_mesh_blob);
   RUN_TEST(test_kept_work_is_a_fresh_render);
   RUN_TEST(test_skin_worker_skips_a_still_material);
   return check_exit_code();

@@ -96,11 +96,18 @@ struct DrawMesh {
   Eigen::Vector3f color{0.8f, 0.8f, 0.8f}; ///< linear albedo, 0..1
   /// 0: unknown, the renderer takes the mesh anew every frame. Otherwise a
   /// number that names this content: a mesh drawn again with the same
-  /// version must have the same positions, normals, indices and colour, and
-  /// the renderer then reuses what it built from it (its vertex buffer, the
-  /// blob shadows, the whole picture when nothing else changed). Give a new
+  /// version must have the same positions, normals, indices, colour and
+  /// `closed`, and the renderer then reuses what it built from it (its
+  /// vertex buffer, the blob shadows, the whole picture when nothing else
+  /// changed). Give a new
   /// one (next_mesh_version) whenever the content changes.
   std::uint64_t version = 0;
+  /// A closed surface, consistently wound (the skin): every vertical line
+  /// crosses it going down as often as going up, so its blob shadow is drawn
+  /// from the triangles that face down alone, at twice their strength (the
+  /// same sum of layers, half the triangles to blend). Open meshes (an
+  /// imported sheet) cast the shadow of all their triangles.
+  bool closed = false;
 };
 
 /// A version (DrawMesh::version) no mesh has had before in this process (any thread).

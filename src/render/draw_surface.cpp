@@ -95,6 +95,7 @@ void skin_draw_meshes(const World& world, const Skin& skin, std::vector<DrawMesh
     if (added) {
       out.emplace_back();
       out.back().color = m < world.materials.size() ? world.materials[m].color : Eigen::Vector3f(0.8f, 0.8f, 0.8f);
+      out.back().closed = true;  // a level set's surface: closed, outward counter-clockwise
     }
     DrawMesh& d = out[it->second];
     for (Index t = skin.piece_triangles[p]; t < skin.piece_triangles[p + 1]; ++t) {

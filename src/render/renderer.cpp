@@ -1042,11 +1042,22 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
           unbind();
         }
         if (r.mesh_indices > 0) {
+          // Closed surfaces: their downward faces only, counted twice
+          // (DrawMesh::closed). Seen from above with x and y kept, a face
+          // that looks up is counter-clockwise, GL's front.
+          const bool closed = std::all_of(scene.meshes.begin(), scene.meshes.end(),
+                                          [](const DrawMesh& m) { return m.closed; });
           common(r.tri_shadow_prog);
+          set_float(r.tri_shadow_prog, "u_layers", closed ? 2.0f : 1.0f);
           bind_mesh();
           glDisableVertexAttribArray(1);
           glDisableVertexAttribArray(2);
+          if (closed) {
+            glEnable(GL_CULL_FACE);
+            glCullFace(GL_FRONT);
+          }
           draw_mesh(0, r.mesh_indices);
+          glDisable(GL_CULL_FACE);
           unbind();
         }
         glDisable(GL_BLEND);
@@ -1067,6 +1078,7 @@ const Image& Renderer::render(const DrawScene& scene, const Camera& camera) {
         glBlendEquation(GL_FUNC_ADD);
         glBlendFunc(GL_ONE, GL_ONE);
         common(r.tri_shadow_prog);
+        set_float(r.tri_shadow_prog, "u_layers", 1.0f);
         bind_tris();
         glDisableVertexAttribArray(1);
         glDisableVertexAttribArray(2);

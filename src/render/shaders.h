@@ -255,9 +255,10 @@ void main() {
 // Shadows of boxes and meshes: their triangles flattened onto the ground.
 inline constexpr const char* kTriShadowVs = R"(
 layout(location = 0) in vec3 a_pos;
+uniform float u_layers;  // 2: only the downward faces of closed surfaces are drawn
 flat out float v_strength;
 void main() {
-  v_strength = a_pos.z < u_ground_z ? 0.0 : strength(a_pos.z - u_ground_z, 0.5 * u_ground_half);
+  v_strength = a_pos.z < u_ground_z ? 0.0 : u_layers * strength(a_pos.z - u_ground_z, 0.5 * u_ground_half);
   gl_Position = ground_square(a_pos.xy);
 }
 )";
