@@ -166,9 +166,12 @@ class BlockCG {
   double sum_chunks(int which) const;
   // out_i = the signed sum of C_c (v_a - v_b) over i's connections, in
   // connection order, for the objects of each worker's chunks; then f(chunk)
-  // for each of those chunks, on the same worker.
+  // for each of those chunks, on the same worker. With find_spans each part
+  // scans every connection and records where its own lie (m_spans), which
+  // the calls without it then scan instead (the first call of a solve finds
+  // them: the connections do not change within a solve).
   template <class F>
-  void products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Vec3* out, F&& f);
+  void products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Vec3* out, bool find_spans, F&& f);
   // The pool's run, or the same tasks in order on this thread (m_serial).
   template <class F>
   void run(WorkerPool& pool, int tasks, F&& f) {
@@ -182,6 +185,12 @@ class BlockCG {
   std::vector<Vec3> m_r, m_z, m_p, m_q;  // (objects) residual, preconditioned, direction, A p
   std::vector<Sym3> m_inverse;           // (objects) inverse diagonal blocks of A
   std::vector<double> m_partial;         // (3 x chunks) per-chunk partial sums
+  // Per part of products(): the connections [begin, end) hold all those with
+  // an end in its objects, and [gap_begin, gap_end) none of them.
+  struct PartSpan {
+    Index begin = 0, gap_begin = 0, gap_end = 0, end = 0;
+  };
+  std::vector<PartSpan> m_spans;
   Index m_chunks = 0;
   bool m_serial = false;                 // this solve runs on the calling thread
   std::unique_ptr<CoarseSpace> m_coarse;  // the coarse level's factor

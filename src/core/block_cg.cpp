@@ -62,7 +62,7 @@ double BlockCG::sum_chunks(int which) const {
 }
 
 template <class F>
-void BlockCG::products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Vec3* out, F&& f) {
+void BlockCG::products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Vec3* out, bool find_spans, F&& f) {
   const Index nc = s.connection_count;
   const int parts = m_serial ? 1 : std::min<int>(pool.thread_count(), static_cast<int>(m_chunks));
   run(pool, parts, [&](int part) {
@@ -81,10 +81,10 @@ void BlockCG::products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Ve
     const ConnectionBlock* const block = s.connection_block;
     Index current = kNoIndex;
     Vec3 held = Vec3::Zero();
-    for (Index c = 0; c < nc; ++c) {
+    const auto connection = [&](Index c) {
       const Index a = first[c], b = second[c];
       const bool in_a = a - lo < span, in_b = b - lo < span;  // (unsigned: wraps below lo)
-      if (!in_a && !in_b) continue;
+      if (!in_a && !in_b) return false;
       const Vec3 u = block[c] * (v[a] - v[b]);
       if (in_a) {
         if (a != current) {
@@ -101,6 +101,33 @@ void BlockCG::products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Ve
           out[b] -= u;
         }
       }
+      return true;
+    };
+    PartSpan& mine = m_spans[static_cast<std::size_t>(part)];
+    if (find_spans) {
+      // All connections; the part's first and last with an end in its range,
+      // and the longest run between them with none (a part's connections are
+      // mostly one run of the lattice's, and a few contacts at the end).
+      Index seen = kNoIndex, gap_begin = 0, gap_end = 0;
+      for (Index c = 0; c < nc; ++c) {
+        if (!connection(c)) continue;
+        if (seen == kNoIndex) {
+          mine.begin = c;
+        } else if (c - seen - 1 > gap_end - gap_begin) {
+          gap_begin = seen + 1;
+          gap_end = c;
+        }
+        seen = c;
+      }
+      mine.gap_begin = gap_begin;
+      mine.gap_end = gap_end;
+      mine.end = seen == kNoIndex ? 0 : seen + 1;
+      if (seen == kNoIndex) mine.begin = 0;
+    } else {
+      // The same connections in the same order, without the ones that have
+      // no end in the range.
+      for (Index c = mine.begin; c < mine.gap_begin; ++c) connection(c);
+      for (Index c = std::max(mine.gap_end, mine.begin); c < mine.end; ++c) connection(c);
     }
     if (current != kNoIndex) out[current] = held;
     for (Index chunk = first_chunk; chunk < last_chunk; ++chunk) f(static_cast<int>(chunk));
@@ -111,6 +138,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
                           double tolerance, int max_iterations, CoarseLevel* level) {
   resize(s);
   m_serial = s.connection_count < kParallelMinimum;
+  if (m_spans.size() < static_cast<std::size_t>(pool.thread_count())) m_spans.resize(static_cast<std::size_t>(pool.thread_count()));
   const Index n = s.object_count;
   const auto chunk_range = [&](int chunk) {
     const Index begin = static_cast<Index>(chunk) * kChunk;
@@ -181,7 +209,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
 
   // r = rhs - A x, z = P r, p = z. The stopping test uses the block-Jacobi
   // weighted residual r . J^{-1} r (rj below), whatever the preconditioner.
-  products(pool, s, x.data(), m_q.data(), [&](int chunk) {
+  products(pool, s, x.data(), m_q.data(), true, [&](int chunk) {
     const auto [begin, end] = chunk_range(chunk);
     double rz = 0.0, bb = 0.0;
     for (Index i = begin; i < end; ++i) {
@@ -220,7 +248,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
 
   for (int it = 1; it <= max_iterations; ++it) {
     // q = A p, and p . q.
-    products(pool, s, m_p.data(), m_q.data(), [&](int chunk) {
+    products(pool, s, m_p.data(), m_q.data(), false, [&](int chunk) {
       const auto [begin, end] = chunk_range(chunk);
       double pq = 0.0;
       for (Index i = begin; i < end; ++i) {
