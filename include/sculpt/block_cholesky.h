@@ -45,6 +45,20 @@ class BlockCholesky {
   /// x = A^-1 b, both of 6 x blocks() numbers (x may be b).
   void solve(const double* b, double* x);
 
+  /// The trees of the factor's elimination forest (one per independent part
+  /// of A, such as a piece of clay touching no other): each is solved by
+  /// itself. solve_trees(first, last, b, x) solves the unknowns of trees
+  /// [first, last) only, reading b and writing x at those unknowns alone,
+  /// with the same arithmetic as solve(); calls on disjoint ranges may run
+  /// at once (on different threads), and together they are solve().
+  Index trees() const { return m_tree_start.empty() ? 0 : static_cast<Index>(m_tree_start.size() - 1); }
+  void solve_trees(Index first, Index last, const double* b, double* x);
+  /// A measure of the solve's work in trees [0, t): block rows plus blocks of L.
+  std::size_t tree_work(Index t) const { return m_tree_work[t]; }
+  /// The block rows (aggregates, original numbering) of tree t.
+  Index tree_size(Index t) const { return m_tree_start[t + 1] - m_tree_start[t]; }
+  Index tree_row(Index t, Index k) const { return m_old_of_new[m_tree_column[m_tree_start[t] + k]]; }
+
   /// Block rows (aggregates) and the blocks of L below its diagonal.
   Index blocks() const { return m_n; }
   std::size_t factor_blocks() const { return m_row.size(); }
@@ -67,6 +81,10 @@ class BlockCholesky {
   std::vector<Mat6> m_work;
   std::vector<Index> m_cursor, m_row_start, m_row_column, m_row_fill;
   std::vector<Vec6> m_y;
+  // The elimination forest: per tree (CSR) its columns, ascending, and the
+  // running sum of the trees' work.
+  std::vector<Index> m_tree_start, m_tree_column;
+  std::vector<std::size_t> m_tree_work;
 };
 
 }  // namespace sculpt

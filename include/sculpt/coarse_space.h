@@ -50,10 +50,18 @@ class CoarseSpace {
   /// is). False if the level does not fit s or cannot be factored.
   bool prepare(const BlockSystem& s, const CoarseLevel& level);
 
-  /// Solves the coarse system A_c x_c = P^T r (serial, in object order); then
-  /// correction(level, i) is object i's part of P x_c, to add to z_i (each
-  /// worker for its own objects).
-  void solve_coarse(const BlockSystem& s, const CoarseLevel& level, const Vec3* r);
+  /// Solves the coarse system A_c x_c = P^T r; then correction(level, i) is
+  /// object i's part of P x_c, to add to z_i (each worker for its own
+  /// objects). In `tasks` parts that may run at once, solve_coarse(..., t,
+  /// tasks) for t in [0, tasks): each takes whole trees of the factor's
+  /// elimination forest (independent parts of A_c: pieces that do not
+  /// touch), sums P^T r over their aggregates' members in object order and
+  /// solves them. The arithmetic is that of one serial solve for any split.
+  void solve_coarse(const BlockSystem& s, const CoarseLevel& level, const Vec3* r, int task = 0, int tasks = 1);
+
+  /// Parts worth running at once for up to `threads` workers (1 when the
+  /// factor is one tree, or too little work to share).
+  int coarse_tasks(int threads);
 
   /// (P x_c)_i of the last solve_coarse for an active object i (zero for one
   /// outside every aggregate).
@@ -74,6 +82,13 @@ class CoarseSpace {
   std::vector<Index> m_row_offset, m_column;
   std::vector<double> m_block;
   std::vector<double> m_rc, m_xc;  // coarse right-hand side and solution, 6 an aggregate
+  // Each aggregate's objects in object order (CSR), of the aggregates the
+  // factor was made for.
+  std::vector<std::int32_t> m_aggregate;
+  std::vector<Index> m_member_offset, m_member;
+  // The trees of task t of m_split_tasks: [m_split[t], m_split[t + 1]).
+  int m_split_tasks = 0;
+  std::vector<Index> m_split;
 };
 
 }  // namespace sculpt

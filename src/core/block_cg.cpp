@@ -187,7 +187,12 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
   }
   // z += the coarse correction of r, and r . z.
   const auto correct = [&]() {
-    m_coarse->solve_coarse(s, *level, m_r.data());
+    const int coarse_tasks = m_serial ? 1 : m_coarse->coarse_tasks(pool.thread_count());
+    if (coarse_tasks == 1) {
+      m_coarse->solve_coarse(s, *level, m_r.data());
+    } else {
+      pool.run(coarse_tasks, [&](int task) { m_coarse->solve_coarse(s, *level, m_r.data(), task, coarse_tasks); });
+    }
     run(pool, static_cast<int>(m_chunks), [&](int chunk) {
       const auto [begin, end] = chunk_range(chunk);
       double sum = 0.0;

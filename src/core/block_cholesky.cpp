@@ -110,6 +110,35 @@ void BlockCholesky::analyze(const std::vector<Index>& row_offset, const std::vec
     for (Index at = m_start[j]; at < m_start[j + 1]; ++at) m_row_column[m_row_fill[m_row[at]]++] = j;
   }
 
+  // The elimination forest's trees: a column's updates (forward) and reads
+  // (backward) reach only its ancestors, so each tree solves by itself, with
+  // every row's operations in the same order as one sweep over all columns.
+  // Trees in the order of their first column, each tree's columns ascending.
+  {
+    std::vector<Index>& root = mark;  // (no longer needed)
+    for (Index j = n; j-- > 0;) root[j] = m_start[j + 1] > m_start[j] ? root[m_row[m_start[j]]] : j;
+    std::vector<Index>& tree_of_root = m_cursor;  // (work array, sized n)
+    tree_of_root.assign(n, kNoIndex);
+    Index trees = 0;
+    m_tree_start.assign(1, 0);
+    for (Index j = 0; j < n; ++j) {
+      if (tree_of_root[root[j]] == kNoIndex) {
+        tree_of_root[root[j]] = trees++;
+        m_tree_start.push_back(0);
+      }
+      ++m_tree_start[tree_of_root[root[j]] + 1];
+    }
+    m_tree_work.assign(static_cast<std::size_t>(trees) + 1, 0);
+    for (Index t = 0; t < trees; ++t) m_tree_start[t + 1] += m_tree_start[t];
+    m_tree_column.assign(n, 0);
+    std::vector<Index> fill(m_tree_start.begin(), m_tree_start.end() - 1);
+    for (Index j = 0; j < n; ++j) {
+      const Index t = tree_of_root[root[j]];
+      m_tree_column[fill[t]++] = j;
+      m_tree_work[t + 1] += 1 + (m_start[j + 1] - m_start[j]);
+    }
+    for (Index t = 0; t < trees; ++t) m_tree_work[t + 1] += m_tree_work[t];
+  }
   m_l.resize(m_row.size());
   m_inverse_diagonal.resize(n);
   m_work.resize(n);
@@ -151,22 +180,33 @@ bool BlockCholesky::factorize(const std::vector<double>& block) {
   return true;
 }
 
-void BlockCholesky::solve(const double* b, double* x) {
-  const Index n = m_n;
-  for (Index i = 0; i < n; ++i) m_y[m_new_of_old[i]] = Eigen::Map<const Vec6>(b + 6 * static_cast<std::size_t>(i));
-  // L u = y, column by column.
-  for (Index j = 0; j < n; ++j) {
-    const Vec6 u = m_inverse_diagonal[j] * m_y[j];
-    m_y[j] = u;
-    for (Index at = m_start[j]; at < m_start[j + 1]; ++at) m_y[m_row[at]].noalias() -= m_l[at] * u;
+void BlockCholesky::solve(const double* b, double* x) { solve_trees(0, trees(), b, x); }
+
+void BlockCholesky::solve_trees(Index first, Index last, const double* b, double* x) {
+  for (Index t = first; t < last; ++t) {
+    const Index* const begin = m_tree_column.data() + m_tree_start[t];
+    const Index* const end = m_tree_column.data() + m_tree_start[t + 1];
+    for (const Index* j = begin; j != end; ++j) {
+      m_y[*j] = Eigen::Map<const Vec6>(b + 6 * static_cast<std::size_t>(m_old_of_new[*j]));
+    }
+    // L u = y, column by column.
+    for (const Index* k = begin; k != end; ++k) {
+      const Index j = *k;
+      const Vec6 u = m_inverse_diagonal[j] * m_y[j];
+      m_y[j] = u;
+      for (Index at = m_start[j]; at < m_start[j + 1]; ++at) m_y[m_row[at]].noalias() -= m_l[at] * u;
+    }
+    // L^T x = u, from the last column back.
+    for (const Index* k = end; k-- != begin;) {
+      const Index j = *k;
+      Vec6 s = m_y[j];
+      for (Index at = m_start[j]; at < m_start[j + 1]; ++at) s.noalias() -= m_l[at].transpose() * m_y[m_row[at]];
+      m_y[j] = m_inverse_diagonal[j].transpose() * s;
+    }
+    for (const Index* j = begin; j != end; ++j) {
+      Eigen::Map<Vec6>(x + 6 * static_cast<std::size_t>(m_old_of_new[*j])) = m_y[*j];
+    }
   }
-  // L^T x = u, from the last column back.
-  for (Index j = n; j-- > 0;) {
-    Vec6 s = m_y[j];
-    for (Index at = m_start[j]; at < m_start[j + 1]; ++at) s.noalias() -= m_l[at].transpose() * m_y[m_row[at]];
-    m_y[j] = m_inverse_diagonal[j].transpose() * s;
-  }
-  for (Index i = 0; i < n; ++i) Eigen::Map<Vec6>(x + 6 * static_cast<std::size_t>(i)) = m_y[m_new_of_old[i]];
 }
 
 }  // namespace sculpt

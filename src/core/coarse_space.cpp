@@ -201,7 +201,22 @@ bool CoarseSpace::prepare(const BlockSystem& s, const CoarseLevel& level) {
   for (Index i = 0; i < s.object_count; ++i) {
     if (level.aggregate[i] >= static_cast<std::int32_t>(count)) return false;
   }
+  if (level.aggregate != m_aggregate) {
+    // The members of each aggregate, for the sums of P^T r.
+    m_aggregate = level.aggregate;
+    m_member_offset.assign(static_cast<std::size_t>(count) + 1, 0);
+    for (Index i = 0; i < s.object_count; ++i) {
+      if (level.aggregate[i] >= 0) ++m_member_offset[static_cast<std::size_t>(level.aggregate[i]) + 1];
+    }
+    for (Index g = 0; g < count; ++g) m_member_offset[g + 1] += m_member_offset[g];
+    m_member.resize(m_member_offset[count]);
+    std::vector<Index> fill(m_member_offset.begin(), m_member_offset.end() - 1);
+    for (Index i = 0; i < s.object_count; ++i) {
+      if (level.aggregate[i] >= 0) m_member[fill[static_cast<std::size_t>(level.aggregate[i])]++] = i;
+    }
+  }
   if (m_factored && level.row_offset == m_row_offset && level.column == m_column && level.block == m_block) return true;
+  m_split_tasks = 0;
   m_factored = false;
   const bool same_pattern = level.row_offset == m_row_offset && level.column == m_column;
   if (!same_pattern || !m_analysed) m_factor.analyze(level.row_offset, level.column);
@@ -217,20 +232,52 @@ bool CoarseSpace::prepare(const BlockSystem& s, const CoarseLevel& level) {
   return m_factored;
 }
 
-void CoarseSpace::solve_coarse(const BlockSystem& s, const CoarseLevel& level, const Vec3* r) {
-  const Index object_count = s.object_count;
-  std::fill(m_rc.begin(), m_rc.end(), 0.0);
-  for (Index i = 0; i < object_count; ++i) {
-    const std::int32_t g = level.aggregate[i];
-    if (g < 0 || !active(s, i)) continue;
-    double* rc = m_rc.data() + 6 * static_cast<std::size_t>(g);
-    const Vec3 moment = level.offset[i].cross(r[i]);
-    for (int d = 0; d < 3; ++d) {
-      rc[d] += r[i][d];
-      rc[3 + d] += moment[d];
+int CoarseSpace::coarse_tasks(int threads) {
+  const Index trees = m_factor.trees();
+  // Below this much work (block rows plus blocks of L) a hand-off costs more
+  // than the share it saves.
+  constexpr std::size_t kShareMinimum = 2000;
+  if (threads <= 1 || trees <= 1 || m_factor.tree_work(trees) < kShareMinimum) return 1;
+  const int tasks = static_cast<int>(std::min<Index>(static_cast<Index>(threads), trees));
+  if (m_split_tasks != tasks) {
+    // Runs of trees of about equal work.
+    m_split.resize(static_cast<std::size_t>(tasks) + 1);
+    const double total = static_cast<double>(m_factor.tree_work(trees));
+    Index t = 0;
+    m_split[0] = 0;
+    for (int k = 1; k < tasks; ++k) {
+      const double goal = total * k / tasks;
+      while (t < trees && static_cast<double>(m_factor.tree_work(t + 1)) <= goal) ++t;
+      m_split[static_cast<std::size_t>(k)] = t;
     }
+    m_split[static_cast<std::size_t>(tasks)] = trees;
+    m_split_tasks = tasks;
   }
-  m_factor.solve(m_rc.data(), m_xc.data());
+  return tasks;
+}
+
+void CoarseSpace::solve_coarse(const BlockSystem& s, const CoarseLevel& level, const Vec3* r, int task, int tasks) {
+  const Index trees = m_factor.trees();
+  const Index first = tasks == 1 ? 0 : m_split[static_cast<std::size_t>(task)];
+  const Index last = tasks == 1 ? trees : m_split[static_cast<std::size_t>(task) + 1];
+  for (Index t = first; t < last; ++t) {
+    // P^T r of the tree's aggregates, each over its members in object order.
+    for (Index k = 0; k < m_factor.tree_size(t); ++k) {
+      const Index g = m_factor.tree_row(t, k);
+      double* rc = m_rc.data() + 6 * static_cast<std::size_t>(g);
+      for (int d = 0; d < 6; ++d) rc[d] = 0.0;
+      for (Index at = m_member_offset[g]; at < m_member_offset[g + 1]; ++at) {
+        const Index i = m_member[at];
+        if (!active(s, i)) continue;
+        const Vec3 moment = level.offset[i].cross(r[i]);
+        for (int d = 0; d < 3; ++d) {
+          rc[d] += r[i][d];
+          rc[3 + d] += moment[d];
+        }
+      }
+    }
+    m_factor.solve_trees(t, t + 1, m_rc.data(), m_xc.data());
+  }
 }
 
 }  // namespace sculpt
