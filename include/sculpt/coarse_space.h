@@ -59,6 +59,14 @@ class CoarseSpace {
   /// solves them. The arithmetic is that of one serial solve for any split.
   void solve_coarse(const BlockSystem& s, const CoarseLevel& level, const Vec3* r, int task = 0, int tasks = 1);
 
+  /// (P^T r) . x_c of the last solve_coarse, summed in aggregate order:
+  /// r . (P x_c), the coarse part of the CG's r . z.
+  double coarse_dot() const {
+    double sum = 0.0;
+    for (std::size_t k = 0; k < m_rc.size(); ++k) sum += m_rc[k] * m_xc[k];
+    return sum;
+  }
+
   /// Parts worth running at once for up to `threads` workers (1 when the
   /// factor is one tree, or too little work to share).
   int coarse_tasks(int threads);

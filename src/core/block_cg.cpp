@@ -185,24 +185,33 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
     }
     coarse = m_coarse->prepare(s, *level);
   }
-  // z += the coarse correction of r, and r . z.
-  const auto correct = [&]() {
+  // The coarse solve of r; returns r . z for z = J^-1 r + P x_c, given
+  // rj = r . J^-1 r: r . P x_c = (P^T r) . x_c, a sum over the aggregates,
+  // so no pass over the objects is needed for it. z itself is never stored
+  // with its coarse part: the direction update adds it (next_direction).
+  const auto coarse_solve = [&](double rj_now) {
     const int coarse_tasks = m_serial ? 1 : m_coarse->coarse_tasks(pool.thread_count());
     if (coarse_tasks == 1) {
       m_coarse->solve_coarse(s, *level, m_r.data());
     } else {
       pool.run(coarse_tasks, [&](int task) { m_coarse->solve_coarse(s, *level, m_r.data(), task, coarse_tasks); });
     }
+    return rj_now + m_coarse->coarse_dot();
+  };
+  // p = z + beta p, z = J^-1 r (m_z) plus the coarse correction (if any);
+  // beta 0 the first time (p = z).
+  const auto next_direction = [&](double beta, bool first) {
     run(pool, static_cast<int>(m_chunks), [&](int chunk) {
       const auto [begin, end] = chunk_range(chunk);
-      double sum = 0.0;
       for (Index i = begin; i < end; ++i) {
-        if (s.inv_mass[i] != 0.0) m_z[i] += m_coarse->correction(*level, i);
-        sum += m_r[i].dot(m_z[i]);
+        if (s.inv_mass[i] == 0.0) {
+          if (first) m_p[i] = m_z[i];
+          continue;
+        }
+        const Vec3 z = coarse ? Vec3(m_z[i] + m_coarse->correction(*level, i)) : m_z[i];
+        m_p[i] = first ? z : Vec3(z + beta * m_p[i]);
       }
-      part_b[chunk] = sum;
     });
-    return sum_chunks(1);
   };
   const auto finish = [&]() {
     if (coarse) {
@@ -245,11 +254,8 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
     stats.residual = bb > 0.0 ? std::sqrt(rj / bb) : 0.0;
     return finish();
   }
-  double rz = coarse ? correct() : rj;
-  run(pool, static_cast<int>(m_chunks), [&](int chunk) {
-    const auto [begin, end] = chunk_range(chunk);
-    for (Index i = begin; i < end; ++i) m_p[i] = m_z[i];
-  });
+  double rz = coarse ? coarse_solve(rj) : rj;
+  next_direction(0.0, true);
 
   for (int it = 1; it <= max_iterations; ++it) {
     // q = A p, and p . q.
@@ -289,15 +295,10 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
     }
 
     // p = z + beta p.
-    const double rz_next = coarse ? correct() : rj;
+    const double rz_next = coarse ? coarse_solve(rj) : rj;
     const double beta = rz_next / rz;
     rz = rz_next;
-    run(pool, static_cast<int>(m_chunks), [&](int chunk) {
-      const auto [begin, end] = chunk_range(chunk);
-      for (Index i = begin; i < end; ++i) {
-        if (s.inv_mass[i] != 0.0) m_p[i] = m_z[i] + beta * m_p[i];
-      }
-    });
+    next_direction(beta, false);
   }
   return finish();
 }
