@@ -1,7 +1,7 @@
 // The coarse level's sparse Cholesky of 6x6 blocks (block_cholesky.h): solves
 // against a dense factor of the same matrix, a refactorization on the same
-// pattern, a matrix that is not positive definite, and the factor's fill
-// against the dense one.
+// pattern, a matrix that is not positive definite, the factor's fill
+// against the dense one, and two pieces solved tree by tree.
 #include <sculpt/block_cholesky.h>
 
 #include "check.h"
@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <random>
+#include <thread>
 #include <vector>
 
 using namespace sculpt;
@@ -131,11 +132,55 @@ void refuses_a_matrix_that_is_not_definite() {
   CHECK(!f.factorize(p.block));
 }
 
+// Two pieces that do not touch (a block-diagonal matrix, as the coarse
+// operator of two separate pieces of clay) give separate trees of the
+// elimination forest; solving the trees one by one, in any order and on
+// other threads, gives the bits of one solve().
+void solves_trees_apart() {
+  const Problem p = grid_problem(4, 3, 3, 5);
+  const Problem q = grid_problem(3, 3, 2, 6, 2.0);
+  const Index np = static_cast<Index>(p.row_offset.size() - 1), nq = static_cast<Index>(q.row_offset.size() - 1);
+  Problem both;
+  both.row_offset = p.row_offset;
+  both.column = p.column;
+  both.block = p.block;
+  for (Index r = 0; r < nq; ++r) {
+    for (Index k = q.row_offset[r]; k < q.row_offset[r + 1]; ++k) both.column.push_back(q.column[k] + np);
+    both.row_offset.push_back(static_cast<Index>(both.column.size()));
+  }
+  both.block.insert(both.block.end(), q.block.begin(), q.block.end());
+  BlockCholesky f;
+  f.analyze(both.row_offset, both.column);
+  CHECK(f.factorize(both.block));
+  std::printf("two pieces of %u and %u blocks: %u trees, work %zu\n", np, nq, f.trees(), f.tree_work(f.trees()));
+  CHECK(f.trees() == 2);
+  // Each tree holds the rows of one piece.
+  for (Index t = 0; t < f.trees(); ++t) {
+    const bool first_piece = f.tree_row(t, 0) < np;
+    CHECK(f.tree_size(t) == (first_piece ? np : nq));
+    for (Index k = 0; k < f.tree_size(t); ++k) CHECK((f.tree_row(t, k) < np) == first_piece);
+  }
+  std::mt19937 rng(8);
+  std::normal_distribution<double> g;
+  const Index n = np + nq;
+  const Eigen::VectorXd b = Eigen::VectorXd::NullaryExpr(6 * n, [&] { return g(rng); });
+  Eigen::VectorXd whole(b.size());
+  f.solve(b.data(), whole.data());
+  Eigen::VectorXd apart = Eigen::VectorXd::Zero(b.size());
+  std::thread other([&] { f.solve_trees(1, 2, b.data(), apart.data()); });
+  other.join();
+  f.solve_trees(0, 1, b.data(), apart.data());
+  CHECK(apart == whole);
+  CHECK(relative_error(whole.head(6 * np), p.dense.llt().solve(b.head(6 * np))) < 1e-10);
+  CHECK(relative_error(whole.tail(6 * nq), q.dense.llt().solve(b.tail(6 * nq))) < 1e-10);
+}
+
 }  // namespace
 
 int main() {
   RUN_TEST(solves_like_a_dense_factor);
   RUN_TEST(refactors_on_the_same_pattern);
   RUN_TEST(refuses_a_matrix_that_is_not_definite);
+  RUN_TEST(solves_trees_apart);
   return check_exit_code();
 }

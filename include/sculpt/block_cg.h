@@ -15,7 +15,8 @@
 // connections in ascending order, as a gather over its adjacency would,
 // without a per-connection buffer or a second pass over the connections.
 // On several workers each takes a range of objects (whole chunks) and
-// scans all connections, computing those with an end in its range and
+// scans the connections (those of the span that holds its own, found by
+// the solve's first product), computing those with an end in its range and
 // adding only into its own objects: the same terms in the same order, so
 // the same bits, for any thread count. Objects that are not active
 // (immovable) keep x_i = 0.

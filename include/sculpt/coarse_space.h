@@ -23,8 +23,10 @@
 // The level (aggregates, offsets, A_c) is data of the world (CoarseLevel in
 // world.h); this class holds its factor, recomputed whenever the level's
 // blocks differ from the ones it factored (a rebuild, a loaded or undone
-// world). Everything here runs on the calling thread in object and
-// connection order, so nothing depends on the number of workers.
+// world). Everything here runs in object and connection order, on the
+// calling thread, except the coarse solve, which may be split by trees of
+// the factor's elimination forest with the same arithmetic: nothing depends
+// on the number of workers.
 #pragma once
 
 #include <sculpt/block_cg.h>

@@ -2,10 +2,10 @@
 // own). Each iteration is three passes over the pool: A p (connection
 // products summed into their objects, then D p and the dot product, per
 // worker), the x/r/z update with its dot product, the new direction; with
-// the coarse level, its coarse solve (on the calling thread) and one more
-// pass that adds its correction and takes a dot product. Dot products are
-// summed per fixed chunk of objects and the chunk sums added in order, so
-// nothing depends on the thread count.
+// the coarse level, its coarse solve in between (whole trees of its factor
+// per task), whose correction the direction pass adds, r . z coming from
+// the coarse unknowns. Dot products are summed per fixed chunk of objects
+// and the chunk sums added in order, so nothing depends on the thread count.
 #include <sculpt/block_cg.h>
 
 #include <sculpt/coarse_space.h>
