@@ -171,6 +171,9 @@ void solves_trees_apart() {
   other.join();
   f.solve_trees(0, 1, b.data(), apart.data());
   CHECK(apart == whole);
+  Eigen::VectorXd in_order = Eigen::VectorXd::Zero(b.size());
+  f.solve_trees(0, f.trees(), b.data(), in_order.data());
+  CHECK(in_order == whole);
   CHECK(relative_error(whole.head(6 * np), p.dense.llt().solve(b.head(6 * np))) < 1e-10);
   CHECK(relative_error(whole.tail(6 * nq), q.dense.llt().solve(b.tail(6 * nq))) < 1e-10);
 }

@@ -180,7 +180,24 @@ bool BlockCholesky::factorize(const std::vector<double>& block) {
   return true;
 }
 
-void BlockCholesky::solve(const double* b, double* x) { solve_trees(0, trees(), b, x); }
+void BlockCholesky::solve(const double* b, double* x) {
+  // One sweep over all columns (solve_trees' arithmetic, without its lists).
+  const Index n = m_n;
+  for (Index i = 0; i < n; ++i) m_y[m_new_of_old[i]] = Eigen::Map<const Vec6>(b + 6 * static_cast<std::size_t>(i));
+  // L u = y, column by column.
+  for (Index j = 0; j < n; ++j) {
+    const Vec6 u = m_inverse_diagonal[j] * m_y[j];
+    m_y[j] = u;
+    for (Index at = m_start[j]; at < m_start[j + 1]; ++at) m_y[m_row[at]].noalias() -= m_l[at] * u;
+  }
+  // L^T x = u, from the last column back.
+  for (Index j = n; j-- > 0;) {
+    Vec6 s = m_y[j];
+    for (Index at = m_start[j]; at < m_start[j + 1]; ++at) s.noalias() -= m_l[at].transpose() * m_y[m_row[at]];
+    m_y[j] = m_inverse_diagonal[j].transpose() * s;
+  }
+  for (Index i = 0; i < n; ++i) Eigen::Map<Vec6>(x + 6 * static_cast<std::size_t>(i)) = m_y[m_new_of_old[i]];
+}
 
 void BlockCholesky::solve_trees(Index first, Index last, const double* b, double* x) {
   for (Index t = first; t < last; ++t) {

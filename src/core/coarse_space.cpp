@@ -257,9 +257,25 @@ int CoarseSpace::coarse_tasks(int threads) {
 }
 
 void CoarseSpace::solve_coarse(const BlockSystem& s, const CoarseLevel& level, const Vec3* r, int task, int tasks) {
-  const Index trees = m_factor.trees();
-  const Index first = tasks == 1 ? 0 : m_split[static_cast<std::size_t>(task)];
-  const Index last = tasks == 1 ? trees : m_split[static_cast<std::size_t>(task) + 1];
+  if (tasks == 1) {
+    // One pass over the objects and one sweep of the factor: the same sums
+    // in the same order as the trees' below.
+    std::fill(m_rc.begin(), m_rc.end(), 0.0);
+    for (Index i = 0; i < s.object_count; ++i) {
+      const std::int32_t g = level.aggregate[i];
+      if (g < 0 || !active(s, i)) continue;
+      double* rc = m_rc.data() + 6 * static_cast<std::size_t>(g);
+      const Vec3 moment = level.offset[i].cross(r[i]);
+      for (int d = 0; d < 3; ++d) {
+        rc[d] += r[i][d];
+        rc[3 + d] += moment[d];
+      }
+    }
+    m_factor.solve(m_rc.data(), m_xc.data());
+    return;
+  }
+  const Index first = m_split[static_cast<std::size_t>(task)];
+  const Index last = m_split[static_cast<std::size_t>(task) + 1];
   for (Index t = first; t < last; ++t) {
     // P^T r of the tree's aggregates, each over its members in object order.
     for (Index k = 0; k < m_factor.tree_size(t); ++k) {
