@@ -1,7 +1,8 @@
 // The coarse level's sparse Cholesky of 6x6 blocks (block_cholesky.h): solves
 // against a dense factor of the same matrix, a refactorization on the same
 // pattern, a matrix that is not positive definite, the factor's fill
-// against the dense one, and two pieces solved tree by tree.
+// against the dense one, two pieces solved tree by tree, and one piece's
+// factor split in two groups solved at once.
 #include <sculpt/block_cholesky.h>
 
 #include "check.h"
@@ -9,6 +10,7 @@
 #include <Eigen/Cholesky>
 
 #include <cstdint>
+#include <algorithm>
 #include <random>
 #include <thread>
 #include <vector>
@@ -178,6 +180,42 @@ void solves_trees_apart() {
   CHECK(relative_error(whole.tail(6 * nq), q.dense.llt().solve(b.tail(6 * nq))) < 1e-10);
 }
 
+// One piece (one tree): its top and two groups of subtrees, the groups
+// solved at once on two threads, give solve()'s bits, and solve() the
+// dense factor's solution.
+void splits_one_piece() {
+  const Problem p = grid_problem(8, 8, 6, 9);
+  const Index n = static_cast<Index>(p.row_offset.size() - 1);
+  BlockCholesky f;
+  f.analyze(p.row_offset, p.column);
+  CHECK(f.factorize(p.block));
+  CHECK(f.trees() == 1);
+  CHECK(f.split());
+  std::printf("%u blocks: top %u, groups %u and %u\n", n, f.group_size(2), f.group_size(0), f.group_size(1));
+  CHECK(f.group_size(0) + f.group_size(1) + f.group_size(2) == n);
+  CHECK(f.group_size(1) > f.group_size(2));
+  std::vector<int> seen(n, 0);
+  for (int g = 0; g < 3; ++g) {
+    for (Index k = 0; k < f.group_size(g); ++k) ++seen[f.group_row(g, k)];
+  }
+  CHECK(std::count(seen.begin(), seen.end(), 1) == static_cast<std::ptrdiff_t>(n));
+  std::mt19937 rng(10);
+  std::normal_distribution<double> g;
+  const Eigen::VectorXd b = Eigen::VectorXd::NullaryExpr(6 * n, [&] { return g(rng); });
+  Eigen::VectorXd whole(b.size());
+  f.solve(b.data(), whole.data());
+  CHECK(relative_error(whole, p.dense.llt().solve(b)) < 1e-10);
+  Eigen::VectorXd apart = Eigen::VectorXd::Zero(b.size());
+  std::thread forward([&] { f.forward_group(1, b.data()); });
+  f.forward_group(0, b.data());
+  forward.join();
+  f.solve_top(b.data(), apart.data());
+  std::thread backward([&] { f.backward_group(0, apart.data()); });
+  f.backward_group(1, apart.data());
+  backward.join();
+  CHECK(apart == whole);
+}
+
 }  // namespace
 
 int main() {
@@ -185,5 +223,6 @@ int main() {
   RUN_TEST(refactors_on_the_same_pattern);
   RUN_TEST(refuses_a_matrix_that_is_not_definite);
   RUN_TEST(solves_trees_apart);
+  RUN_TEST(splits_one_piece);
   return check_exit_code();
 }

@@ -53,6 +53,25 @@ class BlockCholesky {
   /// at once (on different threads), and together they are solve().
   Index trees() const { return m_tree_start.empty() ? 0 : static_cast<Index>(m_tree_start.size() - 1); }
   void solve_trees(Index first, Index last, const double* b, double* x);
+  /// A factor of one tree is split (when that pays): its top (the
+  /// separators above everything) and two groups of the subtrees below.
+  /// solve() is then forward_group(0), forward_group(1), solve_top() (which
+  /// writes x of the top's rows), backward_group(0), backward_group(1), and
+  /// the two groups' calls may run at once (as may the two backward ones); the top's rows get each group's sum of updates
+  /// (group 0's, then 1's), so this is a different rounding from one sweep,
+  /// but the same for any thread count.
+  bool split() const { return m_split; }
+  void forward_group(int g, const double* b);
+  void solve_top(const double* b, double* x);
+  void backward_group(int g, double* x);
+  /// The block rows (original numbering) of group g (0, 1) or of the top (2).
+  Index group_size(int g) const {
+    return g == 2 ? static_cast<Index>(m_top_column.size()) : m_group_start[g + 1] - m_group_start[g];
+  }
+  Index group_row(int g, Index k) const {
+    return m_old_of_new[g == 2 ? m_top_column[k] : m_group_column[m_group_start[g] + k]];
+  }
+
   /// A measure of the solve's work in trees [0, t): block rows plus blocks of L.
   std::size_t tree_work(Index t) const { return m_tree_work[t]; }
   /// The block rows (aggregates, original numbering) of tree t.
@@ -85,6 +104,14 @@ class BlockCholesky {
   // running sum of the trees' work.
   std::vector<Index> m_tree_start, m_tree_column;
   std::vector<std::size_t> m_tree_work;
+  // The split of a one-tree factor (plan_split): per column whether it is in
+  // the top; the two groups' columns (CSR, ascending) and the top's; each
+  // group's sums of updates to the top's rows, and a top column's slot there.
+  void plan_split();
+  bool m_split = false;
+  std::vector<std::uint8_t> m_in_top;
+  std::vector<Index> m_group_start, m_group_column, m_top_column, m_top_slot;
+  std::vector<Vec6> m_top_sum;
 };
 
 }  // namespace sculpt

@@ -69,6 +69,14 @@ class CoarseSpace {
     return sum;
   }
 
+  /// The coarse solve of a one-tree factor in two groups that may run at
+  /// once (BlockCholesky::split): coarse_forward(0) and (1), then
+  /// coarse_top(), then coarse_backward(0) and (1) are solve_coarse().
+  bool split() const { return m_factor.split(); }
+  void coarse_forward(const BlockSystem& s, const CoarseLevel& level, const Vec3* r, int group);
+  void coarse_top(const BlockSystem& s, const CoarseLevel& level, const Vec3* r);
+  void coarse_backward(int group) { m_factor.backward_group(group, m_xc.data()); }
+
   /// Parts worth running at once for up to `threads` workers (1 when the
   /// factor is one tree, or too little work to share).
   int coarse_tasks(int threads);
@@ -85,6 +93,9 @@ class CoarseSpace {
   }
 
  private:
+  // P^T r of aggregate g, over its members in object order.
+  void restrict_aggregate(const BlockSystem& s, const CoarseLevel& level, const Vec3* r, Index g);
+
   BlockCholesky m_factor;
   bool m_analysed = false;
   bool m_factored = false;

@@ -193,6 +193,11 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
     const int coarse_tasks = m_serial ? 1 : m_coarse->coarse_tasks(pool.thread_count());
     if (coarse_tasks == 1) {
       m_coarse->solve_coarse(s, *level, m_r.data());
+    } else if (m_coarse->split()) {
+      // One piece: its factor's two groups at once, the top between.
+      pool.run(2, [&](int group) { m_coarse->coarse_forward(s, *level, m_r.data(), group); });
+      m_coarse->coarse_top(s, *level, m_r.data());
+      pool.run(2, [&](int group) { m_coarse->coarse_backward(group); });
     } else {
       pool.run(coarse_tasks, [&](int task) { m_coarse->solve_coarse(s, *level, m_r.data(), task, coarse_tasks); });
     }

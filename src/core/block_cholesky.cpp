@@ -139,6 +139,7 @@ void BlockCholesky::analyze(const std::vector<Index>& row_offset, const std::vec
     }
     for (Index t = 0; t < trees; ++t) m_tree_work[t + 1] += m_tree_work[t];
   }
+  plan_split();
   m_l.resize(m_row.size());
   m_inverse_diagonal.resize(n);
   m_work.resize(n);
@@ -180,7 +181,155 @@ bool BlockCholesky::factorize(const std::vector<double>& block) {
   return true;
 }
 
+void BlockCholesky::plan_split() {
+  // One tree (one piece): its top, the chain of separators every column
+  // updates, is cut off, and the subtrees below it are dealt into two groups
+  // of about equal work (a subtree's rows outside itself are all in the
+  // top). Expanded while one subtree holds most of what is left.
+  const Index n = m_n;
+  m_split = false;
+  m_in_top.assign(n, 0);
+  m_group_start.assign(3, 0);
+  m_group_column.clear();
+  m_top_column.clear();
+  if (trees() != 1 || n < 2) return;
+  std::vector<Index> parent(n, kNoIndex), work(n, 0), child_start(static_cast<std::size_t>(n) + 1, 0), child(n, 0);
+  for (Index j = 0; j < n; ++j) {
+    work[j] += 1 + (m_start[j + 1] - m_start[j]);
+    if (m_start[j + 1] > m_start[j]) {
+      parent[j] = m_row[m_start[j]];
+      work[parent[j]] += work[j];  // children before parents: subtree sums
+      ++child_start[parent[j] + 1];
+    }
+  }
+  for (Index j = 0; j < n; ++j) child_start[j + 1] += child_start[j];
+  {
+    std::vector<Index> fill(child_start.begin(), child_start.end() - 1);
+    for (Index j = 0; j < n; ++j) {
+      if (parent[j] != kNoIndex) child[fill[parent[j]]++] = j;
+    }
+  }
+  const Index root = n - 1;  // the one tree's root is the last column
+  std::vector<Index> candidates;
+  m_in_top[root] = 1;
+  for (Index k = child_start[root]; k < child_start[root + 1]; ++k) candidates.push_back(child[k]);
+  while (!candidates.empty()) {
+    std::size_t big = 0, total = 0;
+    for (std::size_t k = 0; k < candidates.size(); ++k) {
+      total += work[candidates[k]];
+      if (work[candidates[k]] > work[candidates[big]]) big = k;
+    }
+    if (10 * static_cast<std::size_t>(work[candidates[big]]) <= 6 * total) break;  // balanced enough
+    const Index c = candidates[big];
+    candidates.erase(candidates.begin() + static_cast<std::ptrdiff_t>(big));
+    m_in_top[c] = 1;
+    for (Index k = child_start[c]; k < child_start[c + 1]; ++k) candidates.push_back(child[k]);
+  }
+  // Largest first into the lighter group.
+  std::sort(candidates.begin(), candidates.end(), [&](Index p, Index q) { return work[p] != work[q] ? work[p] > work[q] : p < q; });
+  std::size_t group_work[2] = {0, 0};
+  std::vector<std::uint8_t> group(n, 2);  // 2: top
+  for (const Index c : candidates) {
+    const int g = group_work[1] < group_work[0] ? 1 : 0;
+    group_work[g] += work[c];
+    group[c] = static_cast<std::uint8_t>(g);
+  }
+  std::size_t top_work = 0;
+  for (Index j = 0; j < n; ++j) {
+    if (m_in_top[j]) top_work += 1 + (m_start[j + 1] - m_start[j]);
+  }
+  // Worth it only when the groups hold most of the work, evenly.
+  if (group_work[1] * 4 < (group_work[0] + group_work[1] + top_work)) {
+    m_in_top.assign(n, 0);
+    return;
+  }
+  // A column's group is its subtree root's (columns descend from parents to children).
+  for (Index j = n; j-- > 0;) {
+    if (!m_in_top[j] && group[j] == 2) group[j] = group[parent[j]];
+  }
+  for (Index j = 0; j < n; ++j) {
+    if (m_in_top[j]) m_top_column.push_back(j);
+    else ++m_group_start[group[j] + 1];
+  }
+  m_group_start[2] += m_group_start[1];
+  m_group_column.assign(m_group_start[2], 0);
+  Index fill[2] = {m_group_start[0], m_group_start[1]};
+  for (Index j = 0; j < n; ++j) {
+    if (!m_in_top[j]) m_group_column[fill[group[j]]++] = j;
+  }
+  m_top_sum.assign(2 * m_top_column.size(), Vec6::Zero());
+  m_top_slot.assign(n, kNoIndex);
+  for (std::size_t k = 0; k < m_top_column.size(); ++k) m_top_slot[m_top_column[k]] = static_cast<Index>(k);
+  m_split = true;
+}
+
+void BlockCholesky::forward_group(int g, const double* b) {
+  Vec6* const sum = m_top_sum.data() + static_cast<std::size_t>(g) * m_top_column.size();
+  for (std::size_t k = 0; k < m_top_column.size(); ++k) sum[k].setZero();
+  const Index* const begin = m_group_column.data() + m_group_start[g];
+  const Index* const end = m_group_column.data() + m_group_start[g + 1];
+  for (const Index* j = begin; j != end; ++j) m_y[*j] = Eigen::Map<const Vec6>(b + 6 * static_cast<std::size_t>(m_old_of_new[*j]));
+  // L u = y over the group's columns; what they give the top's rows is
+  // summed apart, per group.
+  for (const Index* k = begin; k != end; ++k) {
+    const Index j = *k;
+    const Vec6 u = m_inverse_diagonal[j] * m_y[j];
+    m_y[j] = u;
+    for (Index at = m_start[j]; at < m_start[j + 1]; ++at) {
+      const Index r = m_row[at];
+      if (m_in_top[r]) {
+        sum[m_top_slot[r]].noalias() -= m_l[at] * u;
+      } else {
+        m_y[r].noalias() -= m_l[at] * u;
+      }
+    }
+  }
+}
+
+void BlockCholesky::solve_top(const double* b, double* x) {
+  const std::size_t top = m_top_column.size();
+  for (std::size_t k = 0; k < top; ++k) {
+    const Index j = m_top_column[k];
+    m_y[j] = Eigen::Map<const Vec6>(b + 6 * static_cast<std::size_t>(m_old_of_new[j]));
+    m_y[j] += m_top_sum[k];
+    m_y[j] += m_top_sum[top + k];
+  }
+  for (std::size_t k = 0; k < top; ++k) {
+    const Index j = m_top_column[k];
+    const Vec6 u = m_inverse_diagonal[j] * m_y[j];
+    m_y[j] = u;
+    for (Index at = m_start[j]; at < m_start[j + 1]; ++at) m_y[m_row[at]].noalias() -= m_l[at] * u;
+  }
+  for (std::size_t k = top; k-- > 0;) {
+    const Index j = m_top_column[k];
+    Vec6 s = m_y[j];
+    for (Index at = m_start[j]; at < m_start[j + 1]; ++at) s.noalias() -= m_l[at].transpose() * m_y[m_row[at]];
+    m_y[j] = m_inverse_diagonal[j].transpose() * s;
+  }
+  for (const Index j : m_top_column) Eigen::Map<Vec6>(x + 6 * static_cast<std::size_t>(m_old_of_new[j])) = m_y[j];
+}
+
+void BlockCholesky::backward_group(int g, double* x) {
+  const Index* const begin = m_group_column.data() + m_group_start[g];
+  const Index* const end = m_group_column.data() + m_group_start[g + 1];
+  for (const Index* k = end; k-- != begin;) {
+    const Index j = *k;
+    Vec6 s = m_y[j];
+    for (Index at = m_start[j]; at < m_start[j + 1]; ++at) s.noalias() -= m_l[at].transpose() * m_y[m_row[at]];
+    m_y[j] = m_inverse_diagonal[j].transpose() * s;
+  }
+  for (const Index* j = begin; j != end; ++j) Eigen::Map<Vec6>(x + 6 * static_cast<std::size_t>(m_old_of_new[*j])) = m_y[*j];
+}
+
 void BlockCholesky::solve(const double* b, double* x) {
+  if (m_split) {
+    forward_group(0, b);
+    forward_group(1, b);
+    solve_top(b, x);
+    backward_group(0, x);
+    backward_group(1, x);
+    return;
+  }
   // One sweep over all columns (solve_trees' arithmetic, without its lists).
   const Index n = m_n;
   for (Index i = 0; i < n; ++i) m_y[m_new_of_old[i]] = Eigen::Map<const Vec6>(b + 6 * static_cast<std::size_t>(i));

@@ -237,7 +237,9 @@ int CoarseSpace::coarse_tasks(int threads) {
   // Below this much work (block rows plus blocks of L) a hand-off costs more
   // than the share it saves.
   constexpr std::size_t kShareMinimum = 2000;
-  if (threads <= 1 || trees <= 1 || m_factor.tree_work(trees) < kShareMinimum) return 1;
+  if (threads <= 1 || trees == 0 || m_factor.tree_work(trees) < kShareMinimum) return 1;
+  if (m_factor.split()) return 2;
+  if (trees == 1) return 1;
   const int tasks = static_cast<int>(std::min<Index>(static_cast<Index>(threads), trees));
   if (m_split_tasks != tasks) {
     // Runs of trees of about equal work.
@@ -277,23 +279,34 @@ void CoarseSpace::solve_coarse(const BlockSystem& s, const CoarseLevel& level, c
   const Index first = m_split[static_cast<std::size_t>(task)];
   const Index last = m_split[static_cast<std::size_t>(task) + 1];
   for (Index t = first; t < last; ++t) {
-    // P^T r of the tree's aggregates, each over its members in object order.
-    for (Index k = 0; k < m_factor.tree_size(t); ++k) {
-      const Index g = m_factor.tree_row(t, k);
-      double* rc = m_rc.data() + 6 * static_cast<std::size_t>(g);
-      for (int d = 0; d < 6; ++d) rc[d] = 0.0;
-      for (Index at = m_member_offset[g]; at < m_member_offset[g + 1]; ++at) {
-        const Index i = m_member[at];
-        if (!active(s, i)) continue;
-        const Vec3 moment = level.offset[i].cross(r[i]);
-        for (int d = 0; d < 3; ++d) {
-          rc[d] += r[i][d];
-          rc[3 + d] += moment[d];
-        }
-      }
-    }
+    // P^T r of the tree's aggregates.
+    for (Index k = 0; k < m_factor.tree_size(t); ++k) restrict_aggregate(s, level, r, m_factor.tree_row(t, k));
     m_factor.solve_trees(t, t + 1, m_rc.data(), m_xc.data());
   }
+}
+
+void CoarseSpace::restrict_aggregate(const BlockSystem& s, const CoarseLevel& level, const Vec3* r, Index g) {
+  double* rc = m_rc.data() + 6 * static_cast<std::size_t>(g);
+  for (int d = 0; d < 6; ++d) rc[d] = 0.0;
+  for (Index at = m_member_offset[g]; at < m_member_offset[g + 1]; ++at) {
+    const Index i = m_member[at];
+    if (!active(s, i)) continue;
+    const Vec3 moment = level.offset[i].cross(r[i]);
+    for (int d = 0; d < 3; ++d) {
+      rc[d] += r[i][d];
+      rc[3 + d] += moment[d];
+    }
+  }
+}
+
+void CoarseSpace::coarse_forward(const BlockSystem& s, const CoarseLevel& level, const Vec3* r, int group) {
+  for (Index k = 0; k < m_factor.group_size(group); ++k) restrict_aggregate(s, level, r, m_factor.group_row(group, k));
+  m_factor.forward_group(group, m_rc.data());
+}
+
+void CoarseSpace::coarse_top(const BlockSystem& s, const CoarseLevel& level, const Vec3* r) {
+  for (Index k = 0; k < m_factor.group_size(2); ++k) restrict_aggregate(s, level, r, m_factor.group_row(2, k));
+  m_factor.solve_top(m_rc.data(), m_xc.data());
 }
 
 }  // namespace sculpt
