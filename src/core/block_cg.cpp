@@ -104,7 +104,25 @@ void BlockCG::products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Ve
       return true;
     };
     PartSpan& mine = m_spans[static_cast<std::size_t>(part)];
-    if (find_spans) {
+    if (parts == 1) {
+      // Every connection has both ends in the range: the same loop without
+      // the range tests (the same operations in the same order).
+      for (Index c = 0; c < nc; ++c) {
+        const Index a = first[c], b = second[c];
+        const Vec3 u = block[c] * (v[a] - v[b]);
+        if (a != current) {
+          if (current != kNoIndex) out[current] = held;
+          current = a;
+          held = out[a];
+        }
+        held += u;
+        if (b == current) {
+          held -= u;
+        } else {
+          out[b] -= u;
+        }
+      }
+    } else if (find_spans) {
       // All connections; the part's first and last with an end in its range,
       // and the longest run between them with none (a part's connections are
       // mostly one run of the lattice's, and a few contacts at the end).
