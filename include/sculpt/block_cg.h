@@ -187,9 +187,10 @@ class BlockCG {
   std::vector<Sym3> m_inverse;           // (objects) inverse diagonal blocks of A
   std::vector<double> m_partial;         // (3 x chunks) per-chunk partial sums
   // Per part of products(): the connections [begin, end) hold all those with
-  // an end in its objects, and [gap_begin, gap_end) none of them.
+  // an end in its objects, [gap_begin, gap_end) none of them, and those of
+  // [inner_begin, inner_end) have both ends in them.
   struct PartSpan {
-    Index begin = 0, gap_begin = 0, gap_end = 0, end = 0;
+    Index begin = 0, gap_begin = 0, gap_end = 0, inner_begin = 0, inner_end = 0, end = 0;
   };
   std::vector<PartSpan> m_spans;
   Index m_chunks = 0;

@@ -81,10 +81,27 @@ void BlockCG::products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Ve
     const ConnectionBlock* const block = s.connection_block;
     Index current = kNoIndex;
     Vec3 held = Vec3::Zero();
+    // A connection with both ends in the range (whole), or any (connection,
+    // which returns how many of its ends are in the range).
+    const auto whole = [&](Index c) {
+      const Index a = first[c], b = second[c];
+      const Vec3 u = block[c] * (v[a] - v[b]);
+      if (a != current) {
+        if (current != kNoIndex) out[current] = held;
+        current = a;
+        held = out[a];
+      }
+      held += u;
+      if (b == current) {
+        held -= u;
+      } else {
+        out[b] -= u;
+      }
+    };
     const auto connection = [&](Index c) {
       const Index a = first[c], b = second[c];
       const bool in_a = a - lo < span, in_b = b - lo < span;  // (unsigned: wraps below lo)
-      if (!in_a && !in_b) return false;
+      if (!in_a && !in_b) return 0;
       const Vec3 u = block[c] * (v[a] - v[b]);
       if (in_a) {
         if (a != current) {
@@ -101,34 +118,31 @@ void BlockCG::products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Ve
           out[b] -= u;
         }
       }
-      return true;
+      return in_a && in_b ? 2 : 1;
     };
     PartSpan& mine = m_spans[static_cast<std::size_t>(part)];
     if (parts == 1) {
-      // Every connection has both ends in the range: the same loop without
-      // the range tests (the same operations in the same order).
-      for (Index c = 0; c < nc; ++c) {
-        const Index a = first[c], b = second[c];
-        const Vec3 u = block[c] * (v[a] - v[b]);
-        if (a != current) {
-          if (current != kNoIndex) out[current] = held;
-          current = a;
-          held = out[a];
-        }
-        held += u;
-        if (b == current) {
-          held -= u;
-        } else {
-          out[b] -= u;
-        }
-      }
+      // Every connection has both ends in the range: no range tests (the
+      // same operations in the same order).
+      for (Index c = 0; c < nc; ++c) whole(c);
     } else if (find_spans) {
       // All connections; the part's first and last with an end in its range,
-      // and the longest run between them with none (a part's connections are
-      // mostly one run of the lattice's, and a few contacts at the end).
+      // the longest run between them with none (a part's connections are
+      // mostly one run of the lattice's, and a few contacts at the end), and
+      // the longest run with both ends in it.
       Index seen = kNoIndex, gap_begin = 0, gap_end = 0;
+      Index run = kNoIndex, inner_begin = 0, inner_end = 0;
       for (Index c = 0; c < nc; ++c) {
-        if (!connection(c)) continue;
+        const int ends = connection(c);
+        if (ends != 2 && run != kNoIndex) {
+          if (c - run > inner_end - inner_begin) {
+            inner_begin = run;
+            inner_end = c;
+          }
+          run = kNoIndex;
+        }
+        if (ends == 0) continue;
+        if (ends == 2 && run == kNoIndex) run = c;
         if (seen == kNoIndex) {
           mine.begin = c;
         } else if (c - seen - 1 > gap_end - gap_begin) {
@@ -137,15 +151,29 @@ void BlockCG::products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Ve
         }
         seen = c;
       }
+      if (run != kNoIndex && nc - run > inner_end - inner_begin) {
+        inner_begin = run;
+        inner_end = nc;
+      }
       mine.gap_begin = gap_begin;
       mine.gap_end = gap_end;
+      mine.inner_begin = inner_begin;
+      mine.inner_end = inner_end;
       mine.end = seen == kNoIndex ? 0 : seen + 1;
       if (seen == kNoIndex) mine.begin = 0;
     } else {
       // The same connections in the same order, without the ones that have
-      // no end in the range.
-      for (Index c = mine.begin; c < mine.gap_begin; ++c) connection(c);
-      for (Index c = std::max(mine.gap_end, mine.begin); c < mine.end; ++c) connection(c);
+      // no end in the range, and without the range tests in the run that
+      // has both ends of each in it.
+      const auto connections = [&](Index from, Index to) {
+        if (from >= to) return;
+        const Index x0 = std::clamp(mine.inner_begin, from, to), x1 = std::clamp(mine.inner_end, from, to);
+        for (Index c = from; c < x0; ++c) connection(c);
+        for (Index c = x0; c < x1; ++c) whole(c);
+        for (Index c = x1; c < to; ++c) connection(c);
+      };
+      connections(mine.begin, mine.gap_begin);
+      connections(std::max(mine.gap_end, mine.begin), mine.end);
     }
     if (current != kNoIndex) out[current] = held;
     for (Index chunk = first_chunk; chunk < last_chunk; ++chunk) f(static_cast<int>(chunk));
