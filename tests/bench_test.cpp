@@ -171,6 +171,41 @@ void test_time_scale_slows_the_same_motion() {
   CHECK(throws_invalid([&] { sculpt::build_bench_suite(p); }));
 }
 
+void test_adjacency_edits_match_a_layout() {
+  // The stepper edits its adjacency lists in place for new contacts and
+  // broken bonds (stepper.h); the force gather, the implicit solve and the
+  // contact forces read them in their order, so after every step they must
+  // be exactly what a layout from scratch gives. Four bars crash hard:
+  // contacts are made and bonds break in many steps.
+  for (const int threads : {1, 2}) {
+    for (const bool implicit : {false, true}) {
+      BenchSuiteParams p;
+      p.aggregates = 4;
+      BenchSuite suite = sculpt::build_bench_suite(p);
+      if (implicit) suite.world.settings.integrator = sculpt::Integrator::kImplicitEuler;
+      sculpt::Stepper stepper(threads);
+      const int steps = implicit ? 12 : 400;
+      int mismatches = 0, changed = 0;
+      for (int k = 0; k < steps; ++k) {
+        const std::uint64_t before = stepper.counters().created + stepper.counters().broken;
+        stepper.step(suite.world);
+        if (stepper.counters().created + stepper.counters().broken != before) ++changed;
+        if (!stepper.adjacency_matches(suite.world)) ++mismatches;
+      }
+      const sculpt::StepCounters& c = stepper.counters();
+      std::printf("  %d thread(s), %s: %llu made, %llu broken in %d steps; laid out %llu times; %d mismatches\n",
+                  threads, implicit ? "implicit" : "symplectic", static_cast<unsigned long long>(c.created),
+                  static_cast<unsigned long long>(c.broken), changed, static_cast<unsigned long long>(c.adjacency_builds),
+                  mismatches);
+      CHECK(mismatches == 0);
+      CHECK(c.created > 0);
+      if (!implicit) CHECK(c.broken > 0);
+      // Most changes were edits, not layouts.
+      CHECK(c.adjacency_builds < static_cast<std::uint64_t>(changed));
+    }
+  }
+}
+
 void test_option_lists() {
   CHECK((sculpt::parse_aggregate_list("4,1,2,2") == std::vector<int>{1, 2, 4}));
   CHECK((sculpt::parse_aggregate_list(" 8 , 16") == std::vector<int>{8, 16}));
@@ -324,6 +359,7 @@ int main() {
   RUN_TEST(test_velocities_differ_and_spin_is_rigid);
   RUN_TEST(test_bad_suite_parameters);
   RUN_TEST(test_time_scale_slows_the_same_motion);
+  RUN_TEST(test_adjacency_edits_match_a_layout);
   RUN_TEST(test_option_lists);
   RUN_TEST(test_tiny_run_writes_csv_and_script);
   RUN_TEST(test_brute_force_is_capped);

@@ -116,8 +116,9 @@ struct BlockSystem {
   const ConnectionBlock* connection_block = nullptr;  ///< (connections) C_c
   const Sym3* diagonal = nullptr;       ///< (objects) D_i
   const double* inv_mass = nullptr;     ///< (objects) 0 marks an inactive object
-  const Index* adj_offset = nullptr;    ///< (objects + 1) CSR offsets
-  const Index* adj = nullptr;           ///< CSR entries (kAdjSecond flag, index)
+  const Index* adj_offset = nullptr;    ///< (objects) first entry of each object's list
+  const Index* adj_end = nullptr;       ///< (objects) end of each object's list (slack may follow)
+  const Index* adj = nullptr;           ///< the lists' entries (kAdjSecond flag, index)
   const Vec3* rhs = nullptr;            ///< (objects) right-hand side
   const Vec3* position = nullptr;       ///< (objects) positions (the coarse level's rotations)
 };

@@ -43,6 +43,7 @@ struct StepCounters {
   std::uint64_t coarse_builds = 0;  ///< implicit: substeps that rebuilt the solve's coarse level
   std::uint64_t flowed = 0;         ///< connection updates by plastic flow
   std::uint64_t tree_builds = 0;    ///< vicinity phases that rebuilt the trees (the rest reused the margin's candidates)
+  std::uint64_t adjacency_builds = 0;  ///< adjacency lists laid out from scratch (the rest of the changes edited them in place)
 };
 
 /// The summary lines of a run's stepping, as `run` and sessions print them:
@@ -103,6 +104,11 @@ class Stepper {
   /// last substep through the solid's box, N (zero for a group that is not a
   /// solid). A tool feels this plus its spheres' contact_forces().
   Vec3 solid_force(Index group) const;
+  /// Whether the adjacency as edited in place since its last layout is what
+  /// a layout from scratch of `world`'s connections would give: every
+  /// object's entries, in the same order, and the joined masks (true before
+  /// the first step). For tests; allocates.
+  bool adjacency_matches(const World& world) const;
 
  private:
   friend class NewContactFilter;  // the vicinity phase's PairSink (stepper.cpp)
@@ -124,6 +130,9 @@ class Stepper {
   double object_step_bound(const World& world, Index i) const;
   void remove_broken(World& world);
   void rebuild_adjacency(const World& world);
+  bool add_to_adjacency(Index c, Index a, Index b, bool contact);
+  void remove_from_adjacency();
+  void update_joined_near(Index i);
   bool connected(Index i, Index j) const;
   bool joined(Index i, Index j) const;
 
@@ -135,10 +144,17 @@ class Stepper {
   std::vector<SpherePair> m_new_contacts;  // (new contacts) sorted
   std::vector<Vec3> m_conn_force;          // (connections) force on a[c]; written by forces
   std::vector<std::uint8_t> m_keep;        // (connections) 0: broken this step
-  std::vector<Index> m_adj_offset;         // (objects + 1) CSR offsets into m_adj
+  // The adjacency: object i's incident connections are m_adj[m_adj_offset[i]
+  // .. m_adj_end[i]), in ascending connection order; its slots run to
+  // m_adj_offset[i + 1], so that new contacts and broken bonds edit two
+  // lists instead of laying them all out again (rebuild_adjacency).
+  std::vector<Index> m_adj_offset;         // (objects + 1) first slot of each object's list
+  std::vector<Index> m_adj_end;            // (objects) end of its entries (<= the next offset)
   std::vector<std::vector<Index>> m_part_count;  // (workers) x (objects) counts, then cursors, of a rebuild
-  std::vector<Index> m_adj;                // (2 connections) incident connection ids, ascending
-  std::vector<Index> m_adj_other;          // (2 connections) the other object of m_adj
+  std::vector<Index> m_adj;                // (2 connections + slack) incident connection ids, ascending
+  std::vector<Index> m_adj_other;          // (2 connections + slack) the other object of m_adj
+  std::vector<Index> m_removed;            // (connections broken) their indices before compaction, ascending
+  std::vector<Index> m_removed_ends;       // (2 connections broken) their objects
   std::vector<std::uint64_t> m_joined_near;  // (objects) bit k of i: joined to object i + 1 + k
   std::vector<Vec3> m_force;               // (objects) total force; written by forces
   std::vector<Vec3> m_contact_force;       // (objects) contact part of m_force

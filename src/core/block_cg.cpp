@@ -207,7 +207,7 @@ SolveStats BlockCG::solve(WorkerPool& pool, const BlockSystem& s, std::vector<Ve
       }
       mass += 1.0 / s.inv_mass[i];
       Sym3 block = s.diagonal[i];
-      for (Index k = s.adj_offset[i]; k < s.adj_offset[i + 1]; ++k) {
+      for (Index k = s.adj_offset[i]; k < s.adj_end[i]; ++k) {
         s.connection_block[s.adj[k] & kAdjIndexMask].add_to(block);
       }
       m_inverse[i] = block.inverse();

@@ -48,13 +48,13 @@ std::int32_t aggregate(const BlockSystem& s, std::vector<std::int32_t>& of) {
   for (Index i = 0; i < n; ++i) {
     if (!active(s, i) || of[i] >= 0) continue;
     bool free = true;
-    for (Index k = s.adj_offset[i]; k < s.adj_offset[i + 1] && free; ++k) {
+    for (Index k = s.adj_offset[i]; k < s.adj_end[i] && free; ++k) {
       const Index j = other_end(s, s.adj[k]);
       free = !active(s, j) || of[j] < 0;
     }
     if (!free) continue;
     of[i] = count;
-    for (Index k = s.adj_offset[i]; k < s.adj_offset[i + 1]; ++k) {
+    for (Index k = s.adj_offset[i]; k < s.adj_end[i]; ++k) {
       const Index j = other_end(s, s.adj[k]);
       if (active(s, j)) of[j] = count;
     }
@@ -63,7 +63,7 @@ std::int32_t aggregate(const BlockSystem& s, std::vector<std::int32_t>& of) {
   const std::int32_t roots = count;
   for (Index i = 0; i < n; ++i) {
     if (!active(s, i) || of[i] >= 0) continue;
-    for (Index k = s.adj_offset[i]; k < s.adj_offset[i + 1]; ++k) {
+    for (Index k = s.adj_offset[i]; k < s.adj_end[i]; ++k) {
       const Index j = other_end(s, s.adj[k]);
       if (active(s, j) && of[j] >= 0 && of[j] < roots) {
         of[i] = of[j];

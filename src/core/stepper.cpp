@@ -56,6 +56,11 @@ constexpr Index kJoinedNear = 64;
 // Fewer connections than this: the adjacency is rebuilt on one thread.
 constexpr std::size_t kParallelAdjacencyMinimum = 8192;
 
+// Free slots after each object's list when the adjacency is laid out: new
+// contacts go there (and broken bonds free theirs) until some object's list
+// is full, when the lists are laid out again.
+constexpr Index kAdjacencySlack = 4;
+
 }  // namespace
 
 Stepper::Stepper(int thread_count, PairSchedule schedule)
@@ -99,6 +104,7 @@ void Stepper::prepare(World& world) {
     m_force.assign(n, Vec3::Zero());
     m_contact_force.assign(n, Vec3::Zero());
     m_adj_offset.assign(static_cast<std::size_t>(n) + 1, 0);
+    m_adj_end.assign(n, 0);
     m_joined_near.assign(n, 0);
     for (auto& count : m_part_count) count.assign(n, 0);
     // Touching pairs per object stay near the 6 face neighbours of a lattice
@@ -167,9 +173,14 @@ void Stepper::reserve_connection_buffers(World& world) {
     m_chunk_flowed.assign(conn_chunks, 0);
     m_chunk_elastic.assign(conn_chunks, 0.0);
   }
-  if (m_adj.capacity() < 2 * cap) {
-    m_adj.reserve(2 * cap);
-    m_adj_other.reserve(2 * cap);
+  const std::size_t adj_cap = 2 * cap + static_cast<std::size_t>(kAdjacencySlack) * world.objects.size();
+  if (m_adj.capacity() < adj_cap) {
+    m_adj.reserve(adj_cap);
+    m_adj_other.reserve(adj_cap);
+  }
+  if (m_removed.capacity() < cap) {
+    m_removed.reserve(cap);
+    m_removed_ends.reserve(2 * cap);
   }
 }
 
@@ -195,7 +206,8 @@ void Stepper::rebuild_adjacency(const World& world) {
       ++count[con.b[c]];
     }
   });
-  // Offsets, and each part's first slot per object (its counts become cursors).
+  // Offsets, and each part's first slot per object (its counts become
+  // cursors); each list is followed by kAdjacencySlack free slots.
   Index total = 0;
   for (Index i = 0; i < n; ++i) {
     m_adj_offset[i] = total;
@@ -205,6 +217,8 @@ void Stepper::rebuild_adjacency(const World& world) {
       slot = total;
       total += k;
     }
+    m_adj_end[i] = total;
+    total += kAdjacencySlack;
   }
   m_adj_offset[n] = total;
   m_adj.resize(total);
@@ -223,24 +237,101 @@ void Stepper::rebuild_adjacency(const World& world) {
   });
   // The joins of each object to the 64 objects after it, one bit each.
   m_pool.parallel_for(n, [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) {
-      std::uint64_t mask = 0;
-      for (Index k = m_adj_offset[i]; k < m_adj_offset[i + 1]; ++k) {
-        const Index d = m_adj_other[k] - static_cast<Index>(i);  // wraps for an earlier object
-        if (d - 1 < kJoinedNear) mask |= std::uint64_t{1} << (d - 1);
-      }
-      m_joined_near[i] = mask;
-    }
+    for (std::size_t i = begin; i < end; ++i) update_joined_near(static_cast<Index>(i));
   });
   m_adjacency_valid = true;
   ++m_adjacency_version;
+  ++m_counters.adjacency_builds;
+}
+
+void Stepper::update_joined_near(Index i) {
+  std::uint64_t mask = 0;
+  for (Index k = m_adj_offset[i]; k < m_adj_end[i]; ++k) {
+    const Index d = m_adj_other[k] - i;  // wraps for an earlier object
+    if (d - 1 < kJoinedNear) mask |= std::uint64_t{1} << (d - 1);
+  }
+  m_joined_near[i] = mask;
+}
+
+bool Stepper::add_to_adjacency(Index c, Index a, Index b, bool contact) {
+  // Connection c, the highest index so far, goes last in both lists, which
+  // so stay in ascending order: what a layout from scratch would give.
+  if (m_adj_end[a] == m_adj_offset[a + 1] || m_adj_end[b] == m_adj_offset[b + 1] || a == b) return false;
+  const Index flags = contact ? kAdjContact : 0;
+  m_adj[m_adj_end[a]] = c | flags;
+  m_adj_other[m_adj_end[a]++] = b;
+  m_adj[m_adj_end[b]] = c | flags | kAdjSecond;
+  m_adj_other[m_adj_end[b]++] = a;
+  const Index lo = std::min(a, b), d = std::max(a, b) - lo;
+  if (d - 1 < kJoinedNear) m_joined_near[lo] |= std::uint64_t{1} << (d - 1);
+  return true;
+}
+
+void Stepper::remove_from_adjacency() {
+  // After the stable compaction that removed connections m_removed (in
+  // ascending order): each list loses their entries, and every entry above
+  // the first of them is renumbered, c - (removed below c). The lists keep
+  // their order (compaction keeps the connections'), so they are what a
+  // layout from scratch would give. Lists that end below the first removed
+  // connection are left alone.
+  const Index* removed = m_removed.data();
+  const Index count = static_cast<Index>(m_removed.size());
+  const Index first = removed[0];
+  m_pool.parallel_for(m_adj_end.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const Index b = m_adj_offset[i], e = m_adj_end[i];
+      if (b == e || (m_adj[e - 1] & kAdjIndexMask) < first) continue;
+      Index k = b;
+      while ((m_adj[k] & kAdjIndexMask) < first) ++k;  // (the last entry is not)
+      Index out = k;
+      Index below = 0;  // removed connections below the entry's
+      for (; k < e; ++k) {
+        const Index entry = m_adj[k];
+        const Index c = entry & kAdjIndexMask;
+        if (below < count && removed[below] <= c) {
+          below = static_cast<Index>(std::upper_bound(removed + below, removed + count, c) - removed);
+          if (removed[below - 1] == c) continue;  // this one is gone
+        }
+        m_adj[out] = entry - below;  // (the flags are above the index bits)
+        m_adj_other[out++] = m_adj_other[k];
+      }
+      m_adj_end[i] = out;
+    }
+  });
+  for (const Index i : m_removed_ends) update_joined_near(i);
+  ++m_adjacency_version;
+}
+
+bool Stepper::adjacency_matches(const World& world) const {
+  if (!m_adjacency_valid) return true;
+  const ConnectionStore& con = world.connections;
+  const Index n = world.objects.size();
+  if (m_adj_end.size() != n) return false;
+  std::vector<std::vector<std::pair<Index, Index>>> lists(n);
+  for (Index c = 0; c < con.size(); ++c) {
+    const Index contact = con.kind[c] == ConnectionKind::kContact ? kAdjContact : 0;
+    lists[con.a[c]].emplace_back(c | contact, con.b[c]);
+    lists[con.b[c]].emplace_back(c | contact | kAdjSecond, con.a[c]);
+  }
+  for (Index i = 0; i < n; ++i) {
+    const Index b = m_adj_offset[i];
+    if (m_adj_end[i] - b != lists[i].size() || m_adj_end[i] > m_adj_offset[i + 1]) return false;
+    std::uint64_t mask = 0;
+    for (std::size_t k = 0; k < lists[i].size(); ++k) {
+      if (m_adj[b + k] != lists[i][k].first || m_adj_other[b + k] != lists[i][k].second) return false;
+      const Index d = lists[i][k].second - i;
+      if (d - 1 < kJoinedNear) mask |= std::uint64_t{1} << (d - 1);
+    }
+    if (mask != m_joined_near[i]) return false;
+  }
+  return true;
 }
 
 bool Stepper::connected(Index i, Index j) const {
   // Every entry is compared, without an early exit: the loop vectorizes and
   // has no branch to mispredict (an object has ~26 connections).
   const Index* other = m_adj_other.data() + m_adj_offset[i];
-  const Index count = m_adj_offset[i + 1] - m_adj_offset[i];
+  const Index count = m_adj_end[i] - m_adj_offset[i];
   unsigned hit = 0;
   for (Index k = 0; k < count; ++k) hit |= static_cast<unsigned>(other[k] == j);
   return hit != 0;
@@ -308,15 +399,22 @@ void Stepper::vicinity_phase(World& world) {
 
   // Appended in sorted pair order, so the connection order does not depend
   // on which worker found which pair.
+  // Each goes last into its two objects' lists while they have room.
   std::sort(m_new_contacts.begin(), m_new_contacts.end());
+  bool edited = true;
   for (const SpherePair& pair : m_new_contacts) {
     const ContactParameters p = combine_contact(obj, pair.first, pair.second);
-    world.connections.add(pair.first, pair.second, p.rest_length, p.stiffness, p.damping,
-                          p.friction, p.tolerance, ConnectionKind::kContact);
+    const Index c = world.connections.add(pair.first, pair.second, p.rest_length, p.stiffness, p.damping,
+                                          p.friction, p.tolerance, ConnectionKind::kContact);
+    edited = edited && add_to_adjacency(c, pair.first, pair.second, true);
   }
   m_counters.created += m_new_contacts.size();
   reserve_connection_buffers(world);
-  rebuild_adjacency(world);
+  if (edited) {
+    ++m_adjacency_version;
+  } else {
+    rebuild_adjacency(world);  // some list was full: all laid out again, with fresh slack
+  }
 }
 
 namespace {
@@ -575,8 +673,8 @@ void Stepper::force_phase(World& world, double h) {
         // connection of both objects pulls the same way (a Gershgorin bound):
         // a resting contact then comes to rest instead of chattering.
         const Vec3 w_t = w - w_n * n;
-        const double degree_a = static_cast<double>(m_adj_offset[a + 1] - m_adj_offset[a]);
-        const double degree_b = static_cast<double>(m_adj_offset[b + 1] - m_adj_offset[b]);
+        const double degree_a = static_cast<double>(m_adj_end[a] - m_adj_offset[a]);
+        const double degree_b = static_cast<double>(m_adj_end[b] - m_adj_offset[b]);
         const double cap = 1.0 / (h * (obj.inv_mass[a] * degree_a + obj.inv_mass[b] * degree_b));
         const double scale = std::min(con.friction[c] * std::fabs(normal) / std::sqrt(w_t.squaredNorm() + slip2), cap);
         f -= scale * w_t;
@@ -616,7 +714,7 @@ void Stepper::force_phase(World& world, double h) {
     for (Index i = begin; i < end; ++i) {
       Vec3 f = obj.mass[i] * g - obj.drag[i] * obj.velocity[i];
       Vec3 contact = Vec3::Zero();
-      for (Index k = m_adj_offset[i]; k < m_adj_offset[i + 1]; ++k) {
+      for (Index k = m_adj_offset[i]; k < m_adj_end[i]; ++k) {
         const Index entry = m_adj[k];
         const Vec3& fc = m_conn_force[entry & kAdjIndexMask];
         if (entry & kAdjSecond) {
@@ -762,7 +860,7 @@ void Stepper::implicit_force_phase(World& world, double h) {
       Vec3 f = obj.mass[i] * g - obj.drag[i] * v;
       Sym3 d;
       d.add_identity(obj.mass[i] + h * obj.drag[i]);
-      for (Index k = m_adj_offset[i]; k < m_adj_offset[i + 1]; ++k) {
+      for (Index k = m_adj_offset[i]; k < m_adj_end[i]; ++k) {
         const Index entry = m_adj[k];
         const Vec3& fc = m_conn_force[entry & kAdjIndexMask];
         if (entry & kAdjSecond) {
@@ -1069,7 +1167,7 @@ void Stepper::implicit_contact_forces(const World& world, double h) {
   m_pool.parallel_for(obj.size(), [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       Vec3 contact = Vec3::Zero();
-      for (Index k = m_adj_offset[i]; k < m_adj_offset[i + 1]; ++k) {
+      for (Index k = m_adj_offset[i]; k < m_adj_end[i]; ++k) {
         const Index entry = m_adj[k];
         if (!(entry & kAdjContact)) continue;
         const Index c = entry & kAdjIndexMask;
@@ -1211,9 +1309,25 @@ void Stepper::remove_broken(World& world) {
   }
   m_counters.flowed += flowed;
   if (broken == 0) return;
+  // The broken connections and their objects, from the chunks that broke
+  // some, before the compaction renumbers the rest.
+  const ConnectionStore& con = world.connections;
+  m_removed.clear();
+  m_removed_ends.clear();
+  for (Index chunk = 0; chunk < chunks; ++chunk) {
+    if (m_chunk_broken[chunk] == 0) continue;
+    const Index begin = chunk * kConnectionChunk;
+    const Index end = std::min(static_cast<Index>(m_keep.size()), begin + kConnectionChunk);
+    for (Index c = begin; c < end; ++c) {
+      if (m_keep[c]) continue;
+      m_removed.push_back(c);
+      m_removed_ends.push_back(con.a[c]);
+      m_removed_ends.push_back(con.b[c]);
+    }
+  }
   world.connections.compact(m_keep);
   m_counters.broken += broken;
-  m_adjacency_valid = false;
+  if (m_adjacency_valid) remove_from_adjacency();
 }
 
 double Stepper::object_step_bound(const World& world, Index i) const {
@@ -1222,7 +1336,7 @@ double Stepper::object_step_bound(const World& world, Index i) const {
   const ConnectionStore& con = world.connections;
   if (world.objects.inv_mass[i] == 0.0) return std::numeric_limits<double>::infinity();
   double k = 0.0, b = 0.0;
-  for (Index e = m_adj_offset[i]; e < m_adj_offset[i + 1]; ++e) {
+  for (Index e = m_adj_offset[i]; e < m_adj_end[i]; ++e) {
     const Index c = m_adj[e] & kAdjIndexMask;
     k += con.stiffness[c];
     b += con.damping[c];
@@ -1286,6 +1400,7 @@ bool Stepper::substep(World& world, double& h, bool implicit) {
     system.diagonal = m_diag.data();
     system.inv_mass = world.objects.inv_mass.data();
     system.adj_offset = m_adj_offset.data();
+    system.adj_end = m_adj_end.data();
     system.adj = m_adj.data();
     system.rhs = m_rhs.data();
     system.position = world.objects.position.data();
@@ -1341,8 +1456,9 @@ std::string step_report(const StepProfile& p, const StepCounters& c, bool implic
                 1e3 * p.vicinity / steps, 1e3 * p.forces / steps, 1e3 * p.solve / steps, 1e3 * p.integrate / steps,
                 1e3 * p.total / steps);
   std::string out = line;
-  std::snprintf(line, sizeof line, "vicinity: trees built in %llu of %llu phases\n",
-                static_cast<unsigned long long>(c.tree_builds), static_cast<unsigned long long>(c.substeps));
+  std::snprintf(line, sizeof line, "vicinity: trees built in %llu of %llu phases; adjacency laid out %llu times\n",
+                static_cast<unsigned long long>(c.tree_builds), static_cast<unsigned long long>(c.substeps),
+                static_cast<unsigned long long>(c.adjacency_builds));
   out += line;
   if (implicit) {
     std::snprintf(line, sizeof line,
