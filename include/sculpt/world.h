@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -142,6 +143,10 @@ struct ConnectionStore {
             double tolerance_t, ConnectionKind origin);
   /// Keeps only the connections whose keep[c] is non-zero, in their order.
   void compact(const std::vector<std::uint8_t>& keep);
+  /// The same, given the removed connections instead, ascending: the runs
+  /// between them are moved down whole (the same result, without a pass
+  /// over the connections before the first removed one).
+  void compact(std::span<const Index> removed);
   /// Reserves room for n connections.
   void reserve(std::size_t n);
   /// Removes every connection.

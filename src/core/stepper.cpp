@@ -1325,7 +1325,7 @@ void Stepper::remove_broken(World& world) {
       m_removed_ends.push_back(con.b[c]);
     }
   }
-  world.connections.compact(m_keep);
+  world.connections.compact(std::span<const Index>(m_removed));
   m_counters.broken += broken;
   if (m_adjacency_valid) remove_from_adjacency();
 }

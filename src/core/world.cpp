@@ -92,6 +92,33 @@ void ConnectionStore::compact(const std::vector<std::uint8_t>& keep) {
   compact_field(kind, keep);
 }
 
+namespace {
+template <class T>
+void remove_sorted(std::vector<T>& field, std::span<const Index> removed) {
+  std::size_t out = removed[0];
+  for (std::size_t k = 0; k < removed.size(); ++k) {
+    const std::size_t begin = static_cast<std::size_t>(removed[k]) + 1;
+    const std::size_t end = k + 1 < removed.size() ? static_cast<std::size_t>(removed[k + 1]) : field.size();
+    std::copy(field.begin() + static_cast<std::ptrdiff_t>(begin), field.begin() + static_cast<std::ptrdiff_t>(end),
+              field.begin() + static_cast<std::ptrdiff_t>(out));
+    out += end - begin;
+  }
+  field.resize(out);
+}
+}  // namespace
+
+void ConnectionStore::compact(std::span<const Index> removed) {
+  if (removed.empty()) return;
+  remove_sorted(a, removed);
+  remove_sorted(b, removed);
+  remove_sorted(rest_length, removed);
+  remove_sorted(stiffness, removed);
+  remove_sorted(damping, removed);
+  remove_sorted(friction, removed);
+  remove_sorted(tolerance, removed);
+  remove_sorted(kind, removed);
+}
+
 void ConnectionStore::reserve(std::size_t n) {
   a.reserve(n);
   b.reserve(n);
