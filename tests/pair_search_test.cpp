@@ -98,6 +98,15 @@ void test_cross_tree() {
   }
   CHECK(!expected.empty());
   CHECK(found == expected);
+  // Slices of a's spheres (in tree order) partition the search: aligned to
+  // the groups of 64 or not, and past the end.
+  for (const std::size_t step : {std::size_t{64}, std::size_t{100}, a.sphere_count()}) {
+    std::vector<SpherePair> sliced;
+    for (std::size_t first = 0; first < a.sphere_count(); first += step) a.find_pairs_with(b, sliced, first, first + step);
+    a.find_pairs_with(b, sliced, a.sphere_count(), a.sphere_count() + 64);
+    std::sort(sliced.begin(), sliced.end());
+    CHECK(sliced == expected);
+  }
 }
 
 void test_node_ranges_partition_the_search() {

@@ -91,6 +91,15 @@ class SphereTree {
   /// Appends every intersecting pair of one sphere of this tree and one of
   /// `other` (two disjoint sets of spheres; ids as given to each build).
   void find_pairs_with(const SphereTree& other, std::vector<SpherePair>& pairs) const;
+  /// The part of find_pairs_with() for this tree's spheres [first, last) in
+  /// tree order (clamped to the tree; `first` a multiple of 64 keeps the
+  /// groups of the whole search): the ranges of a partition of
+  /// [0, sphere_count()) together find every pair once, so threads can
+  /// share the search.
+  void find_pairs_with(const SphereTree& other, std::vector<SpherePair>& pairs, std::size_t first,
+                       std::size_t last) const;
+  /// Number of spheres of the last build.
+  std::size_t sphere_count() const { return m_count; }
 
   /// Cuts [0, node_count()) into `parts` consecutive node ranges of about
   /// equal estimated search work: bounds gets parts + 1 ascending entries.

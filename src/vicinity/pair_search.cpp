@@ -9,6 +9,8 @@ namespace {
 // The balanced search is cut into this many node ranges per worker, so that
 // a worker that finishes early takes another range.
 constexpr int kRangesPerWorker = 8;
+// The partitioned search's cross searches are cut into this many slices per part.
+constexpr std::size_t kCrossSlices = 8;
 
 // A worker's pair list, held on the stack of the thread that appends to it
 // and given back at the end of the task (the buffers are swapped, nothing
@@ -128,18 +130,28 @@ void PairSearch::build_candidates(std::span<const Vec3> centers, std::span<const
   double rmax = 0.0;
   for (const double r : radii) rmax = std::max(rmax, r);
   m_margin = m_settings.margin * rmax;
-  m_built_centers.assign(centers.begin(), centers.end());
-  m_built_radii.assign(radii.begin(), radii.end());
+  m_built_centers.resize(n);
+  m_built_radii.resize(n);
   m_grown_radii.resize(n);
-  for (std::size_t i = 0; i < n; ++i) m_grown_radii[i] = radii[i] + m_margin;
+  m_pool.parallel_for(n, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      m_built_centers[i] = centers[i];
+      m_built_radii[i] = radii[i];
+      m_grown_radii[i] = radii[i] + m_margin;
+    }
+  });
   find_trees(centers, m_grown_radii);
-  m_candidates.clear();
+  // Worker by worker, each list copied by its own worker.
   const std::size_t total = pair_count();
   if (m_candidates.capacity() < total) m_candidates.reserve(total + total / 2);
-  for (auto& pairs : m_worker_pairs) {
-    m_candidates.insert(m_candidates.end(), pairs.begin(), pairs.end());
-    pairs.clear();
-  }
+  m_candidates.resize(total);
+  m_pool.run(worker_count(), [&](int w) {
+    std::size_t offset = 0;
+    for (int v = 0; v < w; ++v) offset += m_worker_pairs[static_cast<std::size_t>(v)].size();
+    std::vector<SpherePair>& pairs = m_worker_pairs[static_cast<std::size_t>(w)];
+    std::copy(pairs.begin(), pairs.end(), m_candidates.begin() + static_cast<std::ptrdiff_t>(offset));
+  });
+  for (auto& pairs : m_worker_pairs) pairs.clear();
 }
 
 void PairSearch::find_trees(std::span<const Vec3> centers, std::span<const double> radii) {
@@ -233,13 +245,28 @@ void PairSearch::find_partitioned(std::span<const Vec3> centers, std::span<const
     tree.set_params(m_settings.tree);
     tree.build(centers.subspan(b, e - b), radii.subspan(b, e - b), static_cast<Index>(b));
   });
-  // S_i against T_i (its own pairs) and T_{i+1}..T_p.
-  m_pool.run(static_cast<int>(parts), [&](int part, int worker) {
+  // S_i against T_i (its own pairs) and T_{i+1}..T_p. The cross searches
+  // (S_i against a later tree) are cut into p x kCrossSlices slices, each
+  // the same share of every S_i's spheres in tree order, and part w's task
+  // block is its own pairs and then slices w K .. w K + K - 1: on an idle
+  // machine each thread takes its own block, and the pool hands the
+  // slices of a thread that is behind to one that is done (with whole
+  // cross searches, task 1 searched p trees and task p one).
+  const std::size_t slices = parts * kCrossSlices;
+  m_pool.run(static_cast<int>(parts * (kCrossSlices + 1)), [&](int task, int worker) {
     OwnList out(m_worker_pairs[static_cast<std::size_t>(worker)]);
-    const SphereTree& own = m_trees[static_cast<std::size_t>(part)];
-    own.find_pairs(out.list);
-    for (std::size_t j = static_cast<std::size_t>(part) + 1; j < parts; ++j) {
-      own.find_pairs_with(m_trees[j], out.list);
+    const std::size_t part = static_cast<std::size_t>(task) / (kCrossSlices + 1);
+    const std::size_t r = static_cast<std::size_t>(task) % (kCrossSlices + 1);
+    if (r == 0) {
+      m_trees[part].find_pairs(out.list);
+      return;
+    }
+    const std::size_t slice = part * kCrossSlices + (r - 1);
+    for (std::size_t i = 0; i + 1 < parts; ++i) {
+      const SphereTree& tree = m_trees[i];
+      const std::size_t groups = (tree.sphere_count() + 63) / 64;
+      const std::size_t first = 64 * (groups * slice / slices), last = 64 * (groups * (slice + 1) / slices);
+      for (std::size_t j = i + 1; j < parts; ++j) tree.find_pairs_with(m_trees[j], out.list, first, last);
     }
   });
 }

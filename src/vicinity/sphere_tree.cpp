@@ -653,14 +653,20 @@ void SphereTree::find_pairs(std::vector<SpherePair>& pairs, std::size_t first_no
 }
 
 void SphereTree::find_pairs_with(const SphereTree& other, std::vector<SpherePair>& pairs) const {
-  if (m_nodes.empty() || other.m_nodes.empty()) return;
+  find_pairs_with(other, pairs, 0, m_count);
+}
+
+void SphereTree::find_pairs_with(const SphereTree& other, std::vector<SpherePair>& pairs, std::size_t first,
+                                 std::size_t last) const {
+  last = std::min(last, m_count);
+  if (m_nodes.empty() || other.m_nodes.empty() || first >= last) return;
   // This tree's spheres, in tree order (so a group of 64 is compact in
   // space), as groups searched down the other tree from its root.
   PairBuffer buffer(pairs, m_ids.data(), m_first_id, other.m_ids.data(), other.m_first_id);
   Search search{other.m_nodes.data(), other.m_spheres.data(), m_spheres.data(),
                 std::max(m_slack, other.m_slack), buffer, {}, {}};
-  const Index n = static_cast<Index>(m_count);
-  for (Index base = 0; base < n; base += 64) {
+  const Index n = static_cast<Index>(last);
+  for (Index base = static_cast<Index>(first); base < n; base += 64) {
     const Index count = std::min<Index>(64, n - base);
     const std::uint64_t mask = count == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << count) - 1;
     search.set_group(base, count);
