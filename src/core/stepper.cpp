@@ -283,8 +283,18 @@ void Stepper::remove_from_adjacency() {
       if (b == e || (m_adj[e - 1] & kAdjIndexMask) < first) continue;
       Index k = b;
       while ((m_adj[k] & kAdjIndexMask) < first) ++k;  // (the last entry is not)
+      // Removed connections below the entry's. Where none lies between the
+      // list's first renumbered entry and its last (most lists: a lattice
+      // object's bonds are close in index), the rest of the list moves down
+      // by one count.
+      Index below = static_cast<Index>(std::lower_bound(removed, removed + count, m_adj[k] & kAdjIndexMask) - removed);
+      const Index below_last =
+          static_cast<Index>(std::upper_bound(removed, removed + count, m_adj[e - 1] & kAdjIndexMask) - removed);
+      if (below == below_last) {
+        for (; k < e; ++k) m_adj[k] -= below;
+        continue;
+      }
       Index out = k;
-      Index below = 0;  // removed connections below the entry's
       for (; k < e; ++k) {
         const Index entry = m_adj[k];
         const Index c = entry & kAdjIndexMask;
