@@ -117,4 +117,21 @@ class WorkerPool {
   std::condition_variable m_wake;
 };
 
+/// A worker's list, held on the stack of the thread that appends to it and
+/// given back at the end of the scope: the buffers are swapped, nothing is
+/// allocated or copied. Per-worker vectors stored side by side share cache
+/// lines through their own words (begin, end, capacity), so appending to them
+/// in place from several threads would make those lines bounce between
+/// cores; appending to this local copy keeps each thread's writes its own.
+template <class T>
+struct OwnList {
+  explicit OwnList(std::vector<T>& home) : home(home) { list.swap(home); }
+  ~OwnList() { list.swap(home); }
+  OwnList(const OwnList&) = delete;
+  OwnList& operator=(const OwnList&) = delete;
+  std::size_t size() const { return list.size(); }
+  std::vector<T>& home;
+  std::vector<T> list;
+};
+
 }  // namespace sculpt

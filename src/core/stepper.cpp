@@ -365,19 +365,15 @@ class NewContactFilter final : public PairSink {
   NewContactFilter(const Stepper& stepper, const ObjectStore& obj, std::vector<std::vector<SpherePair>>& out)
       : m_stepper(stepper), m_obj(obj), m_out(out) {}
   void take(int slot, std::span<const SpherePair> pairs) override {
-    // Appended on this thread's stack (the buffer swapped in and back, no
-    // allocation): the slots' own words share cache lines.
-    std::vector<SpherePair> out;
-    out.swap(m_out[static_cast<std::size_t>(slot)]);
-    out.clear();
+    OwnList<SpherePair> out(m_out[static_cast<std::size_t>(slot)]);
+    out.list.clear();
     for (const SpherePair& pair : pairs) {
       const Index i = pair.first, j = pair.second;
       if (m_stepper.joined(i, j)) continue;
       if (m_obj.inv_mass[i] == 0.0 && m_obj.inv_mass[j] == 0.0) continue;
       if (m_obj.group[i] != kNoGroup && m_obj.group[i] == m_obj.group[j]) continue;
-      out.push_back(pair);
+      out.list.push_back(pair);
     }
-    out.swap(m_out[static_cast<std::size_t>(slot)]);
   }
 
  private:

@@ -11,20 +11,6 @@ namespace {
 constexpr int kRangesPerWorker = 8;
 // The partitioned search's cross searches are cut into this many slices per part.
 constexpr std::size_t kCrossSlices = 8;
-
-// A worker's pair list, held on the stack of the thread that appends to it
-// and given back at the end of the task (the buffers are swapped, nothing
-// is allocated or copied).
-struct OwnList {
-  explicit OwnList(std::vector<SpherePair>& home) : home(home) { list.swap(home); }
-  ~OwnList() { list.swap(home); }
-  OwnList(const OwnList&) = delete;
-  OwnList& operator=(const OwnList&) = delete;
-  std::size_t size() const { return list.size(); }
-  std::vector<SpherePair>& home;
-  std::vector<SpherePair> list;
-};
-
 }  // namespace
 
 PairSearch::PairSearch(WorkerPool& pool)
@@ -105,7 +91,7 @@ bool PairSearch::test_candidates(std::span<const Vec3> centers, std::span<const 
     // allocation: the buffers change hands): the lists' own words (size,
     // capacity) share cache lines, which two threads appending to them
     // would pass back and forth at every pair.
-    OwnList out(m_worker_pairs[static_cast<std::size_t>(worker)]);
+    OwnList<SpherePair> out(m_worker_pairs[static_cast<std::size_t>(worker)]);
     const std::size_t first_out = out.size();
     const std::size_t b = count * static_cast<std::size_t>(part) / parts;
     const std::size_t e = count * (static_cast<std::size_t>(part) + 1) / parts;
@@ -221,7 +207,7 @@ void PairSearch::find_balanced(std::span<const Vec3> centers, std::span<const do
   // spanning set's own pairs and its pairs with each side.
   const int ranges = workers * kRangesPerWorker;
   m_pool.run(2 * ranges + 3, [&](int piece, int worker) {
-    OwnList out(m_worker_pairs[static_cast<std::size_t>(worker)]);
+    OwnList<SpherePair> out(m_worker_pairs[static_cast<std::size_t>(worker)]);
     if (piece < 2 * ranges) {
       const int side = piece / ranges, range = piece % ranges;
       m_side[side].find_pairs(out.list, m_bounds[side][range], m_bounds[side][range + 1]);
@@ -254,7 +240,7 @@ void PairSearch::find_partitioned(std::span<const Vec3> centers, std::span<const
   // cross searches, task 1 searched p trees and task p one).
   const std::size_t slices = parts * kCrossSlices;
   m_pool.run(static_cast<int>(parts * (kCrossSlices + 1)), [&](int task, int worker) {
-    OwnList out(m_worker_pairs[static_cast<std::size_t>(worker)]);
+    OwnList<SpherePair> out(m_worker_pairs[static_cast<std::size_t>(worker)]);
     const std::size_t part = static_cast<std::size_t>(task) / (kCrossSlices + 1);
     const std::size_t r = static_cast<std::size_t>(task) % (kCrossSlices + 1);
     if (r == 0) {
