@@ -630,6 +630,27 @@ void test_label_off_the_legend() {
   CHECK(!with_line.text.empty() && with_line.text.back().rfind("colour: strain", 0) == 0);
 }
 
+// A movable label asked for beyond the image (a long force arrow leaves it)
+// is drawn inside, at its edge; a fixed one there is not drawn at all.
+void test_label_inside_the_image() {
+  Frame f = default_frame();
+  DrawScene scene = f.scene;
+  scene.labels.clear();
+  const Image bare = g_renderer->render(scene, f.camera);
+  const auto red = [](const Rgba8& p) { return p[0] > 200 && p[1] < 60 && p[2] < 60; };
+  int counts[2] = {0, 0};
+  for (const bool movable : {false, true}) {
+    DrawScene labelled = scene;
+    labelled.labels.push_back(DrawLabel{Eigen::Vector2f(kWidth + 40.0f, kHeight + 25.0f), "42.12 N", {255, 0, 0, 255}, movable});
+    const Image img = g_renderer->render(labelled, f.camera);
+    for (int y = 0; y < kHeight; ++y)
+      for (int x = 0; x < kWidth; ++x) counts[movable] += red(img.at(x, y)) && !red(bare.at(x, y));
+  }
+  std::printf("  a label asked for beyond the image: fixed %d pixels drawn, movable %d\n", counts[0], counts[1]);
+  CHECK(counts[0] == 0);
+  CHECK(counts[1] > 20);
+}
+
 void test_parse_image_size() {
   int w = 0, h = 0;
   CHECK(parse_image_size("1280x720", w, h).empty() && w == 1280 && h == 720);
@@ -1576,6 +1597,7 @@ int main() {
   RUN_TEST(test_resize_and_overlay);
   RUN_TEST(test_label_off_the_panel);
   RUN_TEST(test_label_off_the_legend);
+  RUN_TEST(test_label_inside_the_image);
   RUN_TEST(test_antialiased_edges);
   RUN_TEST(test_edge_filter);
   RUN_TEST(test_cli_render);

@@ -535,9 +535,10 @@ struct Renderer::Impl {
     // asked, or just below the panel if it would fall on it. A movable one
     // (a force's value, which follows its arrow anywhere) keeps clear of
     // the panel, of the scene's label_clear rectangles (the colour legend)
-    // and of every label drawn before it: where it is asked if that is
-    // free, else at the nearest free place just below or just above one of
-    // those, within the image (where it was asked when there is none).
+    // and of every label drawn before it, and stays within the image: where
+    // it is asked (moved inside the image) if that is free, else at the
+    // nearest free place just below or just above one of those (where it was
+    // asked when there is none).
     label_taken.clear();
     if (panel_w > 0.0f) label_taken.push_back(PixelRect{Eigen::Vector2f::Zero(), Eigen::Vector2f(panel_w, panel_h)});
     label_taken.insert(label_taken.end(), scene.label_clear.begin(), scene.label_clear.end());
@@ -552,8 +553,12 @@ struct Renderer::Impl {
       for (const DrawLabel& label : scene.labels) {
         if (label.movable != movable) continue;
         const std::uint8_t ink[4] = {label.color[0], label.color[1], label.color[2], label.color[3]};
-        const float x = label.pixel.x(), w = text_width(label.text) * static_cast<float>(scale);
-        float y = label.pixel.y();
+        const float w = text_width(label.text) * static_cast<float>(scale);
+        float x = label.pixel.x(), y = label.pixel.y();
+        if (movable) {  // within the image, where it can be read (a long arrow may leave it)
+          x = std::clamp(x, 0.0f, std::max(0.0f, static_cast<float>(image.width) - w));
+          y = std::clamp(y, 0.0f, std::max(0.0f, static_cast<float>(image.height) - line_h));
+        }
         const auto box = [&](float top) { return PixelRect{Eigen::Vector2f(x, top), Eigen::Vector2f(x + w, top + line_h)}; };
         if (!movable) {
           if (x < panel_w && x + w > 0.0f && y < panel_h && y + line_h > 0.0f) y = panel_h + gap;
