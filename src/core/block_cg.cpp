@@ -82,7 +82,10 @@ void BlockCG::products(WorkerPool& pool, const BlockSystem& s, const Vec3* v, Ve
     Index current = kNoIndex;
     Vec3 held = Vec3::Zero();
     // A connection with both ends in the range (whole), or any (connection,
-    // which returns how many of its ends are in the range).
+    // which returns how many of its ends are in the range). Written out
+    // twice on purpose: one body with the range test compiled in or out
+    // (a generic lambda) gave the same bits but a 5% slower solve on the 64
+    // bars (2 threads, 22 December 2026).
     const auto whole = [&](Index c) {
       const Index a = first[c], b = second[c];
       const Vec3 u = block[c] * (v[a] - v[b]);

@@ -20,6 +20,16 @@ inline Index other_end(const BlockSystem& s, Index entry) {
 
 inline bool active(const BlockSystem& s, Index i) { return s.inv_mass[i] != 0.0; }
 
+// Adds an object's part of P^T r to its aggregate's six sums: the force r
+// and its moment about the aggregate's centre (offset o).
+inline void add_restriction(double* rc, const Vec3& o, const Vec3& r) {
+  const Vec3 moment = o.cross(r);
+  for (int d = 0; d < 3; ++d) {
+    rc[d] += r[d];
+    rc[3 + d] += moment[d];
+  }
+}
+
 inline Mat3 dense(const ConnectionBlock& c) {
   Mat3 d = c.t * (c.n * c.n.transpose());
   d.diagonal().array() += c.s;
@@ -266,12 +276,7 @@ void CoarseSpace::solve_coarse(const BlockSystem& s, const CoarseLevel& level, c
     for (Index i = 0; i < s.object_count; ++i) {
       const std::int32_t g = level.aggregate[i];
       if (g < 0 || !active(s, i)) continue;
-      double* rc = m_rc.data() + 6 * static_cast<std::size_t>(g);
-      const Vec3 moment = level.offset[i].cross(r[i]);
-      for (int d = 0; d < 3; ++d) {
-        rc[d] += r[i][d];
-        rc[3 + d] += moment[d];
-      }
+      add_restriction(m_rc.data() + 6 * static_cast<std::size_t>(g), level.offset[i], r[i]);
     }
     m_factor.solve(m_rc.data(), m_xc.data());
     return;
@@ -290,12 +295,7 @@ void CoarseSpace::restrict_aggregate(const BlockSystem& s, const CoarseLevel& le
   for (int d = 0; d < 6; ++d) rc[d] = 0.0;
   for (Index at = m_member_offset[g]; at < m_member_offset[g + 1]; ++at) {
     const Index i = m_member[at];
-    if (!active(s, i)) continue;
-    const Vec3 moment = level.offset[i].cross(r[i]);
-    for (int d = 0; d < 3; ++d) {
-      rc[d] += r[i][d];
-      rc[3 + d] += moment[d];
-    }
+    if (active(s, i)) add_restriction(rc, level.offset[i], r[i]);
   }
 }
 

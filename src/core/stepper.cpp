@@ -1135,14 +1135,13 @@ void Stepper::keep_free_spin(World& world, double h) {
   // results are the same for any thread count.
   const ObjectStore& obj = world.objects;
   const Index n = obj.size();
-  bool relabel = m_pieces_version != m_adjacency_version;
   const Index conn_chunks = chunk_count(world.connections.size(), kConnectionChunk);
-  for (Index c = 0; c < conn_chunks && !relabel; ++c) relabel = m_chunk_broken[c] != 0;
+  bool broken = false;
+  for (Index c = 0; c < conn_chunks && !broken; ++c) broken = m_chunk_broken[c] != 0;
+  bool relabel = broken || m_pieces_version != m_adjacency_version;
   for (Index i = 0; i < n && !relabel; ++i) relabel = m_piece_movable[i] != (obj.inv_mass[i] != 0.0);
   if (relabel) {
     label_pieces(world);
-    bool broken = false;
-    for (Index c = 0; c < conn_chunks; ++c) broken = broken || m_chunk_broken[c] != 0;
     m_pieces_version = broken ? ~std::uint64_t{0} : m_adjacency_version;
   }
   if (m_piece_count == 0) return;

@@ -87,10 +87,7 @@ bool PairSearch::test_candidates(std::span<const Vec3> centers, std::span<const 
     }
     m_part_holds[static_cast<std::size_t>(part)] = holds;
     if (!holds) return;  // the trees are rebuilt and every part tested again
-    // The worker's list is moved to this thread's stack while it grows (no
-    // allocation: the buffers change hands): the lists' own words (size,
-    // capacity) share cache lines, which two threads appending to them
-    // would pass back and forth at every pair.
+    // The worker's list on this thread's stack while it grows (OwnList).
     OwnList<SpherePair> out(m_worker_pairs[static_cast<std::size_t>(worker)]);
     const std::size_t first_out = out.size();
     const std::size_t b = count * static_cast<std::size_t>(part) / parts;
